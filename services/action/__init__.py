@@ -1,0 +1,1 @@
+"""Action selection: eq. 3 of the paper, exploration and the safety filter."""

@@ -1,0 +1,65 @@
+"""The reward settings (conditions): what a region is worth to action selection.
+
+Eq. 1 over the kinds a condition admits: intrinsic (LP only), extrinsic (+ collision,
+grip, fiducial), interactive (+ tutor). The baselines: max_error (IAC's MAX: the
+region with the highest mean error) and random (no greedy choice at all).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from shared.config import RewardsConfig
+from services.action.mirror import RegionMirror
+
+
+@dataclass(frozen=True)
+class RewardSum:
+    """Eq. 1: alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)."""
+
+    name: str
+    kinds: tuple[str, ...]
+    rewards: RewardsConfig
+    greedy: bool = True
+
+    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
+        cfg = self.rewards
+        v = cfg.alpha_lp * mirror.lp.get(rid, 0.0)
+        for kind in self.kinds:
+            v += getattr(cfg, f"alpha_{kind}") * mirror.term(rid, kind, t, cfg.phi)
+        return v
+
+
+@dataclass(frozen=True)
+class MaxError:
+    """IAC's MAX baseline: go where the prediction error is highest."""
+
+    name: str = "max_error"
+    greedy: bool = True
+
+    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
+        return mirror.mean_error.get(rid, 0.0)
+
+
+@dataclass(frozen=True)
+class RandomActions:
+    name: str = "random"
+    greedy: bool = False
+
+    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
+        return 0.0
+
+
+def condition(name: str, rewards: RewardsConfig):
+    """The valuation of a condition name (chosen once, at the entry point)."""
+    extrinsic = ("collision", "grip", "fiducial")
+    table = {
+        "intrinsic": lambda: RewardSum("intrinsic", (), rewards),
+        "extrinsic": lambda: RewardSum("extrinsic", extrinsic, rewards),
+        "interactive": lambda: RewardSum("interactive", extrinsic + ("tutor",), rewards),
+        "max_error": MaxError,
+        "random": RandomActions,
+    }
+    if name not in table:
+        raise ValueError(f"unknown condition {name!r}")
+    return table[name]()

@@ -1,0 +1,81 @@
+"""The action core: joins percept(t), learning(t) and rewards(t), returns motor(t).
+
+Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
+condition; otherwise (and always in the random baseline) a uniform allowed action.
+The translational command then passes the safety filter.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from shared.config import ActionConfig, Scenario, WorldConfig
+from shared.messages import SENSOR_DIM, Learning, Motor, Percept, RegionTable, Rewards
+from services.action.mirror import RegionMirror
+from services.action.safety import safe_translational
+from services.action.select import MotorSpace, select_exact
+
+GRIPPER_OF_LEVEL = {0.0: "open", 0.5: "none", 1.0: "close"}
+
+
+class ActionCore:
+    def __init__(self, cfg: ActionConfig, world: WorldConfig, scenario: Scenario, valuation: Any,
+                 seed: int | np.random.SeedSequence = 0) -> None:
+        self.cfg, self.world, self.valuation = cfg, world, valuation
+        self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
+        self.rng = np.random.default_rng(seed)
+        self.mirror = RegionMirror()
+        self._inputs: dict[int, dict[str, Any]] = {}
+        self._last: Motor | None = None
+
+    def on_percept(self, msg: Percept) -> list[Motor]:
+        return self._join(msg.t, "percept", msg)
+
+    def on_learning(self, msg: Learning) -> list[Motor]:
+        self.mirror.on_learning(msg)
+        return self._join(msg.t, "learning", msg)
+
+    def on_rewards(self, msg: Rewards) -> list[Motor]:
+        self.mirror.on_rewards(msg)
+        return self._join(msg.t, "rewards", msg)
+
+    def on_regions(self, table: RegionTable) -> list[Motor]:
+        self.mirror.load(table)
+        return []
+
+    def _join(self, t: int, kind: str, msg: Any) -> list[Motor]:
+        if self._last is not None and t == self._last.t:
+            return [self._last]  # a re-published input: repeat the command
+        if self._last is not None and t < self._last.t:
+            return []
+        got = self._inputs.setdefault(t, {})
+        got[kind] = msg
+        if len(got) < 3:
+            return []
+        for old in [k for k in self._inputs if k <= t]:
+            del self._inputs[old]
+        self._last = self.decide(t, got["percept"].s)
+        return [self._last]
+
+    def decide(self, t: int, s: tuple[float, ...]) -> Motor:
+        explore = self.rng.random() < self.cfg.epsilon
+        choice = None
+        if self.valuation.greedy and not explore:
+            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, self.motor_space, self.rng)
+        if choice is None:
+            action = self.motor_space.sample(self.rng)
+            region = self.mirror.leaf_of(np.concatenate([s, action]))
+            expected, greedy = self.valuation.value(self.mirror, region, t), False
+        else:
+            action, region, expected, greedy = choice.action, choice.region, choice.value, True
+        w = self.world
+        v = (2.0 * action[0] - 1.0) * w.max_translational
+        v = safe_translational(v, s, self.cfg, w)
+        rot = (2.0 * action[1] - 1.0) * w.max_rotational
+        return Motor(t=t, translational=float(v), rotational=float(rot), gripper=GRIPPER_OF_LEVEL[float(action[2])],
+                     region=int(region), greedy=greedy, expected=float(expected))
+
+
+assert SENSOR_DIM == 25

@@ -1,0 +1,129 @@
+"""Eq. 3: the (action, region) of greatest expected reward for the current S(t).
+
+The paper samples 100,000 actions, finds the region each falls in given S(t) and
+takes the argmax of its region's value. S(t) is fixed within a step, so only leaves
+whose box contains S(t) on the sensor dimensions can be hit, and the argmax over
+uniform samples is (up to sampling) "the best such region, ties shared in proportion
+to the motor volume each offers, then a uniform action inside its motor box".
+``select_exact`` does that; ``select_sampled`` is the literal sampled version, kept as
+the test oracle and the benchmark's baseline.
+
+Motor coordinates are normalised: v and w continuous in [0, 1], the gripper one of
+three levels (open 0, none 0.5, close 1), each level a third of that dimension's
+measure. A scenario may pin a dimension at 0.5 (w = 0, or gripper "none").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from services.action.mirror import RegionMirror
+
+LEVELS = (0.0, 0.5, 1.0)
+
+
+@dataclass(frozen=True)
+class MotorSpace:
+    """Which motor dimensions the scenario lets the robot use (others pinned at 0.5)."""
+
+    translational: bool = True
+    rotational: bool = True
+    gripper: bool = True
+
+    def measure(self, lo: np.ndarray, hi_open: np.ndarray) -> float:
+        """Measure of (box ∩ allowed actions), each dimension's total being 1."""
+        m = 1.0
+        for d, free in ((0, self.translational), (1, self.rotational)):
+            if free:
+                m *= max(0.0, min(hi_open[d], 1.0) - max(lo[d], 0.0))
+            elif not lo[d] <= 0.5 < hi_open[d]:
+                return 0.0
+        if self.gripper:
+            m *= sum(1 for g in LEVELS if lo[2] <= g < hi_open[2]) / 3.0
+        elif not lo[2] <= 0.5 < hi_open[2]:
+            return 0.0
+        return m
+
+    def sample_in(self, rng: np.random.Generator, lo: np.ndarray, hi_open: np.ndarray) -> np.ndarray:
+        """A uniform action inside (box ∩ allowed); the box must have positive measure."""
+        a = np.full(3, 0.5)
+        for d, free in ((0, self.translational), (1, self.rotational)):
+            if free:
+                a[d] = rng.uniform(max(lo[d], 0.0), min(hi_open[d], 1.0))
+        if self.gripper:
+            levels = [g for g in LEVELS if lo[2] <= g < hi_open[2]]
+            a[2] = levels[int(rng.integers(len(levels)))]
+        return a
+
+    def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
+        """Uniform allowed actions: one (3,) or n of them (n, 3)."""
+        size = 1 if n is None else n
+        a = np.full((size, 3), 0.5)
+        if self.translational:
+            a[:, 0] = rng.uniform(0.0, 1.0, size)
+        if self.rotational:
+            a[:, 1] = rng.uniform(0.0, 1.0, size)
+        if self.gripper:
+            a[:, 2] = np.asarray(LEVELS)[rng.integers(0, 3, size)]
+        return a[0] if n is None else a
+
+
+@dataclass(frozen=True)
+class Choice:
+    region: int
+    action: np.ndarray
+    value: float
+
+
+def select_exact(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace,
+                 rng: np.random.Generator) -> Choice | None:
+    """The exact fast form of eq. 3 (None if no region admits an allowed action)."""
+    ns = len(s)
+    best: list[tuple[int, float]] = []
+    best_value = -np.inf
+    for i in mirror.containing(s).tolist():
+        lo, hi = mirror.lower[i, ns:], mirror.upper_open[i, ns:]
+        m = motor.measure(lo, hi)
+        if m <= 0.0:
+            continue
+        v = valuation.value(mirror, mirror.ids[i], t)
+        if v > best_value:
+            best, best_value = [(i, m)], v
+        elif v == best_value:
+            best.append((i, m))
+    if not best:
+        return None
+    if len(best) == 1:
+        i = best[0][0]
+    else:  # the first of many uniform samples to land in a tied region lands in proportion to volume
+        weights = np.array([m for _, m in best])
+        i = best[int(rng.choice(len(best), p=weights / weights.sum()))][0]
+    action = motor.sample_in(rng, mirror.lower[i, ns:], mirror.upper_open[i, ns:])
+    return Choice(mirror.ids[i], action, float(best_value))
+
+
+def select_sampled(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace,
+                   rng: np.random.Generator, candidates: int = 100_000) -> Choice | None:
+    """The literal form: sample candidate actions, value each by its region, take the argmax.
+
+    The sensor part of every candidate SM is S(t), so each leaf's sensor-side test is
+    done once per leaf rather than once per candidate; the motor side per candidate.
+    """
+    ns = len(s)
+    actions = motor.sample(rng, candidates)
+    values = np.full(candidates, -np.inf)
+    region = np.full(candidates, -1)
+    sensor_in = ((mirror.lower[:, :ns] <= s) & (s < mirror.upper_open[:, :ns])).all(axis=1)
+    for i in range(len(mirror.ids)):
+        if not sensor_in[i]:
+            continue
+        inside = ((mirror.lower[i, ns:] <= actions) & (actions < mirror.upper_open[i, ns:])).all(axis=1)
+        values[inside] = valuation.value(mirror, mirror.ids[i], t)
+        region[inside] = mirror.ids[i]
+    j = int(np.argmax(values))
+    if region[j] < 0:
+        return None
+    return Choice(int(region[j]), actions[j], float(values[j]))

@@ -1,0 +1,66 @@
+"""The motivation core: joins percept(t) with S(t-1) and motor(t-1), learns, reports.
+
+Each step it forms the exemplar {SM(t-1), S(t)}, lets the learner predict then learn,
+and returns ``learning(t)``: the region of SM(t-1), the error, the mean error, the
+region's signed learning progress, the region count and any split. ``learning(t)``
+is returned for every percept, also when there is nothing to learn yet (region -1),
+because the reward hub and action selection wait for it in lock-step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shared.config import MotivationConfig, WorldConfig
+from shared.messages import MOTOR_DIM, SENSOR_DIM, SM_DIM, Learning, Motor, Percept, RegionTable
+from services.motivation.learner import Learner
+
+GRIPPER_LEVEL = {"open": 0.0, "none": 0.5, "close": 1.0}
+
+
+def normalise_motor(msg: Motor, world: WorldConfig) -> tuple[float, float, float]:
+    """M(t) in [0,1]³: v and w from their symmetric bounds, gripper open 0 / none 0.5 / close 1."""
+    v = (msg.translational / world.max_translational + 1.0) / 2.0
+    w = (msg.rotational / world.max_rotational + 1.0) / 2.0
+    return (min(1.0, max(0.0, v)), min(1.0, max(0.0, w)), GRIPPER_LEVEL[msg.gripper])
+
+
+class MotivationCore:
+    def __init__(self, cfg: MotivationConfig, world: WorldConfig, seed: int = 0) -> None:
+        self.cfg, self.world = cfg, world
+        self.learner = Learner(SM_DIM, SENSOR_DIM, cfg, seed)
+        self._prev_s: tuple[float, ...] | None = None
+        self._prev_t = -1
+        self._motors: dict[int, tuple[float, float, float]] = {}
+        self._last: Learning | None = None
+
+    def on_motor(self, msg: Motor) -> list:
+        self._motors[msg.t] = normalise_motor(msg, self.world)
+        return []
+
+    def on_percept(self, msg: Percept) -> list[Learning]:
+        if self._last is not None and msg.t == self._last.t:
+            return [self._last]  # a re-published percept: repeat the answer, learn nothing twice
+        if self._last is not None and msg.t < self._last.t:
+            return []
+        motor = self._motors.pop(msg.t - 1, None)
+        for old in [t for t in self._motors if t < msg.t - 1]:
+            del self._motors[old]
+        if self._prev_s is not None and self._prev_t == msg.t - 1 and motor is not None:
+            sm = np.array(self._prev_s + motor)
+            obs = self.learner.observe(sm, msg.s)
+            out = Learning(t=msg.t, region=obs.region, error=obs.error, mean_error=obs.mean_error, lp=obs.lp,
+                           region_count=self.learner.region_count, split=obs.split)
+        else:
+            out = Learning(t=msg.t, region=-1, error=0.0, mean_error=0.0, lp=0.0,
+                           region_count=self.learner.region_count)
+        self._prev_s, self._prev_t = msg.s, msg.t
+        self._last = out
+        return [out]
+
+    def region_table(self) -> RegionTable:
+        t = self._last.t if self._last is not None else -1
+        return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()))
+
+
+assert SM_DIM == SENSOR_DIM + MOTOR_DIM

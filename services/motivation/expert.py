@@ -1,0 +1,87 @@
+"""A region's expert: memory-based k-nearest-neighbour regression over its exemplars.
+
+Exact search: a leaf holds at most a few hundred exemplars, and a KD-tree would have
+to be rebuilt on every insertion (``curiobot bench learner`` measures both). Squared
+distances use ||x||² - 2 x·q + ||q||² with cached norms, so a prediction is one
+matrix-vector product plus a partial sort. Exemplars are stored as float32
+(53 floats = 212 bytes for SM 28-d -> S 25-d).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Memory:
+    """Growable exemplar storage of one leaf: inputs X, outputs Y, cached squared norms."""
+
+    __slots__ = ("x", "y", "norms", "n", "limit")
+
+    def __init__(self, x_dim: int, y_dim: int, capacity: int = 32, limit: int = 1 << 30) -> None:
+        """``limit``: the most rows this memory will ever hold (growth stops there)."""
+        capacity = min(capacity, limit)
+        self.limit = limit
+        self.x = np.empty((capacity, x_dim), dtype=np.float32)
+        self.y = np.empty((capacity, y_dim), dtype=np.float32)
+        self.norms = np.empty(capacity, dtype=np.float32)
+        self.n = 0
+
+    @classmethod
+    def from_arrays(cls, x: np.ndarray, y: np.ndarray, slack: int = 16, limit: int = 1 << 30) -> Memory:
+        mem = cls(x.shape[1], y.shape[1], capacity=max(len(x), min(len(x) + slack, limit)), limit=limit)
+        mem.n = len(x)
+        mem.x[: mem.n] = x
+        mem.y[: mem.n] = y
+        mem.norms[: mem.n] = np.einsum("ij,ij->i", mem.x[: mem.n], mem.x[: mem.n])
+        return mem
+
+    def add(self, x: np.ndarray, y: np.ndarray) -> None:
+        if self.n == len(self.x):
+            self._grow()
+        i = self.n
+        self.x[i] = x
+        self.y[i] = y
+        xi = self.x[i]
+        self.norms[i] = xi @ xi
+        self.n = i + 1
+
+    def drop_oldest(self) -> None:
+        """Forget the oldest exemplar (a leaf that cannot be cut stays bounded)."""
+        n = self.n
+        self.x[: n - 1] = self.x[1:n]
+        self.y[: n - 1] = self.y[1:n]
+        self.norms[: n - 1] = self.norms[1:n]
+        self.n = n - 1
+
+    def _grow(self) -> None:
+        cap = max(len(self.x) + 1, min(2 * len(self.x), self.limit))
+        for name in ("x", "y"):
+            old = getattr(self, name)
+            new = np.empty((cap, old.shape[1]), dtype=np.float32)
+            new[: self.n] = old[: self.n]
+            setattr(self, name, new)
+        norms = np.empty(cap, dtype=np.float32)
+        norms[: self.n] = self.norms[: self.n]
+        self.norms = norms
+
+    def nbytes(self) -> int:
+        return self.x.nbytes + self.y.nbytes + self.norms.nbytes
+
+
+def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndarray) -> np.ndarray:
+    """The kNN estimate of y at q (``default`` when the memory is empty)."""
+    n = mem.n
+    if n == 0:
+        return default
+    d2 = mem.norms[:n] - 2.0 * (mem.x[:n] @ q)
+    if n > k:
+        idx = np.argpartition(d2, k - 1)[:k]
+    else:
+        idx = np.arange(n)
+    ys = mem.y[idx]
+    if not weighted:
+        return ys.mean(axis=0, dtype=np.float64)
+    # ||q||² was left out of d2; add it back before taking distances.
+    dist = np.sqrt(np.maximum(d2[idx] + q @ q, 0.0)) + 1e-6
+    w = 1.0 / dist
+    return (w @ ys) / w.sum()

@@ -1,0 +1,208 @@
+"""The learner: IAC's regions with a memory-based expert each, usable without zenoh.
+
+    from services.motivation import Learner
+    learner = Learner(sm_dim=28, s_dim=25, seed=0)
+    obs = learner.observe(sm, s)   # predict s from sm, then learn; region, error, LP
+    learner.region_of(sm)          # which leaf a point falls in
+    learner.regions()              # leaves: box, exemplar count, mean error, LP
+    learner.save("state.npz"); Learner.load("state.npz")
+
+All inputs are expected normalised to [0, 1]. Everything is deterministic: the seed
+is kept in the state for callers that derive their own generators from it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shared.config import MotivationConfig
+from shared.messages import RegionInfo, Split
+from services.motivation.expert import Memory, predict
+from services.motivation.progress import ErrorHistory
+from services.motivation.regions import Region, best_cut, split
+
+FORMAT = "curiobot-learner"
+VERSION = 1
+
+
+class LearnerFileError(ValueError):
+    """A saved learner file is corrupt, of another format, or of another version."""
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What one exemplar taught: its leaf (before any split), error, mean error, LP, split."""
+
+    region: int
+    error: float
+    mean_error: float
+    lp: float
+    split: Split | None
+
+
+class Learner:
+    def __init__(self, sm_dim: int, s_dim: int, cfg: MotivationConfig | None = None, seed: int = 0) -> None:
+        if sm_dim < 1 or s_dim < 1:
+            raise ValueError("sm_dim and s_dim must be positive")
+        self.sm_dim, self.s_dim, self.seed = sm_dim, s_dim, seed
+        self.cfg = cfg or MotivationConfig()
+        if self.cfg.k < 1 or self.cfg.split_threshold < 2:
+            raise ValueError("k must be >= 1 and split_threshold >= 2")
+        self._limit = self.cfg.split_threshold + 1
+        self._default = np.full(s_dim, 0.5)
+        """prediction of an empty memory: the centre of the normalised space."""
+        self.root = self._new_region(0, np.zeros(sm_dim), np.ones(sm_dim))
+        self._by_id: dict[int, Region] = {0: self.root}
+        self._next_id = 1
+        self.steps = 0
+
+    def _new_region(self, rid: int, lower: np.ndarray, upper: np.ndarray) -> Region:
+        history = ErrorHistory(self.cfg.theta, self.cfg.tau)
+        return Region(rid, lower, upper, history, Memory(self.sm_dim, self.s_dim, limit=self._limit))
+
+    # --- learning ------------------------------------------------------------------
+    def leaf(self, sm: np.ndarray) -> Region:
+        node = self.root
+        while node.low is not None:
+            node = node.low if sm[node.dim] < node.value else node.high  # type: ignore[assignment]
+        return node
+
+    def region_of(self, sm) -> int:
+        return self.leaf(np.asarray(sm, dtype=np.float64)).id
+
+    def observe(self, sm, s) -> Observation:
+        """Predict S from SM with the leaf's expert, record the error, then learn the exemplar."""
+        q = np.asarray(sm, dtype=np.float32)
+        target = np.asarray(s, dtype=np.float64)
+        if q.shape != (self.sm_dim,) or target.shape != (self.s_dim,):
+            raise ValueError(f"expected sm of {self.sm_dim} and s of {self.s_dim} values")
+        leaf = self.leaf(q)
+        mem = leaf.memory
+        guess = predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default)
+        diff = target - guess
+        error = float(diff @ diff)
+        leaf.history.add(error)
+        mem.add(q, target)
+        self.steps += 1
+        event = self._maybe_split(leaf)
+        mean, lp = leaf.history.stats()
+        return Observation(leaf.id, error, mean, lp, event)
+
+    def _maybe_split(self, leaf: Region) -> Split | None:
+        mem = leaf.memory
+        if mem.n <= self.cfg.split_threshold or mem.n == leaf.uncuttable_at:
+            return None
+        cut = best_cut(mem.x[: mem.n], mem.y[: mem.n], self.cfg.min_child_fraction)
+        if cut is None:
+            # No valid cut (all exemplars alike): stay one region, bounded in size.
+            mem.drop_oldest()
+            leaf.uncuttable_at = mem.n
+            return None
+        dim, value, _ = cut
+        low, high = split(leaf, dim, value, self._next_id, self._limit)
+        self._next_id += 2
+        self._by_id[low.id], self._by_id[high.id] = low, high
+        return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
+
+    # --- inspection ------------------------------------------------------------------
+    def leaves(self) -> list[Region]:
+        out, stack = [], [self.root]
+        while stack:
+            node = stack.pop()
+            if node.is_leaf:
+                out.append(node)
+            else:
+                stack.extend((node.high, node.low))
+        return out
+
+    def regions(self) -> list[RegionInfo]:
+        """Leaf regions in id order: box, exemplar count, mean error, LP."""
+        return [
+            RegionInfo(
+                id=r.id, lower=tuple(r.lower.tolist()), upper=tuple(r.upper.tolist()), count=r.memory.n,
+                mean_error=stats[0], lp=stats[1],
+            )
+            for r, stats in ((r, r.history.stats()) for r in sorted(self.leaves(), key=lambda r: r.id))
+        ]
+
+    def region(self, rid: int) -> Region:
+        return self._by_id[rid]
+
+    @property
+    def region_count(self) -> int:
+        return (self._next_id + 1) // 2
+
+    @property
+    def exemplar_count(self) -> int:
+        return sum(r.memory.n for r in self.leaves())
+
+    def memory_bytes(self) -> int:
+        return sum(r.memory.nbytes() for r in self.leaves())
+
+    # --- persistence -------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write the whole state (tree, exemplars, histories, config) to one .npz file."""
+        nodes, arrays = [], {}
+        stack = [self.root]
+        while stack:
+            r = stack.pop()
+            node = {"id": r.id, "dim": r.dim, "value": r.value, "errors": list(r.history.errors),
+                    "uncuttable_at": r.uncuttable_at,
+                    "low": r.low.id if r.low else -1, "high": r.high.id if r.high else -1}
+            arrays[f"lower_{r.id}"], arrays[f"upper_{r.id}"] = r.lower, r.upper
+            if r.memory is not None:
+                arrays[f"x_{r.id}"], arrays[f"y_{r.id}"] = r.memory.x[: r.memory.n], r.memory.y[: r.memory.n]
+            nodes.append(node)
+            if not r.is_leaf:
+                stack.extend((r.high, r.low))
+        header = {"format": FORMAT, "version": VERSION, "sm_dim": self.sm_dim, "s_dim": self.s_dim,
+                  "seed": self.seed, "steps": self.steps, "next_id": self._next_id,
+                  "config": asdict(self.cfg), "nodes": nodes}
+        arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        Path(path).write_bytes(buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path) -> Learner:
+        """Read a state written by ``save``; a corrupt or foreign file raises LearnerFileError."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                header = json.loads(bytes(data["header"]).decode())
+                if header.get("format") != FORMAT:
+                    raise LearnerFileError(f"{path}: not a curiobot learner file")
+                if header.get("version") != VERSION:
+                    raise LearnerFileError(
+                        f"{path}: learner file version {header.get('version')} (this curiobot reads {VERSION})"
+                    )
+                return cls._from_state(header, {k: data[k] for k in data.files})
+        except LearnerFileError:
+            raise
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+            raise LearnerFileError(f"{path}: cannot read learner state ({type(exc).__name__}: {exc})") from None
+
+    @classmethod
+    def _from_state(cls, header: dict, arrays: dict) -> Learner:
+        self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"])
+        self.steps, self._next_id = header["steps"], header["next_id"]
+        regions: dict[int, Region] = {}
+        for node in header["nodes"]:
+            rid = node["id"]
+            r = Region(rid, arrays[f"lower_{rid}"].copy(), arrays[f"upper_{rid}"].copy(),
+                       ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"]),
+                       dim=node["dim"], value=node["value"], uncuttable_at=node["uncuttable_at"])
+            if f"x_{rid}" in arrays:
+                r.memory = Memory.from_arrays(arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit)
+            regions[rid] = r
+        for node in header["nodes"]:
+            if node["low"] >= 0:
+                regions[node["id"]].low, regions[node["id"]].high = regions[node["low"]], regions[node["high"]]
+        self.root, self._by_id = regions[0], regions
+        return self

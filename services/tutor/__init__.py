@@ -1,0 +1,1 @@
+"""The tutor: the terminal tool a person uses, and the scripted tutor of unattended runs."""

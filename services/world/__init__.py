@@ -1,0 +1,1 @@
+"""The simulated Pioneer P2-DX in a Stage-like two-room world (DESIGN §4)."""

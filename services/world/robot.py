@@ -1,0 +1,61 @@
+"""The Pioneer P2-DX's geometry in its own frame (x forward, y left), Stage's numbers.
+
+Body 0.44 x 0.38 m with Stage's origin offset of -0.04 m, the 16 sonar poses of
+``pioneer.inc``, three bumper strips (left, right, front) just outside the body, and a
+gripper in front of the body: two paddles 0.10 m either side of the axis and two break
+beams (inner, outer) across the gap.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+BODY_LENGTH, BODY_WIDTH, ORIGIN_X = 0.44, 0.38, -0.04
+FRONT_X = ORIGIN_X + BODY_LENGTH / 2  # 0.18
+REAR_X = ORIGIN_X - BODY_LENGTH / 2  # -0.26
+HALF_W = BODY_WIDTH / 2
+BUMPER_DEPTH = 0.01
+"""bumper strips reach this far beyond the body: contact within 1 cm presses them."""
+
+SONAR_POSES = np.array([
+    (0.075, 0.130, 90), (0.115, 0.115, 50), (0.150, 0.080, 30), (0.170, 0.025, 10),
+    (0.170, -0.025, -10), (0.150, -0.080, -30), (0.115, -0.115, -50), (0.075, -0.130, -90),
+    (-0.155, -0.130, -90), (-0.195, -0.115, -130), (-0.230, -0.080, -150), (-0.250, -0.025, -170),
+    (-0.250, 0.025, 170), (-0.230, 0.080, 150), (-0.195, 0.115, 130), (-0.155, 0.130, 90),
+], dtype=float)
+SONAR_XY = SONAR_POSES[:, :2].copy()
+SONAR_ANGLE = np.radians(SONAR_POSES[:, 2])
+
+GRIPPER_TIP_X = FRONT_X + 0.22
+PADDLE_GAP = 0.10
+"""half the distance between the open paddles."""
+BEAM_X = {"inner": FRONT_X + 0.04, "outer": FRONT_X + 0.16}
+
+
+_M = BUMPER_DEPTH
+HULL = (REAR_X, FRONT_X, -HALF_W, HALF_W)
+"""the body as (x0, x1, y0, y1) in the robot frame."""
+INFLATED = (REAR_X - _M, FRONT_X + _M, -HALF_W - _M, HALF_W + _M)
+"""the body grown by the bumper depth: nothing overlaps it = no contact at all."""
+BUMPERS = (
+    (REAR_X + 0.02, FRONT_X - 0.02, HALF_W, HALF_W + _M),  # left
+    (REAR_X + 0.02, FRONT_X - 0.02, -HALF_W - _M, -HALF_W),  # right
+    (FRONT_X, FRONT_X + _M, -HALF_W + 0.02, HALF_W - 0.02),  # front
+)
+
+
+def sonar_rays(x: float, y: float, heading: float) -> tuple[np.ndarray, np.ndarray]:
+    """World origins and unit directions of the 16 sonars."""
+    c, s = math.cos(heading), math.sin(heading)
+    ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s
+    oy = y + SONAR_XY[:, 0] * s + SONAR_XY[:, 1] * c
+    a = SONAR_ANGLE + heading
+    return np.stack([ox, oy], axis=1), np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+def to_robot_frame(x: float, y: float, heading: float, px: float, py: float) -> tuple[float, float]:
+    dx, dy = px - x, py - y
+    c, s = math.cos(heading), math.sin(heading)
+    return dx * c + dy * s, -dx * s + dy * c

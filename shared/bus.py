@@ -1,0 +1,234 @@
+"""The Bus: how cores' messages travel. ``LocalBus`` in one process, ``ZenohBus`` between processes.
+
+Both route a message by its type (one type per key, see ``shared.keys``) and deliver in
+the caller's thread from ``process()``: zenoh callbacks only hand bytes to a bounded
+queue, never call zenoh or a core. A malformed message is dropped, counted in
+``stats`` and logged; it never reaches a handler.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+from collections import Counter, deque
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+from shared import codec
+from shared.config import DEPLOY
+from shared.keys import TOPICS, Keys
+
+log = logging.getLogger("curiobot.bus")
+Handler = Callable[[Any], None]
+DEFAULT_ZENOH_CONFIG = DEPLOY / "zenoh" / "local.json5"
+
+
+class Bus(Protocol):
+    keys: Keys
+    stats: Counter
+
+    def publish(self, msg: object) -> None: ...
+
+    def subscribe(self, cls: type, handler: Handler) -> None: ...
+
+    def process(self, timeout: float | None = 0.0) -> int: ...
+
+    def close(self) -> None: ...
+
+
+class LocalBus:
+    """In-process, single-threaded, deterministic FIFO delivery.
+
+    ``process()`` delivers every queued message, including those its handlers publish,
+    in publication order; handlers of one type run in subscription order. With
+    ``through_codec`` every message is encoded and decoded on the way (contract tests).
+    """
+
+    def __init__(self, keys: Keys | None = None, through_codec: bool = False) -> None:
+        self.keys = keys or Keys()
+        self.stats: Counter = Counter()
+        self._handlers: dict[type, list[Handler]] = {}
+        self._queue: deque = deque()
+        self._through_codec = through_codec
+
+    def publish(self, msg: object) -> None:
+        if self._through_codec:
+            msg = codec.decode(type(msg), codec.encode(msg))
+        self._queue.append(msg)
+
+    def subscribe(self, cls: type, handler: Handler) -> None:
+        self._handlers.setdefault(cls, []).append(handler)
+
+    def process(self, timeout: float | None = 0.0) -> int:
+        n = 0
+        q, handlers = self._queue, self._handlers
+        while q:
+            msg = q.popleft()
+            n += 1
+            for h in handlers.get(type(msg), ()):
+                h(msg)
+        self.stats["delivered"] += n
+        return n
+
+    def close(self) -> None:
+        self._queue.clear()
+
+
+def zenoh_config(path: Path | None = None, *, mode: str | None = None, listen: list[str] | None = None,
+                 connect: list[str] | None = None):
+    """A zenoh Config from a JSON5 file in deploy/ with optional endpoint overrides."""
+    import zenoh
+
+    path = Path(path or DEFAULT_ZENOH_CONFIG)
+    if not path.exists():
+        raise FileNotFoundError(f"zenoh config {path} does not exist")
+    conf = zenoh.Config.from_file(str(path))
+    if mode is not None:
+        conf.insert_json5("mode", json.dumps(mode))
+    if listen is not None:
+        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect is not None:
+        conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return conf
+
+
+class ZenohBus:
+    """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
+
+    def __init__(self, keys: Keys | None = None, config: Any = None, *, inbox: int = 4096) -> None:
+        import zenoh
+
+        self._zenoh = zenoh
+        self.keys = keys or Keys()
+        self.stats: Counter = Counter()
+        self.session = zenoh.open(config if config is not None else zenoh_config())
+        self._inbox: queue.Queue = queue.Queue(maxsize=inbox)
+        self._handlers: dict[type, list[Handler]] = {}
+        self._publishers: dict[type, Any] = {}
+        self._answers: dict[type, Callable[[], object]] = {}
+        self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
+        self._closed = False
+
+    # --- pub/sub ---------------------------------------------------------------
+    def publish(self, msg: object) -> None:
+        cls = type(msg)
+        pub = self._publishers.get(cls)
+        if pub is None:
+            pub = self.session.declare_publisher(
+                self.keys.for_type(cls), congestion_control=self._zenoh.CongestionControl.BLOCK
+            )
+            self._publishers[cls] = pub
+        pub.put(codec.encode(msg))
+        self.stats["published"] += 1
+
+    def subscribe(self, cls: type, handler: Handler) -> None:
+        if cls not in self._handlers:
+            self._handlers[cls] = []
+            sub = self.session.declare_subscriber(self.keys.for_type(cls), lambda s, c=cls: self._enqueue(c, s))
+            self._keep.append(sub)
+        self._handlers[cls].append(handler)
+
+    def _enqueue(self, cls: type, sample: Any) -> None:
+        """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
+        try:
+            self._inbox.put_nowait(("msg", cls, sample.payload.to_bytes()))
+        except queue.Full:
+            self.stats["dropped_overflow"] += 1
+
+    def process(self, timeout: float | None = 0.0) -> int:
+        """Deliver queued messages: wait up to ``timeout`` for the first, then drain."""
+        n = 0
+        try:
+            item = self._inbox.get(timeout=timeout) if timeout else self._inbox.get_nowait()
+        except queue.Empty:
+            return 0
+        while True:
+            n += self._deliver(item)
+            try:
+                item = self._inbox.get_nowait()
+            except queue.Empty:
+                return n
+
+    def _deliver(self, item: tuple) -> int:
+        kind, cls, payload = item
+        if kind == "query":
+            answer = self._answers[cls]()
+            payload.reply(self.keys.for_type(cls), codec.encode(answer))
+            return 0
+        try:
+            msg = codec.decode(cls, payload)
+        except codec.DecodeError as exc:
+            self.stats["dropped_malformed"] += 1
+            count = self.stats["dropped_malformed"]
+            if count <= 10 or count % 1000 == 0:
+                log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, exc)
+            return 0
+        self.stats["received"] += 1
+        for h in self._handlers.get(cls, ()):
+            h(msg)
+        return 1
+
+    # --- queries and liveliness ---------------------------------------------------
+    def serve(self, cls: type, answer: Callable[[], object]) -> None:
+        """Answer queries on ``cls``'s key with ``answer()`` (called in ``process``)."""
+        self._answers[cls] = answer
+
+        def on_query(query: Any, c: type = cls) -> None:
+            try:
+                self._inbox.put_nowait(("query", c, query))
+            except queue.Full:
+                self.stats["dropped_overflow"] += 1
+
+        self._keep.append(self.session.declare_queryable(self.keys.for_type(cls), on_query))
+
+    def query(self, cls: type, timeout: float = 2.0) -> list:
+        """Ask every queryable of ``cls``'s key; the valid answers."""
+        out = []
+        for reply in self.session.get(self.keys.for_type(cls), timeout=timeout):
+            if reply.ok is None:
+                continue
+            try:
+                out.append(codec.decode(cls, reply.ok.payload.to_bytes()))
+            except codec.DecodeError as exc:
+                self.stats["dropped_malformed"] += 1
+                log.warning("dropped malformed reply: %s", exc)
+        return out
+
+    def declare_alive(self, service: str) -> None:
+        self._keep.append(self.session.liveliness().declare_token(self.keys.alive(service)))
+
+    def alive(self, timeout: float = 1.0) -> list[str]:
+        """Services whose liveliness token is present now."""
+        names = []
+        for reply in self.session.liveliness().get(self.keys.alive_any, timeout=timeout):
+            if reply.ok is not None:
+                names.append(str(reply.ok.key_expr).rsplit("/", 1)[-1])
+        return sorted(set(names))
+
+    def publish_raw(self, cls: type, payload: bytes) -> None:
+        """Put arbitrary bytes on ``cls``'s key (fault-injection tests and tools)."""
+        self.session.put(self.keys.for_type(cls), payload, congestion_control=self._zenoh.CongestionControl.BLOCK)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for obj in reversed(self._keep):
+            try:
+                obj.undeclare()
+            except Exception:  # already gone with a closing session
+                pass
+        self._keep.clear()
+        self.session.close()
+
+    def __enter__(self) -> ZenohBus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def subscribed_types() -> list[type]:
+    return list(TOPICS.values())

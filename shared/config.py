@@ -1,0 +1,239 @@
+"""Typed configuration: one frozen dataclass per service, loaded from TOML in deploy/.
+
+``deploy/curiobot.toml`` holds a section per service; scenario files in
+``deploy/scenarios/`` describe a start state, motor restrictions and overrides of
+any section. CLI flags are applied last, at the entry point, and the resulting
+``RunConfig`` is passed down explicitly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+DEPLOY = Path(__file__).resolve().parent.parent / "deploy"
+CONDITIONS = ("intrinsic", "extrinsic", "interactive", "random", "max_error")
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration file or flag is invalid; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """The simulated Pioneer P2-DX and its sensors (Stage's numbers, DESIGN §4)."""
+
+    dt: float = 0.1
+    """simulation step, s (Stage's default interval)."""
+    sonar_range: float = 5.0
+    """sonar maximum range, m; the reading when nothing is hit."""
+    sonar_noise_prop: float = 0.0
+    """proportional range noise: r + r·prop·U(-1, 1)."""
+    sonar_noise_const: float = 0.0
+    """constant range noise, standard deviation of N(0, const), m."""
+    fiducial_range: float = 8.0
+    fiducial_fov_deg: float = 180.0
+    blob_range: float = 12.0
+    blob_fov_deg: float = 60.0
+    blob_image_width: int = 80
+    blob_image_height: int = 60
+    max_translational: float = 0.5
+    """|v| bound, m/s."""
+    wheel_omega: float = 24.0
+    """the paper's ω in the rotational bound 0.1·180/(π·ω) rad/s."""
+    gripper_steps: int = 20
+    """steps for the paddles to open or close fully (2 s at dt = 0.1)."""
+    bisect_iterations: int = 5
+    """on a blocked move, halve the step this often to come to rest near the contact."""
+
+    @property
+    def max_rotational(self) -> float:
+        return 0.1 * 180.0 / (math.pi * self.wheel_omega)
+
+
+@dataclass(frozen=True)
+class MotivationConfig:
+    """The intrinsic motivation system (IAC, DESIGN §6)."""
+
+    split_threshold: int = 250
+    """C1: a leaf splits when it holds more than this many exemplars."""
+    k: int = 3
+    """neighbours of the memory-based expert."""
+    distance_weighted: bool = True
+    """weight neighbours by 1/distance (else a plain mean)."""
+    theta: int = 25
+    """the mean error is taken over the last theta + 1 errors."""
+    tau: int = 15
+    """LP = <e(t - tau)> - <e(t)>."""
+    min_child_fraction: float = 0.2
+    """C2: each child keeps at least this fraction of the parent's exemplars."""
+
+
+@dataclass(frozen=True)
+class RewardsConfig:
+    """Extrinsic and tutor rewards (eq. 1-2, DESIGN §7)."""
+
+    history: int = 15
+    """events kept per region and kind."""
+    phi: float = 0.99
+    """eq. 2 discount per step."""
+    collision_penalty: float = -1.0
+    grip_reward: float = 1.0
+    tutor_bound: float = 10.0
+    """tutor rewards outside [-bound, bound] are refused."""
+    alpha_lp: float = 1.0
+    alpha_collision: float = 0.3
+    """collisions weigh less than the other terms (the paper's choice)."""
+    alpha_grip: float = 1.0
+    alpha_fiducial: float = 1.0
+    alpha_tutor: float = 1.0
+
+
+@dataclass(frozen=True)
+class ActionConfig:
+    """Action selection (eq. 3, DESIGN §8)."""
+
+    epsilon: float = 0.3
+    """probability of a uniformly random action."""
+    oracle_candidates: int = 100_000
+    """candidate actions of the literal sampled selector (the test oracle)."""
+    safety_margin: float = 0.1
+    """m: at this front clearance the forward bound reaches the creep speed."""
+    safety_gain: float = 0.5
+    """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
+    creep_speed: float = 0.05
+    """m/s allowed at any clearance, so the robot can still reach the goal object."""
+
+
+@dataclass(frozen=True)
+class TutorConfig:
+    """The scripted tutor: a model of a person watching the robot."""
+
+    attention: float = 0.3
+    """probability that the tutor is watching at a given step."""
+    delay: int = 3
+    """reaction delay, steps."""
+    reward: float = 1.0
+    """value sent for progress toward the goal (its negative for moving away)."""
+    min_progress: float = 0.02
+    """m of approach (or retreat) over the delay that the tutor notices."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A start state, what the robot may do and when the run ends."""
+
+    name: str = "full"
+    world: str = "two_rooms"
+    robot: tuple[float, float, float] = (3.0, 0.0, 180.0)
+    """start pose x, y (m), heading (degrees)."""
+    goal: tuple[float, float] = (-2.5, 0.0)
+    translational: bool = True
+    rotational: bool = True
+    gripper: bool = True
+    goal_event: str = "grip"
+    """what ends the run: 'grip' (object held) or 'beam' (object between the paddles)."""
+    end_at_goal: bool = True
+    """stop the run at the goal event (else run to step_limit, counting goal events)."""
+    step_limit: int = 6000
+    motivation: dict[str, Any] = field(default_factory=dict)
+    """overrides of the [motivation] section for this scenario."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one run needs."""
+
+    seed: int = 0
+    robot: str = "p2dx"
+    condition: str = "intrinsic"
+    scenario: Scenario = field(default_factory=Scenario)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    motivation: MotivationConfig = field(default_factory=MotivationConfig)
+    rewards: RewardsConfig = field(default_factory=RewardsConfig)
+    action: ActionConfig = field(default_factory=ActionConfig)
+    tutor: TutorConfig = field(default_factory=TutorConfig)
+
+
+def from_dict(cls: type[T], data: dict[str, Any], where: str) -> T:
+    """Build a config dataclass from a TOML table, rejecting unknown keys and bad types."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ConfigError(f"{where}: unknown setting {key!r} (known: {', '.join(sorted(names))})")
+    values = {k: _coerce(hints[k], v, f"{where}.{k}") for k, v in data.items()}
+    return cls(**values)
+
+
+def _coerce(hint: Any, value: Any, where: str) -> Any:
+    origin = typing.get_origin(hint)
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint in (int, bool, str) and type(value) is hint:
+        return value
+    if origin is tuple and isinstance(value, list):
+        args = typing.get_args(hint)
+        if len(args) != len(value):
+            raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
+        return tuple(_coerce(a, v, where) for a, v in zip(args, value))
+    if origin is dict and isinstance(value, dict):
+        return dict(value)
+    raise ConfigError(f"{where}: expected {getattr(hint, '__name__', hint)}, got {value!r}")
+
+
+def scenario_names() -> list[str]:
+    return sorted(p.stem for p in (DEPLOY / "scenarios").glob("*.toml"))
+
+
+def load_scenario(name: str) -> Scenario:
+    path = DEPLOY / "scenarios" / f"{name}.toml"
+    if not path.exists():
+        raise ConfigError(f"unknown scenario {name!r} (choose from {', '.join(scenario_names())})")
+    return from_dict(Scenario, _read_toml(path), path.name)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def load_run_config(
+    path: Path | str | None = None,
+    *,
+    scenario: str | None = None,
+    condition: str | None = None,
+    seed: int | None = None,
+) -> RunConfig:
+    """Read ``deploy/curiobot.toml`` (or ``path``), pick a scenario, apply CLI values."""
+    data = _read_toml(Path(path) if path else DEPLOY / "curiobot.toml")
+    run = data.pop("run", {})
+    sections = {name: data.pop(name, {}) for name in ("world", "motivation", "rewards", "action", "tutor")}
+    if data:
+        raise ConfigError(f"unknown section [{sorted(data)[0]}] in {path or 'curiobot.toml'}")
+    scen = load_scenario(scenario or run.get("scenario", "full"))
+    sections["motivation"] = {**sections["motivation"], **scen.motivation}
+    cond = condition or run.get("condition", "intrinsic")
+    if cond not in CONDITIONS:
+        raise ConfigError(f"unknown condition {cond!r} (choose from {', '.join(CONDITIONS)})")
+    return RunConfig(
+        seed=seed if seed is not None else int(run.get("seed", 0)),
+        robot=str(run.get("robot", "p2dx")),
+        condition=cond,
+        scenario=scen,
+        world=from_dict(WorldConfig, sections["world"], "[world]"),
+        motivation=from_dict(MotivationConfig, sections["motivation"], "[motivation]"),
+        rewards=from_dict(RewardsConfig, sections["rewards"], "[rewards]"),
+        action=from_dict(ActionConfig, sections["action"], "[action]"),
+        tutor=from_dict(TutorConfig, sections["tutor"], "[tutor]"),
+    )

@@ -1,0 +1,68 @@
+"""Every zenoh key expression curiobot uses, built from one prefix and the robot id.
+
+Nothing else in the code base spells a key: services ask this module, and the message
+type of each key is fixed here too (one type per key), so a node can route a message by
+its type alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from shared import messages as m
+
+PREFIX = "curiobot"
+
+# key suffix -> message type carried on it (one type per key).
+TOPICS: dict[str, type] = {
+    "world/raw": m.Raw,
+    "percept": m.Percept,
+    "learning": m.Learning,
+    "regions": m.RegionTable,
+    "rewards": m.Rewards,
+    "motor": m.Motor,
+    "tutor/reward": m.TutorReward,
+    "tutor/ack": m.TutorAck,
+    "control": m.Control,
+}
+SUFFIX_OF: dict[type, str] = {cls: suffix for suffix, cls in TOPICS.items()}
+
+SERVICES = ("world", "fusion", "motivation", "rewards", "action", "recorder")
+
+
+@dataclass(frozen=True)
+class Keys:
+    """The key expressions of one robot, ``curiobot/<robot>/...``."""
+
+    robot: str = "p2dx"
+
+    def __post_init__(self) -> None:
+        if not self.robot or any(c in self.robot for c in "/*$?#"):
+            raise ValueError(f"robot id {self.robot!r} must be a non-empty key chunk")
+
+    @property
+    def root(self) -> str:
+        return f"{PREFIX}/{self.robot}"
+
+    def topic(self, suffix: str) -> str:
+        if suffix not in TOPICS:
+            raise KeyError(f"unknown topic {suffix!r}")
+        return f"{self.root}/{suffix}"
+
+    def for_type(self, cls: type) -> str:
+        """The key that carries messages of type ``cls``."""
+        return f"{self.root}/{SUFFIX_OF[cls]}"
+
+    def for_message(self, msg: object) -> str:
+        return self.for_type(type(msg))
+
+    def alive(self, service: str) -> str:
+        """Liveliness token of one service."""
+        return f"{self.root}/alive/{service}"
+
+    @property
+    def alive_any(self) -> str:
+        return f"{self.root}/alive/*"
+
+    def all_topics(self) -> list[str]:
+        return [self.topic(s) for s in TOPICS]

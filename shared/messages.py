@@ -1,0 +1,229 @@
+"""One typed, frozen message class per key; every message carries the step ``t``.
+
+Field metadata drives the codec's validation: ``length`` (exact vector length),
+``max_length``, ``choices`` (allowed strings) and ``nonfinite`` (a float that may be
+NaN or infinite; all others must be finite). Cross-field rules live in a
+``check()`` method that raises ``ValueError``; the codec calls it on decode (the
+in-process bus skips it: messages built by cores are trusted).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+SENSOR_DIM = 25
+MOTOR_DIM = 3
+SM_DIM = SENSOR_DIM + MOTOR_DIM
+GRIPPER_COMMANDS = ("open", "none", "close")
+REWARD_KINDS = ("collision", "grip", "fiducial", "tutor")
+CONTROL_COMMANDS = ("reset", "pause", "resume", "stop")
+
+
+def vec(length: int | None = None, max_length: int | None = None, **extra: object):
+    """A tuple field with an exact or maximal length."""
+    meta = {"length": length, "max_length": max_length, **extra}
+    return field(default=(), metadata=meta)
+
+
+def choice(*options: str, default: str | None = None):
+    """A string field restricted to ``options`` (default: the first)."""
+    return field(default=options[0] if default is None else default, metadata={"choices": options})
+
+
+@dataclass(frozen=True)
+class Fiducial:
+    """One fiducial detection in the robot frame (m): x = r cos b, y = r sin b."""
+
+    id: int
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class Blob:
+    """One blob of the blob finder: colour name, area (pixels) and image x (pixels)."""
+
+    colour: str
+    area: float
+    x: float
+
+
+@dataclass(frozen=True)
+class Raw:
+    """``world/raw``: the world's raw readings after step t (Stage units)."""
+
+    t: int
+    sim_time: float
+    sonar: tuple[float, ...] = vec(16)
+    """16 sonar ranges in m, 5.0 when nothing is in range."""
+    bumpers: tuple[bool, ...] = vec(3)
+    """left, right, front: true while that side touches something."""
+    beams: tuple[bool, ...] = vec(2)
+    """gripper break beams: inner, outer."""
+    gripper: float = 0.0
+    """paddle closure, 0 open .. 1 closed."""
+    gripper_closed: bool = False
+    holding: bool = False
+    gripped: bool = False
+    """a grip happened during this step."""
+    stall: bool = False
+    contacts: tuple[str, ...] = vec(max_length=8)
+    """kinds of what the robot touched this step: wall, obstacle, goal."""
+    fiducials: tuple[Fiducial, ...] = vec(max_length=8)
+    blobs: tuple[Blob, ...] = vec(max_length=3)
+    pose: tuple[float, ...] = vec(3)
+    """true pose x, y, heading (logging only; no core may act on it)."""
+    goal: tuple[float, ...] = vec(2)
+    """true goal-object position (logging only)."""
+
+
+@dataclass(frozen=True)
+class Percept:
+    """``percept``: S(t) in [0,1] (layout in services.fusion.layout) and salient events."""
+
+    t: int
+    s: tuple[float, ...] = vec(SENSOR_DIM)
+    collision: bool = False
+    collided_with: str = choice("", "wall", "obstacle", "goal")
+    grip: bool = False
+    fiducial_seen: bool = False
+    fiducial_x: float = 0.0
+    fiducial_y: float = 0.0
+    goal_reached: bool = False
+
+    def check(self) -> None:
+        if any(not 0.0 <= v <= 1.0 for v in self.s):
+            raise ValueError("percept s values must lie in [0, 1]")
+
+
+@dataclass(frozen=True)
+class Split:
+    """A region split: the low child holds points with x[dim] < value."""
+
+    parent: int
+    dim: int
+    value: float
+    low: int
+    high: int
+
+
+@dataclass(frozen=True)
+class Learning:
+    """``learning``: what the motivation system learnt from {SM(t-1), S(t)}."""
+
+    t: int
+    region: int
+    """leaf region of SM(t-1) when the exemplar arrived."""
+    error: float
+    mean_error: float
+    lp: float
+    """signed learning progress of that region after this error."""
+    region_count: int
+    split: Split | None = None
+
+
+@dataclass(frozen=True)
+class RegionInfo:
+    """One leaf region: its box in normalised SM space and its statistics."""
+
+    id: int
+    lower: tuple[float, ...] = vec()
+    upper: tuple[float, ...] = vec()
+    count: int = 0
+    mean_error: float = 0.0
+    lp: float = 0.0
+
+    def check(self) -> None:
+        if len(self.lower) != len(self.upper):
+            raise ValueError("region lower and upper bounds differ in length")
+
+
+@dataclass(frozen=True)
+class RegionTable:
+    """``regions``: the whole leaf table (answer to a query; for late joiners)."""
+
+    t: int
+    sm_dim: int
+    regions: tuple[RegionInfo, ...] = vec()
+
+    def check(self) -> None:
+        if any(len(r.lower) != self.sm_dim for r in self.regions):
+            raise ValueError("region box length differs from sm_dim")
+
+
+@dataclass(frozen=True)
+class RewardEvent:
+    """An extrinsic reward earned during step t (before weighting)."""
+
+    kind: str = choice(*REWARD_KINDS)
+    value: float = 0.0
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """Eq. 2's r_n^i of one region and kind, valued at the message's step t."""
+
+    region: int
+    kind: str = choice(*REWARD_KINDS)
+    value: float = 0.0
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """``rewards``: events of step t, the region they went to, and changed terms."""
+
+    t: int
+    region: int
+    events: tuple[RewardEvent, ...] = vec(max_length=64)
+    terms: tuple[RewardTerm, ...] = vec()
+
+
+@dataclass(frozen=True)
+class Motor:
+    """``motor``: M(t) and how it was chosen."""
+
+    t: int
+    translational: float
+    """m/s."""
+    rotational: float
+    """rad/s."""
+    gripper: str = choice(*GRIPPER_COMMANDS, default="none")
+    region: int = -1
+    greedy: bool = False
+    expected: float = 0.0
+
+
+@dataclass(frozen=True)
+class TutorReward:
+    """``tutor/reward``: a reward from a person or the scripted tutor.
+
+    ``value`` may arrive non-finite so the reward hub can refuse it with a reason.
+    """
+
+    t: int
+    value: float = field(metadata={"nonfinite": True})
+    note: str = ""
+    sender: str = "tutor"
+    id: int = 0
+
+
+@dataclass(frozen=True)
+class TutorAck:
+    """``tutor/ack``: the reward hub's answer to one tutor reward."""
+
+    t: int
+    sender: str
+    id: int
+    accepted: bool
+    reason: str = ""
+    value: float = field(default=0.0, metadata={"nonfinite": True})
+    region: int = -1
+
+
+@dataclass(frozen=True)
+class Control:
+    """``control``: commands from the CLI to every service."""
+
+    t: int
+    command: str = choice(*CONTROL_COMMANDS)
+    scenario: str = ""

@@ -1,0 +1,107 @@
+"""The in-process runner: every service core of a run on one LocalBus, lock-step.
+
+The world is bound here rather than through ``wiring.bind`` so the run can end: it
+applies motor(t) only while the step budget lasts and the goal (where the scenario
+ends there) has not been reached.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from shared import messages as m
+from shared.bus import LocalBus
+from shared.config import RunConfig
+from shared.keys import Keys
+from shared.wiring import bind, build, services_for
+
+
+@dataclass
+class Tally:
+    """What a run did, counted from its messages."""
+
+    steps: int = 0
+    collisions: int = 0
+    grips: int = 0
+    goal_step: int | None = None
+    greedy: int = 0
+    gripper_closes: int = 0
+    tutor_rewards: int = 0
+    regions: int = 1
+
+    def on_percept(self, p: m.Percept) -> None:
+        self.collisions += p.collision
+        self.grips += p.grip
+        if p.goal_reached and self.goal_step is None:
+            self.goal_step = p.t
+
+    def on_motor(self, msg: m.Motor) -> None:
+        self.greedy += msg.greedy
+        self.gripper_closes += msg.gripper == "close"
+
+    def on_learning(self, msg: m.Learning) -> None:
+        self.regions = msg.region_count
+
+
+@dataclass
+class RunResult:
+    config: RunConfig
+    tally: Tally
+    final_pose: tuple[float, float, float]
+    wall_seconds: float
+    services: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        t = self.tally
+        return {
+            "scenario": self.config.scenario.name,
+            "condition": self.config.condition,
+            "seed": self.config.seed,
+            "steps": t.steps,
+            "collisions": t.collisions,
+            "grips": t.grips,
+            "goal_reached": t.goal_step is not None,
+            "goal_step": t.goal_step,
+            "regions": t.regions,
+            "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
+            "final_pose": [round(v, 6) for v in self.final_pose],
+            "wall_seconds": round(self.wall_seconds, 3),
+            "steps_per_second": round(t.steps / self.wall_seconds, 1) if self.wall_seconds > 0 else None,
+        }
+
+
+TIMING_FIELDS = ("wall_seconds", "steps_per_second")
+
+
+def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[LocalBus], None], ...] = ()) -> RunResult:
+    """Run the loop for ``steps`` world steps (default: the scenario's limit)."""
+    budget = cfg.scenario.step_limit if steps is None else steps
+    bus = LocalBus(Keys(cfg.robot))
+    services = {name: build(name, cfg) for name in services_for(cfg)}
+    world = services["world"]
+    tally = Tally()
+    bus.subscribe(m.Percept, tally.on_percept)
+    bus.subscribe(m.Motor, tally.on_motor)
+    bus.subscribe(m.Learning, tally.on_learning)
+    for observe in observers:
+        observe(bus)
+    for name, service in services.items():
+        bind(bus, service, skip=(m.Motor,) if name == "world" else ())
+    ends_at_goal = cfg.scenario.end_at_goal
+
+    def drive_world(msg: m.Motor) -> None:
+        if msg.t >= budget or (ends_at_goal and tally.goal_step is not None):
+            return
+        for raw in world.core.on_motor(msg):
+            bus.publish(raw)
+
+    bus.subscribe(m.Motor, drive_world)
+    start = time.perf_counter()
+    bus.publish(world.core.reset())
+    bus.process()
+    elapsed = time.perf_counter() - start
+    tally.steps = world.core.t
+    core = world.core
+    return RunResult(cfg, tally, (core.x, core.y, core.heading), elapsed, services)

@@ -1,0 +1,48 @@
+"""Shared test helpers: small literal worlds, free ports, the CLI as a subprocess."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from shared.config import Scenario, WorldConfig
+from services.world.arena import arena_from_dict
+from services.world.core import WorldCore
+
+ROOT = Path(__file__).resolve().parent.parent
+CURIOBOT = [sys.executable, "-m", "shared.cli"]
+
+
+def world_with(walls=(), obstacles=(), robot=(0.0, 0.0, 0.0), goal=(50.0, 50.0), cfg: WorldConfig | None = None,
+               goal_radius=0.04, **scenario) -> WorldCore:
+    """A world of literal geometry: walls as (x1, y1, x2, y2) centre lines 0.1 m thick."""
+    data = {
+        "name": "test",
+        "wall_thickness": 0.1,
+        "walls": [{"from": [w[0], w[1]], "to": [w[2], w[3]]} for w in walls],
+        "obstacles": [dict(o) for o in obstacles],
+        "goal": {"radius": goal_radius, "height": 0.2, "colour": "red", "fiducial_id": 1},
+    }
+    scen = Scenario(name="test", robot=robot, goal=goal, **scenario)
+    return WorldCore(cfg or WorldConfig(), scen, 0, arena=arena_from_dict(data))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.run([*CURIOBOT, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env, **kw)
+
+
+@pytest.fixture
+def port() -> int:
+    return free_port()

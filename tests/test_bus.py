@@ -1,0 +1,109 @@
+"""The Bus: LocalBus order; ZenohBus between two real sessions and two real processes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+from shared import codec
+from shared import messages as m
+from shared.bus import LocalBus, ZenohBus, zenoh_config
+from shared.keys import Keys
+from tests.conftest import ROOT
+from tests.examples import EXAMPLES
+
+
+def test_local_bus_delivers_in_fifo_order_including_what_handlers_publish():
+    bus = LocalBus()
+    seen = []
+
+    def on_motor(msg):
+        seen.append(("motor", msg.t))
+        if msg.t < 3:
+            bus.publish(m.Control(t=msg.t, command="pause"))
+            bus.publish(m.Motor(t=msg.t + 1, translational=0.0, rotational=0.0))
+
+    bus.subscribe(m.Motor, on_motor)
+    bus.subscribe(m.Control, lambda c: seen.append(("control", c.t)))
+    bus.subscribe(m.Motor, lambda msg: seen.append(("second", msg.t)))
+    bus.publish(m.Motor(t=0, translational=0.0, rotational=0.0))
+    assert bus.process() == 7
+    assert seen == [("motor", 0), ("second", 0), ("control", 0), ("motor", 1), ("second", 1), ("control", 1),
+                    ("motor", 2), ("second", 2), ("control", 2), ("motor", 3), ("second", 3)]
+
+
+def test_local_bus_through_codec_round_trips_every_message():
+    bus = LocalBus(through_codec=True)
+    got = []
+    for cls in {type(e) for e in EXAMPLES}:
+        bus.subscribe(cls, got.append)
+    for e in EXAMPLES[:3]:
+        bus.publish(e)
+    bus.process()
+    assert got == EXAMPLES[:3]
+
+
+def _per_key(msgs: list) -> dict[str, list[bytes]]:
+    """Messages grouped by type, in arrival order, as bytes (zenoh orders within a key only)."""
+    out: dict[str, list[bytes]] = {}
+    for msg in msgs:
+        out.setdefault(type(msg).__name__, []).append(codec.encode(msg))
+    return out
+
+
+def _collect(bus, expected: int, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while bus.stats["received"] < expected and time.monotonic() < deadline:
+        bus.process(timeout=0.1)
+
+
+@pytest.mark.integration
+def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    keys = Keys("t1")
+    with ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx, \
+            ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx:
+        got = []
+        for cls in {type(e) for e in EXAMPLES}:
+            rx.subscribe(cls, got.append)
+        time.sleep(0.5)
+        for e in EXAMPLES:
+            tx.publish(e)
+        _collect(rx, len(EXAMPLES))
+        assert _per_key(got) == _per_key(EXAMPLES)
+
+
+@pytest.mark.integration
+def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx, \
+            ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx:
+        got = []
+        rx.subscribe(m.Motor, got.append)
+        time.sleep(0.5)
+        tx.publish_raw(m.Motor, b"\x00garbage")
+        tx.publish_raw(m.Motor, b"")
+        tx.publish(m.Motor(t=1, translational=0.1, rotational=0.0))
+        _collect(rx, 1)
+        assert rx.stats["dropped_malformed"] == 2
+        assert got == [m.Motor(t=1, translational=0.1, rotational=0.0)]
+
+
+@pytest.mark.integration
+def test_zenoh_bus_between_two_processes(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    keys = Keys("t3")
+    with ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx:
+        got = []
+        for cls in {type(e) for e in EXAMPLES}:
+            rx.subscribe(cls, got.append)
+        rx.declare_alive("test")
+        peer = subprocess.Popen([sys.executable, "-m", "tests.zenoh_peer", endpoint, "t3"], cwd=ROOT)
+        try:
+            _collect(rx, len(EXAMPLES), timeout=30)
+        finally:
+            assert peer.wait(timeout=30) == 0
+        assert _per_key(got) == _per_key(EXAMPLES)

@@ -1,0 +1,131 @@
+"""Contracts: keys, one type per key, the codec's round trips and its typed errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+
+import msgpack
+import pytest
+import zenoh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from shared import codec
+from shared import messages as m
+from shared.keys import SUFFIX_OF, TOPICS, Keys
+from shared.wiring import build, services_for
+from shared.config import load_run_config
+from tests.examples import EXAMPLES
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_key_sits_under_one_prefix_and_robot():
+    keys = Keys("r2")
+    assert all(k.startswith("curiobot/r2/") for k in keys.all_topics())
+    assert keys.alive("world") == "curiobot/r2/alive/world"
+    with pytest.raises(ValueError):
+        Keys("a/b")
+
+
+def test_one_type_per_key():
+    assert len(set(TOPICS.values())) == len(TOPICS)
+    assert set(SUFFIX_OF) == set(TOPICS.values())
+
+
+def test_every_subscribed_key_is_matched_by_a_published_key():
+    keys = Keys()
+    cfg = load_run_config(condition="interactive")
+    subscribed = {cls for name in services_for(cfg) for cls in build(name, cfg).inputs}
+    published = {type(e) for e in EXAMPLES}  # every type some service or tool publishes
+    for cls in subscribed:
+        sub = zenoh.KeyExpr(keys.for_type(cls))
+        assert any(sub.intersects(zenoh.KeyExpr(keys.for_type(p))) for p in published), cls
+    assert zenoh.KeyExpr(keys.alive_any).intersects(zenoh.KeyExpr(keys.alive("world")))
+
+
+def test_no_key_string_is_spelled_outside_keys_py():
+    pattern = re.compile(r"[\"']curiobot/")
+    offenders = [
+        str(p.relative_to(ROOT)) for folder in ("shared", "services") for p in (ROOT / folder).rglob("*.py")
+        if p.name != "keys.py" and pattern.search(p.read_text())
+    ]
+    assert offenders == []
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda e: type(e).__name__)
+def test_round_trip(msg):
+    back = codec.decode(type(msg), codec.encode(msg))
+    if isinstance(msg, m.TutorAck):  # NaN != NaN: compare the rest
+        assert math.isnan(back.value) and dataclasses.replace(back, value=0.0) == dataclasses.replace(msg, value=0.0)
+    else:
+        assert back == msg
+
+
+def test_every_message_type_has_an_example():
+    assert set(TOPICS.values()) <= {type(e) for e in EXAMPLES}
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda e: type(e).__name__)
+def test_truncated_bytes_give_the_typed_error(msg):
+    data = codec.encode(msg)
+    for cut in range(0, len(data), max(1, len(data) // 25)):
+        with pytest.raises(codec.DecodeError):
+            codec.decode(type(msg), data[:cut])
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.binary(max_size=300), cls=st.sampled_from(list(TOPICS.values())))
+def test_random_bytes_give_the_typed_error_or_a_valid_message(data, cls):
+    try:
+        out = codec.decode(cls, data)
+    except codec.DecodeError:
+        return
+    assert isinstance(out, cls)
+
+
+def _mutations(body: dict):
+    """Every field replaced by a value of the wrong kind."""
+    for key, value in body.items():
+        if key == "_type":
+            continue
+        for bad in ("text", 1.5, None, [1, 2], {"a": 1}, True, float("nan")):
+            if type(bad) is type(value) or (isinstance(value, float) and isinstance(bad, float) and bad == bad):
+                continue
+            yield key, bad
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda e: type(e).__name__)
+def test_wrong_types_give_the_typed_error(msg):
+    body = msgpack.unpackb(codec.encode(msg))
+    failures = 0
+    for key, bad in _mutations(body):
+        if isinstance(msg, (m.TutorReward, m.TutorAck)) and key == "value" and isinstance(bad, float):
+            continue  # non-finite tutor values are allowed through, for the hub to refuse
+        if key == "split" and bad is None:
+            continue  # an optional field
+        with pytest.raises(codec.DecodeError):
+            codec.decode(type(msg), msgpack.packb({**body, key: bad}))
+        failures += 1
+    assert failures > 0
+
+
+def test_specific_errors_say_what_is_wrong():
+    p = msgpack.unpackb(codec.encode(EXAMPLES[1]))
+    cases = {
+        "expected 25 values, got 24": {**p, "s": p["s"][:-1]},
+        "missing field 's'": {k: v for k, v in p.items() if k != "s"},
+        "is not finite": {**p, "fiducial_x": float("nan")},
+        "unknown field 'bogus'": {**p, "bogus": 1},
+        "must lie in [0, 1]": {**p, "s": [2.0] * 25},
+        "is not one of": {**p, "collided_with": "cat"},
+        "expected a Percept message": {**p, "_type": "Motor"},
+    }
+    for words, body in cases.items():
+        with pytest.raises(codec.DecodeError, match=re.escape(words)):
+            codec.decode(m.Percept, msgpack.packb(body))
+    with pytest.raises(codec.DecodeError, match="not msgpack"):
+        codec.decode(m.Percept, b"\xc1\xc1\xc1")

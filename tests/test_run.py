@@ -1,0 +1,53 @@
+"""`curiobot run`: the summary, determinism, and clear errors for bad flags."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from shared.runner import TIMING_FIELDS
+from tests.conftest import run_cli
+
+
+def summary(*args: str) -> dict:
+    out = run_cli("run", *args, "--json")
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def untimed(s: dict) -> dict:
+    return {k: v for k, v in s.items() if k not in TIMING_FIELDS}
+
+
+def test_run_prints_the_summary_keys():
+    s = summary("--scenario", "full", "--steps", "300", "--seed", "7")
+    for key in ("steps", "collisions", "grips", "goal_reached", "goal_step", "final_pose", "steps_per_second"):
+        assert key in s
+    assert s["steps"] == 300 and isinstance(s["goal_reached"], bool) and len(s["final_pose"]) == 3
+
+
+def test_same_seed_same_summary_and_another_seed_differs():
+    a = summary("--scenario", "full", "--steps", "600", "--seed", "7")
+    b = summary("--scenario", "full", "--steps", "600", "--seed", "7")
+    c = summary("--scenario", "full", "--steps", "600", "--seed", "8")
+    assert untimed(a) == untimed(b)
+    assert untimed(a)["final_pose"] != untimed(c)["final_pose"]
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--steps", "0"], "must be at least 1"),
+    (["--steps", "many"], "is not a whole number"),
+    (["--seed", "-3"], "must be 0 or more"),
+    (["--scenario", "moon"], "invalid choice"),
+    (["--condition", "bored"], "invalid choice"),
+])
+def test_bad_flags_get_one_line_and_a_nonzero_exit(args, words):
+    out = run_cli("run", *args)
+    assert out.returncode == 2
+    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_a_missing_config_file_is_a_one_line_error(tmp_path):
+    out = run_cli("run", "--config", str(tmp_path / "nope.toml"), "--steps", "5")
+    assert out.returncode == 2 and "nope.toml" in out.stderr and len(out.stderr.strip().splitlines()) == 1
