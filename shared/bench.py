@@ -46,15 +46,13 @@ def bench_world(args: argparse.Namespace) -> dict:
     }
 
 
-BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {"world": bench_world}
+def bench_learner(args: argparse.Namespace) -> dict:
+    from services.motivation.bench import bench_learner as run
+
+    return run(args)
 
 
-def register(name: str) -> Callable:
-    def deco(fn: Callable[[argparse.Namespace], dict]) -> Callable:
-        BENCHES[name] = fn
-        return fn
-
-    return deco
+BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {"world": bench_world, "learner": bench_learner}
 
 
 def print_report(name: str, figures: dict) -> None:

@@ -32,7 +32,7 @@ class Memory:
         mem.n = len(x)
         mem.x[: mem.n] = x
         mem.y[: mem.n] = y
-        mem.norms[: mem.n] = np.einsum("ij,ij->i", mem.x[: mem.n], mem.x[: mem.n])
+        mem.norms[: mem.n] = _squared_norms(mem.x[: mem.n])
         return mem
 
     def add(self, x: np.ndarray, y: np.ndarray) -> None:
@@ -41,8 +41,7 @@ class Memory:
         i = self.n
         self.x[i] = x
         self.y[i] = y
-        xi = self.x[i]
-        self.norms[i] = xi @ xi
+        self.norms[i] = _squared_norms(self.x[i : i + 1])[0]
         self.n = i + 1
 
     def drop_oldest(self) -> None:
@@ -66,6 +65,11 @@ class Memory:
 
     def nbytes(self) -> int:
         return self.x.nbytes + self.y.nbytes + self.norms.nbytes
+
+
+def _squared_norms(rows: np.ndarray) -> np.ndarray:
+    """Row norms computed one way everywhere, so a reloaded memory predicts bit for bit the same."""
+    return np.einsum("ij,ij->i", rows, rows)
 
 
 def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndarray) -> np.ndarray:

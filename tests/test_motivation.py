@@ -1,0 +1,240 @@
+"""The intrinsic motivation system: experts, splits, learning progress, preference, persistence."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from shared.config import MotivationConfig, WorldConfig
+from shared.messages import Motor, Percept
+from services.motivation import Learner, LearnerFileError
+from services.motivation.core import MotivationCore
+from services.motivation.expert import Memory, predict
+from services.motivation.progress import ErrorHistory
+
+
+def test_knn_expert_with_literal_exemplars():
+    mem = Memory(2, 1)
+    for x, y in [((0.0, 0.0), 0.0), ((1.0, 0.0), 1.0), ((0.0, 1.0), 2.0), ((1.0, 1.0), 3.0)]:
+        mem.add(np.array(x, dtype=np.float32), np.array([y]))
+    q = np.array([0.9, 0.1], dtype=np.float32)
+    assert predict(mem, q, 1, False, np.zeros(1))[0] == pytest.approx(1.0)
+    assert predict(mem, q, 4, False, np.zeros(1))[0] == pytest.approx(1.5)
+    # distance weighting: (1, 0) -> 1 at 0.2236 and (1, 1) -> 3 at 0.8062 from (0.9, 0.2)
+    q2 = np.array([0.9, 0.2], dtype=np.float32)
+    w1, w2 = 1 / np.hypot(0.1, 0.2), 1 / np.hypot(0.1, 0.8)
+    assert predict(mem, q2, 2, True, np.zeros(1))[0] == pytest.approx((w1 * 1 + w2 * 3) / (w1 + w2), rel=1e-4)
+    assert predict(Memory(2, 1), q, 3, True, np.full(1, 0.5))[0] == 0.5
+
+
+def test_predict_first_then_learn():
+    learner = Learner(1, 1, MotivationConfig(k=1))
+    first = learner.observe([0.3], [0.9])
+    assert first.error == pytest.approx((0.9 - 0.5) ** 2)  # empty memory predicts 0.5
+    again = learner.observe([0.3], [0.9])
+    assert again.error == pytest.approx(0.0, abs=1e-12)
+
+
+def test_split_cuts_the_dimension_the_output_depends_on_near_its_threshold():
+    rng = np.random.default_rng(0)
+    learner = Learner(4, 3, MotivationConfig(split_threshold=250))
+    split = None
+    for _ in range(260):
+        x = rng.uniform(0, 1, 4)
+        y = np.full(3, 0.2) + 0.05 * x[0] if x[2] < 0.6 else np.full(3, 0.8) - 0.05 * x[1]
+        split = learner.observe(x, y).split
+        if split:
+            break
+    assert split is not None and split.dim == 2 and split.value == pytest.approx(0.6, abs=0.03)
+    low, high = learner.region(split.low), learner.region(split.high)
+    assert low.upper[2] == high.lower[2] == split.value
+    assert low.memory.n + high.memory.n == 251
+    assert min(low.memory.n, high.memory.n) >= 0.2 * 251
+    # points land on their side
+    assert learner.region_of([0.5, 0.5, 0.59, 0.5]) == split.low
+    assert learner.region_of([0.5, 0.5, 0.61, 0.5]) == split.high
+
+
+def test_children_start_with_the_parents_error_history():
+    rng = np.random.default_rng(1)
+    learner = Learner(2, 1, MotivationConfig(split_threshold=50))
+    parent_errors = None
+    for _ in range(200):
+        x = rng.uniform(0, 1, 2)
+        leaf = learner.leaf(x)
+        before = list(leaf.history.errors)
+        obs = learner.observe(x, [float(x[0] > 0.5)])
+        if obs.split:
+            parent_errors = before + [obs.error]
+            break
+    assert parent_errors is not None
+    for child in (obs.split.low, obs.split.high):
+        assert list(learner.region(child).history.errors) == parent_errors[-41:]
+        assert learner.region(child).history.stats()[1] == pytest.approx(obs.lp)
+
+
+def test_lp_is_positive_while_error_falls():
+    h = ErrorHistory(theta=25, tau=15)
+    for i in range(100):
+        h.add(1.0 / (1 + 0.1 * i))
+    mean, lp = h.stats()
+    assert lp > 0.0 and mean == pytest.approx(np.mean([1.0 / (1 + 0.1 * i) for i in range(74, 100)]))
+
+
+def test_lp_is_zero_when_error_is_flat_and_negative_when_it_rises():
+    flat = ErrorHistory(25, 15, [0.3] * 60)
+    assert flat.stats()[1] == pytest.approx(0.0, abs=1e-15)
+    rising = ErrorHistory(25, 15, [0.01 * i for i in range(60)])
+    assert rising.stats()[1] < 0.0
+    young = ErrorHistory(25, 15, [1.0, 0.5, 0.1])
+    assert young.stats()[1] == 0.0  # fewer than tau errors: no progress measured yet
+
+
+def test_lp_averages_near_zero_on_pure_noise():
+    rng = np.random.default_rng(2)
+    learner = Learner(2, 3, MotivationConfig(split_threshold=250))
+    lps = [learner.observe(rng.uniform(0, 1, 2), rng.uniform(0, 1, 3)).lp for _ in range(3000)]
+    errors_scale = 0.5  # mean error of uniform noise in 3 dims is about 0.5
+    assert abs(np.mean(lps[200:])) < 0.02 * errors_scale
+
+
+def test_lp_of_a_learnable_stream_is_positive_then_fades():
+    rng = np.random.default_rng(3)
+    learner = Learner(1, 1, MotivationConfig(split_threshold=100000))
+    lps = []
+    for _ in range(1500):
+        x = rng.uniform(0, 1)
+        lps.append(learner.observe([x], [0.5 + 0.4 * np.sin(6 * x)]).lp)
+    assert np.mean(lps[20:200]) > 0.0
+    assert abs(np.mean(lps[1000:])) < 0.2 * np.mean(lps[20:200])
+
+
+# --- the learner prefers what it can learn ------------------------------------------
+NOISE, MASTERED, LEARNABLE = 0, 1, 2
+
+
+def activity_output(activity: int, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Three synthetic activities: pure noise, a constant (mastered at once), a smooth map."""
+    if activity == NOISE:
+        return rng.uniform(0, 1, 3)
+    if activity == MASTERED:
+        return np.full(3, 0.2)
+    return 0.5 + 0.4 * np.sin(np.pi * np.array([x[0] + x[1], 2 * x[0] - x[1], 3 * x[1]]))
+
+
+def choose_greedily(score, seeds=range(10), steps=600, epsilon=0.2) -> np.ndarray:
+    """A simple greedy chooser: the activity whose region scores best, epsilon-greedy.
+
+    The sensorimotor point of activity a is (a / 2, x1, x2), so the learner may
+    separate the activities by splitting the first dimension.
+    """
+    counts = np.zeros(3, dtype=int)
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        learner = Learner(3, 3, MotivationConfig(split_threshold=30), seed=seed)
+        for _ in range(steps):
+            xs = rng.uniform(0, 1, (3, 2))
+            if rng.random() < epsilon:
+                act = int(rng.integers(3))
+            else:
+                scores = np.array([score(learner.region(learner.region_of([a / 2, *xs[a]]))) for a in range(3)])
+                act = int(rng.choice(np.flatnonzero(scores == scores.max())))
+            counts[act] += 1
+            learner.observe([act / 2, *xs[act]], activity_output(act, xs[act], rng))
+    return counts / counts.sum()
+
+
+def test_signed_lp_prefers_the_learnable_over_noise_and_the_mastered():
+    share = choose_greedily(lambda region: region.history.stats()[1])
+    assert share[LEARNABLE] > share[MASTERED] and share[LEARNABLE] > share[NOISE]
+    assert share[LEARNABLE] > 0.45 and share[NOISE] < 0.2
+
+
+def test_absolute_lp_would_be_drawn_to_noise():
+    # The contrast that makes the signed form matter (DESIGN §6): |LP| chases noise.
+    share = choose_greedily(lambda region: abs(region.history.stats()[1]))
+    assert share[NOISE] > share[LEARNABLE]
+
+
+# --- persistence -------------------------------------------------------------------
+def _stream(seed: int, n: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        x = rng.uniform(0, 1, 5)
+        yield x, np.array([x[0] > 0.4, np.sin(3 * x[1]), x[2] * x[3]], dtype=float) * 0.8 + 0.1
+
+
+def test_save_load_continue_equals_never_stopping(tmp_path):
+    data = list(_stream(4, 1200))
+    cfg = MotivationConfig(split_threshold=60)
+    straight = Learner(5, 3, cfg, seed=9)
+    expected = [straight.observe(x, y) for x, y in data]
+    first = Learner(5, 3, cfg, seed=9)
+    for x, y in data[:700]:
+        first.observe(x, y)
+    first.save(tmp_path / "state.npz")
+    resumed = Learner.load(tmp_path / "state.npz")
+    got = [resumed.observe(x, y) for x, y in data[700:]]
+    assert got == expected[700:]
+    assert resumed.regions() == straight.regions()
+    assert resumed.seed == 9 and resumed.cfg == cfg
+
+
+def test_corrupt_or_foreign_files_give_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip at all")
+    with pytest.raises(LearnerFileError, match="cannot read learner state"):
+        Learner.load(bad)
+    learner = Learner(2, 1)
+    learner.observe([0.1, 0.2], [0.3])
+    good = tmp_path / "good.npz"
+    learner.save(good)
+    data = dict(np.load(good))
+    import json
+    header = json.loads(bytes(data["header"]).decode())
+    header["version"] = 99
+    data["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "future.npz", **data)
+    with pytest.raises(LearnerFileError, match="version 99"):
+        Learner.load(tmp_path / "future.npz")
+    header["format"] = "something-else"
+    data["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "other.npz", **data)
+    with pytest.raises(LearnerFileError, match="not a curiobot learner file"):
+        Learner.load(tmp_path / "other.npz")
+    with pytest.raises(LearnerFileError):
+        Learner.load(tmp_path / "missing.npz")
+
+
+def test_regions_list_boxes_counts_errors_and_lp():
+    learner = Learner(2, 1, MotivationConfig(split_threshold=20))
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        x = rng.uniform(0, 1, 2)
+        learner.observe(x, [float(x[1] > 0.5)])
+    regions = learner.regions()
+    assert len(regions) == learner.region_count > 1
+    assert sum(r.count for r in regions) == 100
+    for r in regions:
+        assert all(lo <= hi for lo, hi in zip(r.lower, r.upper)) and r.mean_error >= 0
+
+
+# --- the core ----------------------------------------------------------------------------
+def percept(t: int, v: float = 0.5) -> Percept:
+    return Percept(t=t, s=(v,) * 25)
+
+
+def test_core_learns_from_sm_t_minus_1_and_s_t():
+    core = MotivationCore(MotivationConfig(), WorldConfig())
+    [first] = core.on_percept(percept(0))
+    assert first.region == -1  # nothing to learn from yet, but lock-step gets its answer
+    core.on_motor(Motor(t=0, translational=0.5, rotational=0.0, gripper="close"))
+    [second] = core.on_percept(percept(1, 0.7))
+    assert second.region == 0 and second.error > 0 and second.t == 1
+    assert core.learner.exemplar_count == 1
+    x = core.learner.root.memory.x[0]
+    assert x[25:].tolist() == pytest.approx([1.0, 0.5, 1.0])  # M(t-1) normalised
+    assert core.on_percept(percept(1, 0.7)) == [second]  # re-published: same answer, no learning
+    assert core.learner.exemplar_count == 1
+    [third] = core.on_percept(percept(2))  # motor(1) missing: no exemplar
+    assert third.region == -1
