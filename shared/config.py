@@ -117,12 +117,12 @@ class TutorConfig:
 
     attention: float = 0.3
     """probability that the tutor is watching at a given step."""
-    delay: int = 3
-    """reaction delay, steps."""
-    reward: float = 1.0
+    delay: int = 2
+    """reaction delay, steps (0.2 s at dt = 0.1)."""
+    reward: float = 0.5
     """value sent for progress toward the goal (its negative for moving away)."""
-    min_progress: float = 0.02
-    """m of approach (or retreat) over the delay that the tutor notices."""
+    min_progress: float = 0.01
+    """m of approach (or retreat) in one step that the tutor notices (0.1 m/s)."""
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,12 @@
 
 The person sees the robot and the goal object (the true poses in ``world/raw``). At
 each step they are paying attention with probability ``attention``; when they are,
-they judge what they saw ``delay`` steps ago (their reaction time): if over the
-``delay`` steps before that the robot came closer to the object by more than
-``min_progress`` metres they send +``reward``, if it went away by as much they send
--``reward``, otherwise nothing. Used by the interactive condition in unattended runs.
+they judge the one step of motion they saw ``delay`` steps ago (their reaction time):
+if in that step the robot came closer to the object by more than ``min_progress``
+metres they send +``reward``, if it went away by as much they send -``reward``,
+otherwise nothing. The reward hub credits it to the region the robot is in when it
+arrives, so the longer the delay, the more often the credit lands on the wrong
+region, as with a real person. Used by the interactive condition in unattended runs.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ class ScriptedTutor:
     def __init__(self, cfg: TutorConfig, seed: int | np.random.SeedSequence = 0, sender: str = "scripted") -> None:
         self.cfg, self.sender = cfg, sender
         self.rng = np.random.default_rng(seed)
-        self._distance: deque[float] = deque(maxlen=2 * cfg.delay + 1)
+        self._distance: deque[float] = deque(maxlen=cfg.delay + 2)
         self._sent = 0
 
     def on_raw(self, raw: Raw) -> list[TutorReward]:
@@ -32,7 +34,7 @@ class ScriptedTutor:
         watching = self.rng.random() < self.cfg.attention
         if not watching or len(self._distance) < self._distance.maxlen:
             return []
-        before, seen = self._distance[0], self._distance[self.cfg.delay]
+        before, seen = self._distance[0], self._distance[1]
         approach = before - seen
         if abs(approach) <= self.cfg.min_progress:
             return []

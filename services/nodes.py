@@ -1,0 +1,50 @@
+"""Nodes of the services that need no clock of their own: fusion, motivation, rewards, action.
+
+Each is the generic node loop around its core. Two additions for restarts: the
+motivation node checkpoints its learner every ``checkpoint_every`` steps into the run
+directory and resumes from it; the action node asks for the region table on start.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from shared import messages as m
+from shared.bus import ZenohBus
+from shared.config import RunConfig
+from shared.node import Node
+from shared.wiring import build
+
+log = logging.getLogger("curiobot.nodes")
+
+
+def service_node(name: str, cfg: RunConfig, bus: ZenohBus, run_dir: Path | None, checkpoint_every: int = 200) -> Node:
+    service = build(name, cfg)
+    if name == "motivation" and run_dir is not None:
+        _resume_and_checkpoint(service.core, bus, run_dir / "motivation.npz", checkpoint_every)
+    node = Node(name, bus, service)
+    if name == "action":
+        for table in bus.query(m.RegionTable, timeout=1.0):
+            log.info("action: loaded %d regions from the motivation node", len(table.regions))
+            service.core.on_regions(table)
+    return node
+
+
+def _resume_and_checkpoint(core, bus: ZenohBus, path: Path, every: int) -> None:
+    from services.motivation.learner import Learner, LearnerFileError
+
+    if path.exists():
+        try:
+            core.learner = Learner.load(path)
+            log.info("motivation: resumed from %s (%d exemplars)", path, core.learner.exemplar_count)
+        except LearnerFileError as exc:
+            log.warning("motivation: checkpoint unusable, starting afresh: %s", exc)
+
+    def checkpoint(msg: m.Percept) -> None:
+        if msg.t % every == 0 and msg.t > 0:
+            tmp = path.with_suffix(".tmp.npz")
+            core.learner.save(tmp)
+            tmp.replace(path)
+
+    bus.subscribe(m.Percept, checkpoint)

@@ -1,0 +1,33 @@
+"""Entity paths of a curiobot recording, shared by the recorder and ``curiobot report``.
+
+Service name = entity root (STYLE 9): world/, fusion/ (S(t)), motivation/, rewards/,
+action/, tutor/; ``log`` is the text log of splits, tutor rewards and the goal.
+"""
+
+from __future__ import annotations
+
+WALLS = "world/walls"
+OBSTACLES = "world/obstacles"
+ROBOT = "world/robot"
+HEADING = "world/robot/heading"
+PATH = "world/path"
+SONAR = "world/sonar"
+GOAL = "world/goal"
+FIDUCIAL = "world/fiducial"
+SENSORS = "fusion/s"
+COLLISION = "fusion/collision"
+COMMAND = "action/command"
+"""per step: translational (m/s), rotational (rad/s), gripper close (1/0), chosen region."""
+LP = "motivation/lp"
+"""LP of region n at motivation/lp/<n>, logged whenever that region learns."""
+ERROR = "motivation/error"
+REGION_COUNT = "motivation/region_count"
+REWARD_EVENTS = "rewards/events"
+"""rewards/events/<kind>: each extrinsic or tutor reward as it is earned."""
+TUTOR = "tutor/reward"
+LOG = "log"
+RUN = "run"
+"""static: scenario, condition, seed as text."""
+
+SPLIT_PREFIX = "split"
+GOAL_PREFIX = "goal reached"

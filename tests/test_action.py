@@ -1,0 +1,161 @@
+"""Action selection: the exact eq.-3 selector against the sampled oracle, safety, restrictions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from shared.config import ActionConfig, Scenario, WorldConfig, load_run_config
+from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
+from services.action.conditions import condition
+from services.action.core import ActionCore
+from services.action.mirror import RegionMirror
+from services.action.safety import FRONT, safe_translational, speed_bound
+from services.action.select import MotorSpace, select_exact, select_sampled
+from tests.conftest import world_with
+
+
+@dataclass
+class Fixed:
+    """A valuation with literal values per region."""
+
+    values: dict
+    greedy: bool = True
+
+    def value(self, mirror, rid, t):
+        return self.values.get(rid, 0.0)
+
+
+def mirror_with_splits() -> RegionMirror:
+    """Leaves: 1 (v < .5), 3 (v >= .5, s0 < .3), 5 (v >= .5, s0 >= .3, gripper < .75), 6 (... >= .75)."""
+    mirror = RegionMirror()
+    for t, (parent, dim, value, low, high) in enumerate([(0, 25, 0.5, 1, 2), (2, 0, 0.3, 3, 4), (4, 27, 0.75, 5, 6)]):
+        mirror.on_learning(Learning(t=t, region=parent, error=0, mean_error=0, lp=0, region_count=0,
+                                    split=Split(parent=parent, dim=dim, value=value, low=low, high=high)))
+    return mirror
+
+
+S = np.full(25, 0.5)
+
+
+def test_mirror_follows_splits():
+    mirror = mirror_with_splits()
+    assert sorted(mirror.ids) == [1, 3, 5, 6]
+    assert sorted(mirror.ids[i] for i in mirror.containing(S)) == [1, 5, 6]
+    assert mirror.leaf_of(np.concatenate([S, [0.7, 0.5, 1.0]])) == 6
+
+
+def test_exact_selector_matches_the_oracle_when_values_are_distinct():
+    mirror = mirror_with_splits()
+    rng = np.random.default_rng(0)
+    for values in ({1: 0.1, 3: 9.0, 5: 0.3, 6: 0.2}, {1: 0.5, 5: -1.0, 6: 0.2}, {1: -0.5, 5: -0.1, 6: -0.2}):
+        val = Fixed(values)
+        exact = select_exact(mirror, S, 0, val, MotorSpace(), rng)
+        oracle = select_sampled(mirror, S, 0, val, MotorSpace(), rng, candidates=100_000)
+        assert exact.region == oracle.region
+        assert exact.value == oracle.value
+        assert mirror.leaf_of(np.concatenate([S, exact.action])) == exact.region
+
+
+def test_exact_selector_matches_oracle_frequencies_when_values_tie():
+    mirror = mirror_with_splits()
+    val = Fixed({})  # every region worth 0: a three-way tie
+    rng = np.random.default_rng(1)
+    trials = 1500
+    exact = [select_exact(mirror, S, 0, val, MotorSpace(), rng).region for _ in range(trials)]
+    oracle = [select_sampled(mirror, S, 0, val, MotorSpace(), rng, candidates=200).region for _ in range(trials)]
+    # measures of box ∩ allowed: region 1: 0.5; 5: 0.5 · 2/3; 6: 0.5 · 1/3
+    expected = {1: 0.5, 5: 1 / 3, 6: 1 / 6}
+    for rid, p in expected.items():
+        sigma = np.sqrt(p * (1 - p) / trials)
+        fe, fo = exact.count(rid) / trials, oracle.count(rid) / trials
+        assert abs(fe - p) < 4 * sigma and abs(fo - p) < 4 * sigma
+        assert abs(fe - fo) < 4 * np.sqrt(2) * sigma
+
+
+def test_motor_restrictions_exclude_regions_and_pin_dimensions():
+    mirror = mirror_with_splits()
+    no_gripper = MotorSpace(translational=True, rotational=True, gripper=False)  # gripper pinned at 0.5
+    val = Fixed({6: 5.0, 5: 1.0})
+    choice = select_exact(mirror, S, 0, val, no_gripper, np.random.default_rng(2))
+    assert choice.region == 5 and choice.action[2] == 0.5  # region 6 needs gripper >= .75
+    pinned = MotorSpace(translational=False, rotational=True, gripper=True)  # v pinned at 0.5 (v = 0)
+    choice = select_exact(mirror, S, 0, Fixed({1: 3.0, 5: 1.0}), pinned, np.random.default_rng(3))
+    assert choice.region == 5 and choice.action[0] == 0.5
+
+
+def test_safety_filter_bounds_forward_and_backward_speed():
+    cfg, world = ActionConfig(), WorldConfig()
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        s = tuple(rng.uniform(0, 1, 25))
+        v = rng.uniform(-0.5, 0.5)
+        out = safe_translational(v, s, cfg, world)
+        front = min(s[i] for i in FRONT) * 5.0
+        if v > 0:
+            assert 0 <= out <= min(v, speed_bound(front, cfg)) + 1e-12
+        else:
+            assert v <= out <= 0
+
+
+def test_safety_filter_in_closed_loop_never_approaches_a_wall_faster_than_its_bound():
+    from services.fusion.core import FusionConfig, FusionCore
+
+    world = world_with(walls=[(3.0, -3.0, 3.0, 3.0)])
+    fusion = FusionCore(FusionConfig(world.cfg))
+    cfg = ActionConfig()
+    p = fusion.fuse(world.reset())
+    for _ in range(200):
+        clearance = min(p.s[i] for i in FRONT) * 5.0
+        v = safe_translational(0.5, p.s, cfg, world.cfg)
+        x_before = world.x
+        p = fusion.fuse(world.step(v, 0.0))
+        approach = (world.x - x_before) / world.cfg.dt
+        assert approach <= speed_bound(clearance, cfg) + 1e-9
+    assert world.x + 0.18 > 2.9  # it did arrive, slowly
+
+
+def _drive(core: ActionCore, steps: int) -> list:
+    out = []
+    for t in range(steps):
+        core.on_percept(Percept(t=t, s=(0.9,) * 25))
+        core.on_learning(Learning(t=t, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=1))
+        out += core.on_rewards(Rewards(t=t, region=0))
+    return out
+
+
+@pytest.mark.parametrize("scenario", ["reach_goal", "gripping"])
+def test_scenario_restrictions_reach_the_motor_commands(scenario):
+    cfg = load_run_config(scenario=scenario, condition="intrinsic")
+    core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition("intrinsic", cfg.rewards), 0)
+    motors = _drive(core, 300)
+    assert len(motors) == 300
+    if scenario == "reach_goal":
+        assert all(m.rotational == 0.0 and m.gripper == "none" for m in motors)
+        assert len({round(m.translational, 6) for m in motors}) > 100
+    else:
+        assert all(m.translational == 0.0 for m in motors)
+        assert {m.gripper for m in motors} == {"open", "none", "close"}
+
+
+def test_epsilon_greedy_explores_about_30_percent():
+    cfg = load_run_config(condition="intrinsic")
+    core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition("intrinsic", cfg.rewards), 5)
+    motors = _drive(core, 2000)
+    explored = sum(not m.greedy for m in motors) / 2000
+    assert abs(explored - 0.3) < 0.04
+
+
+def test_the_extrinsic_condition_values_reward_terms_and_intrinsic_ignores_them():
+    cfg = load_run_config()
+    mirror = RegionMirror()
+    mirror.on_rewards(Rewards(t=10, region=0, terms=(RewardTerm(0, "fiducial", 2.0), RewardTerm(0, "tutor", 1.0))))
+    mirror.lp[0] = 0.25
+    assert condition("intrinsic", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25)
+    assert condition("extrinsic", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25 + 2.0 * 0.99**2)
+    assert condition("interactive", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25 + 3.0 * 0.99**2)
+    mirror.mean_error[0] = 0.7
+    assert condition("max_error", cfg.rewards).value(mirror, 0, 12) == 0.7
+    assert not condition("random", cfg.rewards).greedy
