@@ -97,9 +97,9 @@ def build_parser() -> Parser:
 
 
 def _extra_commands() -> list[Callable[[argparse._SubParsersAction], None]]:
-    from shared import serve
+    from shared import procset, report, serve
 
-    return [serve.register]
+    return [serve.register, procset.register, report.register]
 
 
 EXTRA_COMMANDS = _extra_commands()

@@ -41,15 +41,14 @@ class Node:
             self.stop.set()
 
     def every(self, period: float, fn: Callable[[], None]) -> None:
-        """Call ``fn`` every ``period`` seconds of wall time from the loop."""
+        """Call ``fn`` every ``period`` seconds of wall time from the loop (also once running)."""
         self.ticks.append((period, fn))
+        self._next.append(time.monotonic() + period)
 
     def run(self) -> int:
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda *_: self.stop.set())
         self.bus.declare_alive(self.name)
-        now = time.monotonic()
-        self._next = [now + p for p, _ in self.ticks]
         log.info("%s: running", self.name)
         try:
             while not self.stop.is_set():

@@ -58,7 +58,7 @@ def cmd_service(args: argparse.Namespace) -> int:
     if args.name == "world":
         from services.world.node import WorldNode
 
-        return WorldNode(cfg, bus, args.mode, args.steps).run()
+        return WorldNode(cfg, bus, args.mode, args.steps, run_dir).run()
     if args.name == "recorder":
         from services.recorder.node import recorder_node
 

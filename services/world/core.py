@@ -63,6 +63,27 @@ class WorldCore:
         self._held_offset = (0.0, 0.0)
         return self._sense(stall=False, contacts=(), bumpers=(False,) * 3, gripped=False)
 
+    def snapshot(self) -> dict:
+        """Everything needed to resume exactly (JSON-able): the world node checkpoints it."""
+        return {"t": self.t, "pose": [self.x, self.y, self.heading], "closure": self.closure,
+                "holding": self.holding, "held_offset": list(self._held_offset), "goal": list(self._goal_xy),
+                "rng": self.rng.bit_generator.state}
+
+    def restore(self, snap: dict) -> None:
+        self.t = int(snap["t"])
+        self.x, self.y, self.heading = (float(v) for v in snap["pose"])
+        self.closure, self.holding = float(snap["closure"]), bool(snap["holding"])
+        self._held_offset = tuple(snap["held_offset"])
+        self._goal_xy = tuple(snap["goal"])
+        self._goal_body.position = self._goal_xy
+        self.space.reindex_shapes_for_body(self._goal_body)
+        self.rng.bit_generator.state = snap["rng"]
+
+    def sense(self) -> Raw:
+        """Raw readings of the current state (after a restore)."""
+        contacts, bumpers = self._contacts()
+        return self._sense(stall=False, contacts=contacts, bumpers=bumpers, gripped=False)
+
     @property
     def goal_xy(self) -> tuple[float, float]:
         return self._goal_xy

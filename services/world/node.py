@@ -9,8 +9,10 @@ The world ends the run (a ``control`` stop) after ``steps`` steps or at the goal
 
 from __future__ import annotations
 
+import json
 import logging
 import time
+from pathlib import Path
 
 from shared import messages as m
 from shared.bus import ZenohBus
@@ -24,15 +26,20 @@ STOP = m.Motor(t=-1, translational=0.0, rotational=0.0, gripper="none")
 
 class WorldNode:
     def __init__(self, cfg: RunConfig, bus: ZenohBus, mode: str, steps: int | None,
-                 republish: float = 0.5, deadman: int = 3) -> None:
+                 run_dir: Path | None = None, republish: float = 0.5, deadman: int = 3) -> None:
         self.cfg, self.bus, self.mode = cfg, bus, mode
         self.core = build("world", cfg).core
         self.steps = steps
+        self._checkpoint = run_dir / "world.json" if run_dir is not None else None
         self.republish, self.deadman = republish, deadman
         self.node = Node("world", bus)
         self.goal = False
         self._latest = STOP
         self._last_raw = self.core.reset()
+        if self._checkpoint is not None and self._checkpoint.exists():
+            self.core.restore(json.loads(self._checkpoint.read_text()))
+            self._last_raw = self.core.sense()
+            log.info("resumed at step %d from %s", self.core.t, self._checkpoint)
         self._sent_at = 0.0
         self._done = False
         bus.subscribe(m.Motor, self.on_motor)
@@ -48,6 +55,10 @@ class WorldNode:
         return self.node.run()
 
     def _publish(self, raw: m.Raw) -> None:
+        if self._checkpoint is not None and raw is not self._last_raw:
+            tmp = self._checkpoint.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.core.snapshot()))
+            tmp.replace(self._checkpoint)  # a killed world resumes at this very step
         self._last_raw = raw
         self._sent_at = time.monotonic()
         self.bus.publish(raw)
