@@ -98,8 +98,9 @@ def build_parser() -> Parser:
 
 def _extra_commands() -> list[Callable[[argparse._SubParsersAction], None]]:
     from shared import procset, report, serve
+    from services.tutor import cli as tutor
 
-    return [serve.register, procset.register, report.register]
+    return [serve.register, procset.register, report.register, tutor.register]
 
 
 EXTRA_COMMANDS = _extra_commands()

@@ -42,6 +42,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "or the scripted tutor (lockstep default)")
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.set_defaults(func=cmd_up)
+    p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
+    from shared.serve import add_zenoh_flags
+
+    add_zenoh_flags(p)
+    p.add_argument("--port", type=positive_int, default=None, help="router port on 127.0.0.1 (default 7447)")
+    p.add_argument("--window", type=float, default=2.0, help="seconds to measure steps/s over")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_status)
     p = sub.add_parser("down", help="stop a running process set")
     p.add_argument("--run-dir", default=None, help="the run to stop (default: runs/current)")
     p.set_defaults(func=cmd_down)
@@ -149,13 +157,18 @@ def _watch(sup: subprocess.Popen, run_dir: Path) -> int:
     finally:
         print("curiobot up: stopping services", flush=True)
         _shutdown(sup, server)
+        from services.recorder.node import finalise
+
+        recording = finalise(run_dir)
+        if recording is not None:
+            print(f"curiobot up: recording {recording}", flush=True)
     return status
 
 
 def _processes(server) -> dict:
     try:
         return {p["name"]: p for p in server.supervisor.getAllProcessInfo()}
-    except (OSError, xmlrpc.client.Fault, ConnectionError):
+    except Exception:  # supervisord not up yet or already gone (socket, HTTP or RPC errors)
         return {}
 
 
@@ -172,7 +185,7 @@ def _shutdown(sup: subprocess.Popen, server) -> None:
     try:
         server.supervisor.stopAllProcesses()
         server.supervisor.shutdown()
-    except (OSError, xmlrpc.client.Fault, ConnectionError):
+    except Exception:  # already shut down (e.g. by `curiobot down`)
         pass
     try:
         sup.wait(timeout=15)
@@ -191,7 +204,7 @@ def cmd_down(args: argparse.Namespace) -> int:
         server = rpc(run_dir.resolve())
         server.supervisor.stopAllProcesses()
         server.supervisor.shutdown()
-    except (OSError, xmlrpc.client.Fault, ConnectionError):
+    except Exception:  # nothing listening on the socket
         if pid_file.exists():
             try:
                 os.kill(int(pid_file.read_text()), signal.SIGTERM)
@@ -200,4 +213,35 @@ def cmd_down(args: argparse.Namespace) -> int:
         print(f"curiobot down: nothing running for {run_dir.resolve()}")
         return 0
     print(f"curiobot down: stopped {run_dir.resolve()}")
+    return 0
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    import json
+
+    from shared import messages as m
+    from shared.keys import SERVICES
+    from shared.serve import open_bus
+
+    if args.port and not args.connect:
+        args.connect = [f"tcp/127.0.0.1:{args.port}"]
+    seen: list[tuple[float, int]] = []
+    with open_bus(args, args.robot or "p2dx") as bus:
+        bus.subscribe(m.Raw, lambda raw: seen.append((time.monotonic(), raw.t)))
+        alive = bus.alive(timeout=1.0)
+        deadline = time.monotonic() + args.window
+        while time.monotonic() < deadline:
+            bus.process(timeout=0.1)
+    rate = None
+    if len(seen) >= 2 and seen[-1][0] > seen[0][0]:
+        rate = round((seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0]), 1)
+    status = {"alive": alive, "missing": [s for s in SERVICES if s not in alive],
+              "step": seen[-1][1] if seen else None, "steps_per_second": rate}
+    if args.json:
+        print(json.dumps(status))
+    else:
+        print(f"alive    {', '.join(alive) or '(none)'}")
+        print(f"missing  {', '.join(status['missing']) or '(none)'}")
+        print(f"step     {status['step'] if seen else '(no world/raw seen)'}")
+        print(f"steps/s  {rate if rate is not None else '-'}")
     return 0

@@ -29,8 +29,19 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
 
 
 def open_bus(args: argparse.Namespace, robot: str) -> ZenohBus:
-    conf = zenoh_config(args.zenoh, connect=args.connect)
-    return ZenohBus(Keys(robot), conf, inbox=200_000)
+    """A session from the flags; an unreachable router is a one-line ConfigError."""
+    from shared.config import ConfigError
+
+    try:
+        conf = zenoh_config(args.zenoh, connect=args.connect)
+    except FileNotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    try:
+        return ZenohBus(Keys(robot), conf, inbox=200_000)
+    except Exception as exc:  # zenoh.ZError: nothing listening there
+        where = ", ".join(args.connect) if args.connect else (args.zenoh or "deploy/zenoh/local.json5")
+        first = str(exc).split(" at ")[0]
+        raise ConfigError(f"cannot reach zenoh ({where}): {first} — is the process set up (`make up`)?") from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:

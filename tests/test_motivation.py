@@ -236,5 +236,12 @@ def test_core_learns_from_sm_t_minus_1_and_s_t():
     assert x[25:].tolist() == pytest.approx([1.0, 0.5, 1.0])  # M(t-1) normalised
     assert core.on_percept(percept(1, 0.7)) == [second]  # re-published: same answer, no learning
     assert core.learner.exemplar_count == 1
-    [third] = core.on_percept(percept(2))  # motor(1) missing: no exemplar
-    assert third.region == -1
+    # over a network motor(1) may come after percept(2): the exemplar waits for it
+    assert core.on_percept(percept(2)) == []
+    [third] = core.on_motor(Motor(t=1, translational=0.0, rotational=0.0))
+    assert third.t == 2 and third.region == 0 and core.learner.exemplar_count == 2
+    # a motor that never comes (real time): the next percept flushes the step without an exemplar
+    assert core.on_percept(percept(3)) == []
+    [fourth] = core.on_percept(percept(4))
+    assert (fourth.t, fourth.region) == (3, -1)
+    assert core.learner.exemplar_count == 2

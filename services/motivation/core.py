@@ -33,16 +33,32 @@ class MotivationCore:
         self._prev_t = -1
         self._motors: dict[int, tuple[float, float, float]] = {}
         self._last: Learning | None = None
+        self._pending: Percept | None = None
 
-    def on_motor(self, msg: Motor) -> list:
+    def on_motor(self, msg: Motor) -> list[Learning]:
         self._motors[msg.t] = normalise_motor(msg, self.world)
+        pending = self._pending
+        if pending is not None and pending.t == msg.t + 1:
+            self._pending = None
+            return self._learn(pending)
         return []
 
     def on_percept(self, msg: Percept) -> list[Learning]:
+        """Learn {SM(t-1), S(t)}; over a network motor(t-1) may arrive after percept(t): wait for it."""
         if self._last is not None and msg.t == self._last.t:
             return [self._last]  # a re-published percept: repeat the answer, learn nothing twice
         if self._last is not None and msg.t < self._last.t:
             return []
+        out: list[Learning] = []
+        if self._pending is not None and self._pending.t < msg.t:
+            out += self._learn(self._pending)  # its motor never came (real time): no exemplar
+            self._pending = None
+        if msg.t > 0 and msg.t - 1 not in self._motors and self._prev_t == msg.t - 1:
+            self._pending = msg
+            return out
+        return out + self._learn(msg)
+
+    def _learn(self, msg: Percept) -> list[Learning]:
         motor = self._motors.pop(msg.t - 1, None)
         for old in [t for t in self._motors if t < msg.t - 1]:
             del self._motors[old]

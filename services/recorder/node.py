@@ -1,4 +1,9 @@
-"""The recorder's node: subscribe to everything, write ``<run-dir>/recording.rrd``."""
+"""The recorder's node: subscribe to everything, write the run's recording.
+
+Each start of the recorder writes a new segment ``recording.part<N>.rrd`` (a
+restarted recorder must not overwrite what its predecessor wrote); ``curiobot up``
+merges the segments into ``recording.rrd`` when the run ends (``finalise``).
+"""
 
 from __future__ import annotations
 
@@ -12,8 +17,31 @@ from services.recorder.recorder import Recorder
 
 def recorder_node(cfg: RunConfig, bus: ZenohBus, run_dir: Path | None) -> Node:
     run_dir = run_dir or Path("runs") / "manual"
-    recorder = Recorder(cfg, run_dir / "recording.rrd")
+    part = len(list(run_dir.glob("recording.part*.rrd")))
+    recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd")
     node = Node("recorder", bus)
     recorder.attach(bus)
     node.on_exit.append(recorder.close)
     return node
+
+
+def finalise(run_dir: Path) -> Path | None:
+    """Merge the segments into ``recording.rrd`` with the rerun CLI (also repairs a killed
+    recorder's segment, which lacks its footer). Returns the recording, or None."""
+    import subprocess
+    import sys
+
+    parts = sorted(run_dir.glob("recording.part*.rrd"), key=lambda p: int(p.stem.split("part")[1]))
+    if not parts:
+        return None
+    out = run_dir / "recording.rrd"
+    rerun = Path(sys.executable).parent / "rerun"
+    tmp = run_dir / "recording.merging.rrd"
+    done = subprocess.run([str(rerun), "rrd", "merge", *map(str, parts), "-o", str(tmp)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"rerun rrd merge failed: {done.stderr.strip()[-500:]}")
+    tmp.replace(out)
+    for p in parts:
+        p.unlink()
+    return out

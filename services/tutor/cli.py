@@ -1,0 +1,76 @@
+"""``curiobot tutor [send VALUE | auto]``: reward the robot from a terminal or a script."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+
+def _common(suppress: bool) -> argparse.ArgumentParser:
+    """Flags accepted before or after ``send``/``auto`` (the inner copy must not clobber the outer)."""
+    from shared.serve import add_zenoh_flags
+
+    common = argparse.ArgumentParser(add_help=False, argument_default=argparse.SUPPRESS if suppress else None)
+    add_zenoh_flags(common)
+    common.add_argument("--config", help="run configuration TOML (for the reward bound)")
+    common.add_argument("--sender", help="your name in the hub's log (default: user@pid)")
+    return common
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("tutor", parents=[_common(False)],
+                       help="reward the robot: interactive screen, `send VALUE`, or `auto`")
+    tsub = p.add_subparsers(dest="action", parser_class=type(p))
+    s = tsub.add_parser("send", parents=[_common(True)], help="send one reward and wait for the hub's answer")
+    s.add_argument("value", help="the reward, a number within the configured bound")
+    s.add_argument("--note", default="", help="a note kept with the reward")
+    s.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the hub's answer")
+    a = tsub.add_parser("auto", parents=[_common(True)], help="run the scripted tutor (a model of a person watching)")
+    a.add_argument("--seed", type=int, default=0, help="seed of the tutor's attention draws")
+    p.set_defaults(func=cmd_tutor)
+
+
+def cmd_tutor(args: argparse.Namespace) -> int:
+    from shared.config import load_run_config
+    from shared.serve import open_bus
+    from services.tutor.client import TutorClient, TutorInputError, parse_entry
+
+    cfg = load_run_config(args.config, seed=getattr(args, "seed", None))
+    bound = cfg.rewards.tutor_bound
+    if args.action == "send":
+        try:
+            entry = parse_entry(" ".join([args.value, args.note]).strip(), bound)
+        except TutorInputError as exc:
+            print(f"curiobot tutor send: error: {exc}; nothing sent", file=sys.stderr)
+            return 2
+    with open_bus(args, args.robot or cfg.robot) as bus:
+        if args.action == "auto":
+            logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
+            from services.tutor.node import scripted_tutor_node
+
+            return scripted_tutor_node(cfg, bus).run()
+        client = TutorClient(bus, args.sender)
+        if args.action == "send":
+            return _send(client, entry, args.timeout)
+        from services.tutor.screen import TutorScreen
+
+        TutorScreen(client, bound).run()
+    return 0
+
+
+def _send(client, entry, timeout: float) -> int:
+    import time
+
+    time.sleep(0.3)  # let the session's subscriptions reach the router before we publish
+    rid = client.send(entry)
+    ack = client.wait_ack(rid, timeout)
+    if ack is None:
+        print(f"curiobot tutor send: error: no reward hub answered within {timeout:g} s "
+              "(is the process set up? see --connect)", file=sys.stderr)
+        return 3
+    if not ack.accepted:
+        print(f"curiobot tutor send: refused by the hub: {ack.reason}", file=sys.stderr)
+        return 1
+    print(f"reward {entry.value:+g} received by the hub at step {ack.t}, region {ack.region}")
+    return 0
