@@ -1,0 +1,74 @@
+"""Helpers to drive a real process set (`curiobot up`) from tests."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from tests.conftest import CURIOBOT, ROOT, free_port
+
+
+class ProcessSet:
+    def __init__(self, tmp: Path, *args: str) -> None:
+        self.port = free_port()
+        self.run_dir = tmp / "run"
+        self.log = open(tmp / "up.out", "w")
+        self.proc = subprocess.Popen([*CURIOBOT, "up", "--port", str(self.port), "--run-dir", str(self.run_dir), *args],
+                                     cwd=ROOT, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+    def step(self) -> int:
+        try:
+            return json.loads((self.run_dir / "world.json").read_text())["t"]
+        except (OSError, ValueError, KeyError):
+            return -1
+
+    def wait_step(self, t: int, timeout: float = 60) -> None:
+        deadline = time.monotonic() + timeout
+        while self.step() < t:
+            assert self.proc.poll() is None, self.output()
+            assert time.monotonic() < deadline, f"step {self.step()} < {t} after {timeout} s\n{self.output()}"
+            time.sleep(0.1)
+
+    def pid_of(self, name: str) -> int:
+        from shared.procset import rpc
+
+        return rpc(self.run_dir)._ServerProxy__request("supervisor.getProcessInfo", (name,))["pid"]
+
+    def wait(self, timeout: float = 120) -> int:
+        try:
+            return self.proc.wait(timeout=timeout)
+        finally:
+            self.log.flush()
+
+    def output(self) -> str:
+        self.log.flush()
+        return (self.run_dir.parent / "up.out").read_text()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+
+
+def leftover_processes(marker: str) -> list[str]:
+    """Command lines of live processes that mention ``marker`` (the run directory)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            state = (proc / "stat").read_text().split()[2]
+        except OSError:
+            continue
+        if marker in cmd and state != "Z":
+            found.append(cmd)
+    return found

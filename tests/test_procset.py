@@ -1,0 +1,112 @@
+"""The process set: real processes over real zenoh on loopback, under supervisord."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+
+from shared import messages as m
+from shared.bus import ZenohBus, zenoh_config
+from shared.keys import Keys
+from tests.conftest import run_cli
+from tests.procset import ProcessSet, leftover_processes
+
+pytestmark = pytest.mark.integration
+
+
+def rerun_verify(path) -> subprocess.CompletedProcess:
+    import sys
+    from pathlib import Path
+
+    return subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(path)],
+                          capture_output=True, text=True)
+
+
+def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "300", "--seed", "5", "--scenario", "full")
+    try:
+        assert ps.wait(120) == 0, ps.output()
+    finally:
+        ps.kill()
+    rrd = ps.run_dir / "recording.rrd"
+    assert rerun_verify(rrd).returncode == 0
+    report = run_cli("report", str(rrd), "--json")
+    assert report.returncode == 0, report.stderr
+    summary = json.loads(report.stdout)
+    assert summary["steps"] == 300 and summary["entities"] >= 12
+    assert all((ps.run_dir / "report" / f).exists() for f in ("learning_progress.png", "rewards.png", "path.png"))
+    for name in ("world", "fusion", "motivation", "rewards", "action", "recorder", "router"):
+        assert (ps.run_dir / "logs" / f"{name}.log").exists()
+    # the same seed in one process: the same trajectory, step for step at the end
+    inproc = json.loads(run_cli("run", "--steps", "300", "--seed", "5", "--scenario", "full", "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert world["t"] == 300
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    assert leftover_processes(str(ps.run_dir)) == []
+
+
+@pytest.mark.parametrize("victim", ["world", "fusion", "motivation", "rewards", "action", "recorder"])
+def test_kill_9_of_a_service_is_survived(tmp_path, victim):
+    import os
+
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "900", "--seed", "2")
+    try:
+        ps.wait_step(250)
+        os.kill(ps.pid_of(victim), signal.SIGKILL)
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    assert ps.step() == 900
+    sup_log = (ps.run_dir / "logs" / "supervisord.log").read_text()
+    assert f"exited: {victim} (terminated by SIGKILL" in sup_log
+    assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert summary["steps"] >= 850  # a killed recorder misses what came while it was down
+    assert leftover_processes(str(ps.run_dir)) == []
+
+
+def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
+    ps = ProcessSet(tmp_path, "--mode", "realtime")
+    try:
+        ps.wait_step(20)
+        start = time.monotonic()
+        ps.proc.send_signal(signal.SIGINT)
+        assert ps.wait(10) == 0
+        elapsed = time.monotonic() - start
+    finally:
+        ps.kill()
+    deadline = time.monotonic() + 2
+    while leftover_processes(str(ps.run_dir)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert leftover_processes(str(ps.run_dir)) == []
+    assert elapsed < 5.0
+    assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
+
+
+def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "100000", "--condition", "interactive",
+                    "--tutor", "person")
+    try:
+        ps.wait_step(50)
+        with ZenohBus(Keys(), zenoh_config(connect=[ps.endpoint])) as bus:
+            tutor_events = []
+            bus.subscribe(m.Rewards, lambda r: tutor_events.extend(e.value for e in r.events if e.kind == "tutor"))
+            time.sleep(0.5)
+            sent = run_cli("tutor", "send", "3.25", "--note", "test", "--connect", ps.endpoint)
+            assert sent.returncode == 0, sent.stderr
+            assert "received by the hub" in sent.stdout
+            deadline = time.monotonic() + 10
+            while 3.25 not in tutor_events and time.monotonic() < deadline:
+                bus.process(timeout=0.1)
+            refused = run_cli("tutor", "send", "nan", "--connect", ps.endpoint)
+            assert refused.returncode == 2 and "nothing sent" in refused.stderr
+        assert tutor_events == [3.25]
+        down = run_cli("down", "--run-dir", str(ps.run_dir))
+        assert down.returncode == 0
+        assert ps.wait(30) == 0
+    finally:
+        ps.kill()
