@@ -1,8 +1,8 @@
 """Nodes of the services that need no clock of their own: fusion, motivation, rewards, action.
 
 Each is the generic node loop around its core. Two additions for restarts: the
-motivation node checkpoints its learner every ``checkpoint_every`` steps into the run
-directory and resumes from it; the action node asks for the region table on start.
+motivation node checkpoints its learner into the run
+directory (every ``checkpoint_every`` seconds and at exit) and resumes from it; the action node asks for the region table on start.
 """
 
 from __future__ import annotations
@@ -19,11 +19,11 @@ from shared.wiring import build
 log = logging.getLogger("curiobot.nodes")
 
 
-def service_node(name: str, cfg: RunConfig, bus: ZenohBus, run_dir: Path | None, checkpoint_every: int = 200) -> Node:
+def service_node(name: str, cfg: RunConfig, bus: ZenohBus, run_dir: Path | None, checkpoint_every: float = 2.0) -> Node:
     service = build(name, cfg)
-    if name == "motivation" and run_dir is not None:
-        _resume_and_checkpoint(service.core, bus, run_dir / "motivation.npz", checkpoint_every)
     node = Node(name, bus, service)
+    if name == "motivation" and run_dir is not None:
+        _resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", checkpoint_every)
     if name == "action":
         for table in bus.query(m.RegionTable, timeout=1.0):
             log.info("action: loaded %d regions from the motivation node", len(table.regions))
@@ -31,7 +31,7 @@ def service_node(name: str, cfg: RunConfig, bus: ZenohBus, run_dir: Path | None,
     return node
 
 
-def _resume_and_checkpoint(core, bus: ZenohBus, path: Path, every: int) -> None:
+def _resume_and_checkpoint(core, node: Node, path: Path, every: float) -> None:
     from services.motivation.learner import Learner, LearnerFileError
 
     if path.exists():
@@ -41,10 +41,14 @@ def _resume_and_checkpoint(core, bus: ZenohBus, path: Path, every: int) -> None:
         except LearnerFileError as exc:
             log.warning("motivation: checkpoint unusable, starting afresh: %s", exc)
 
-    def checkpoint(msg: m.Percept) -> None:
-        if msg.t % every == 0 and msg.t > 0:
+    saved = {"steps": core.learner.steps}
+
+    def checkpoint() -> None:
+        if core.learner.steps != saved["steps"]:
+            saved["steps"] = core.learner.steps
             tmp = path.with_suffix(".tmp.npz")
             core.learner.save(tmp)
             tmp.replace(path)
 
-    bus.subscribe(m.Percept, checkpoint)
+    node.every(every, checkpoint)
+    node.on_exit.append(checkpoint)

@@ -52,7 +52,27 @@ def bench_learner(args: argparse.Namespace) -> dict:
     return run(args)
 
 
-BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {"world": bench_world, "learner": bench_learner}
+def bench_action(args: argparse.Namespace) -> dict:
+    from services.action.bench import bench_action as run
+
+    return run(args)
+
+
+def bench_loop(args: argparse.Namespace) -> dict:
+    from shared.bench_loop import bench_loop as run
+
+    return run(args)
+
+
+def bench_zenoh(args: argparse.Namespace) -> dict:
+    from shared.bench_loop import bench_zenoh as run
+
+    return run(args)
+
+
+BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
+    "world": bench_world, "learner": bench_learner, "action": bench_action, "loop": bench_loop, "zenoh": bench_zenoh,
+}
 
 
 def print_report(name: str, figures: dict) -> None:

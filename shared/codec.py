@@ -25,22 +25,54 @@ class DecodeError(ValueError):
     """The bytes are not a valid message of the expected type."""
 
 
-Checker = Callable[[Any, str], Any]
-
-
 def encode(msg: object) -> bytes:
     """Pack a message; the type tag lets the receiver check it got what it expected."""
     body = _to_plain(msg)
     body["_type"] = type(msg).__name__
-    return msgpack.packb(body, use_bin_type=True)
+    return _packer().pack(body)
 
 
-def _to_plain(obj: object) -> Any:
-    if dataclasses.is_dataclass(obj):
-        return {f.name: _to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, (tuple, list)):
-        return [_to_plain(v) for v in obj]
-    return obj
+@cache
+def _packer() -> msgpack.Packer:
+    return msgpack.Packer(use_bin_type=True, autoreset=True)
+
+
+@cache
+def _plain_fields(cls: type) -> tuple[tuple[str, int], ...]:
+    """Per field: its name and how to flatten it (0 as is, 1 nested message, 2 tuple of messages)."""
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        hint = hints[f.name]
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if dataclasses.is_dataclass(hint) or (args and dataclasses.is_dataclass(args[0]) and typing.get_origin(hint) is not tuple):
+            out.append((f.name, 1))
+        elif typing.get_origin(hint) is tuple and args and dataclasses.is_dataclass(args[0]):
+            out.append((f.name, 2))
+        else:
+            out.append((f.name, 0))
+    return tuple(out)
+
+
+def _to_plain(obj: object) -> dict:
+    body = {}
+    for name, kind in _plain_fields(type(obj)):
+        value = getattr(obj, name)
+        if kind == 1 and value is not None:
+            value = _to_plain(value)
+        elif kind == 2:
+            value = [_to_plain(v) for v in value]
+        body[name] = value
+    return body
+
+
+class _Invalid(Exception):
+    """Raised by the field checkers; carries the path so the success path builds no strings."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.path: list[str] = []
 
 
 def decode(cls: type[T], data: bytes) -> T:
@@ -54,33 +86,53 @@ def decode(cls: type[T], data: bytes) -> T:
     tag = body.pop("_type", None)
     if tag != cls.__name__:
         raise DecodeError(f"expected a {cls.__name__} message, got type tag {tag!r}")
-    return _checker(cls)(body, cls.__name__)
+    try:
+        return _checker(cls)(body)
+    except _Invalid as bad:
+        where = cls.__name__ + "".join(reversed(bad.path))
+        raise DecodeError(f"{where}: {bad.reason}") from None
+
+
+Checker = Callable[[Any], Any]
+
+
+def _at(segment: str, fn: Checker, value: Any) -> Any:
+    try:
+        return fn(value)
+    except _Invalid as bad:
+        bad.path.append(segment)
+        raise
 
 
 @cache
 def _checker(cls: type) -> Checker:
     """Build (once per class) a function that validates a plain map into ``cls``."""
     hints = typing.get_type_hints(cls)
-    fields = [(f, _field_checker(hints[f.name], f)) for f in dataclasses.fields(cls)]
+    fields = [(f.name, _field_checker(hints[f.name], f)) for f in dataclasses.fields(cls)]
     # encode() writes every field, so every field is required on the way in.
-    names = required = {f.name for f in dataclasses.fields(cls)}
+    names = {name for name, _ in fields}
 
-    def check(body: Any, where: str) -> Any:
+    def check(body: Any) -> Any:
         if not isinstance(body, dict):
-            raise DecodeError(f"{where}: expected a map, got {type(body).__name__}")
-        missing = required - body.keys()
-        if missing:
-            raise DecodeError(f"{where}: missing field {sorted(missing)[0]!r}")
-        unknown = body.keys() - names
-        if unknown:
-            raise DecodeError(f"{where}: unknown field {sorted(map(str, unknown))[0]!r}")
-        values = {f.name: fc(body[f.name], f"{where}.{f.name}") for f, fc in fields}
+            raise _Invalid(f"expected a map, got {type(body).__name__}")
+        if body.keys() != names:
+            missing, unknown = names - body.keys(), body.keys() - names
+            if missing:
+                raise _Invalid(f"missing field {sorted(missing)[0]!r}")
+            raise _Invalid(f"unknown field {sorted(map(str, unknown))[0]!r}")
+        values = {}
+        for name, fc in fields:
+            try:
+                values[name] = fc(body[name])
+            except _Invalid as bad:
+                bad.path.append("." + name)
+                raise
         obj = cls(**values)
         if hasattr(obj, "check"):
             try:
                 obj.check()
             except ValueError as exc:
-                raise DecodeError(f"{where}: {exc}") from None
+                raise _Invalid(str(exc)) from None
         return obj
 
     return check
@@ -92,9 +144,11 @@ def _field_checker(hint: Any, f: dataclasses.Field | None) -> Checker:
     if origin in (types.UnionType, typing.Union):
         inner = [a for a in typing.get_args(hint) if a is not type(None)]
         item = _field_checker(inner[0], f)
-        return lambda v, w: None if v is None else item(v, w)
+        return lambda v: None if v is None else item(v)
     if origin is tuple:
-        return _tuple_checker(_field_checker(typing.get_args(hint)[0], None), meta)
+        inner = typing.get_args(hint)[0]
+        fast = inner if inner in (float, bool) and not meta.get("nonfinite") else None
+        return _tuple_checker(_field_checker(inner, None), meta, fast)
     if dataclasses.is_dataclass(hint):
         return _checker(hint)
     if hint is float:
@@ -108,54 +162,61 @@ def _field_checker(hint: Any, f: dataclasses.Field | None) -> Checker:
     raise TypeError(f"codec cannot validate {hint!r}")
 
 
-def _tuple_checker(item: Checker, meta: typing.Mapping[str, Any]) -> Checker:
+def _tuple_checker(item: Checker, meta: typing.Mapping[str, Any], fast: type | None = None) -> Checker:
+    """A list of items; ``fast`` (float or bool) checks plain vectors in one pass first."""
     length, max_length = meta.get("length"), meta.get("max_length")
+    isfinite = math.isfinite
 
-    def check(v: Any, where: str) -> tuple:
-        if not isinstance(v, list):
-            raise DecodeError(f"{where}: expected a list, got {type(v).__name__}")
+    def check(v: Any) -> tuple:
+        if type(v) is not list:
+            raise _Invalid(f"expected a list, got {type(v).__name__}")
         if length is not None and len(v) != length:
-            raise DecodeError(f"{where}: expected {length} values, got {len(v)}")
+            raise _Invalid(f"expected {length} values, got {len(v)}")
         if max_length is not None and len(v) > max_length:
-            raise DecodeError(f"{where}: at most {max_length} values, got {len(v)}")
-        return tuple(item(x, f"{where}[{i}]") for i, x in enumerate(v))
+            raise _Invalid(f"at most {max_length} values, got {len(v)}")
+        if fast is float and all(type(x) is float and isfinite(x) for x in v):
+            return tuple(v)
+        if fast is bool and all(type(x) is bool for x in v):
+            return tuple(v)
+        return tuple(_at(f"[{i}]", item, x) for i, x in enumerate(v))
 
     return check
 
 
 def _float_checker(nonfinite: bool) -> Checker:
-    def check(v: Any, where: str) -> float:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise DecodeError(f"{where}: expected a number, got {type(v).__name__}")
+    def check(v: Any) -> float:
+        t = type(v)
+        if t is not float and t is not int:
+            raise _Invalid(f"expected a number, got {t.__name__}")
         v = float(v)
         if not nonfinite and not math.isfinite(v):
-            raise DecodeError(f"{where}: {v} is not finite")
+            raise _Invalid(f"{v} is not finite")
         return v
 
     return check
 
 
-def _int_checker(v: Any, where: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise DecodeError(f"{where}: expected an integer, got {type(v).__name__}")
+def _int_checker(v: Any) -> int:
+    if type(v) is not int:
+        raise _Invalid(f"expected an integer, got {type(v).__name__}")
     return v
 
 
 def _exact(kind: type) -> Checker:
-    def check(v: Any, where: str) -> Any:
+    def check(v: Any) -> Any:
         if type(v) is not kind:
-            raise DecodeError(f"{where}: expected {kind.__name__}, got {type(v).__name__}")
+            raise _Invalid(f"expected {kind.__name__}, got {type(v).__name__}")
         return v
 
     return check
 
 
 def _str_checker(choices: tuple[str, ...] | None) -> Checker:
-    def check(v: Any, where: str) -> str:
-        if not isinstance(v, str):
-            raise DecodeError(f"{where}: expected a string, got {type(v).__name__}")
+    def check(v: Any) -> str:
+        if type(v) is not str:
+            raise _Invalid(f"expected a string, got {type(v).__name__}")
         if choices is not None and v not in choices:
-            raise DecodeError(f"{where}: {v!r} is not one of {', '.join(map(repr, choices))}")
+            raise _Invalid(f"{v!r} is not one of {', '.join(map(repr, choices))}")
         return v
 
     return check

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -25,10 +24,10 @@ class ProcessSet:
         return f"tcp/127.0.0.1:{self.port}"
 
     def step(self) -> int:
-        try:
-            return json.loads((self.run_dir / "world.json").read_text())["t"]
-        except (OSError, ValueError, KeyError):
-            return -1
+        from services.world.node import Checkpoint
+
+        snap = Checkpoint(self.run_dir / "world.json").load()
+        return snap["t"] if snap else -1
 
     def wait_step(self, t: int, timeout: float = 60) -> None:
         deadline = time.monotonic() + timeout

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.messages import SM_DIM, Learning, RegionTable, Rewards
+from shared.messages import SENSOR_DIM, SM_DIM, Learning, RegionTable, Rewards
 
 
 class RegionMirror:
@@ -21,6 +21,7 @@ class RegionMirror:
         self.upper = np.ones((1, sm_dim))
         self.upper_open = np.full((1, sm_dim), np.inf)
         """upper bounds with the space's edge (1.0) opened to +inf, for containment tests."""
+        self._set(self.ids, self.lower, self.upper)
         self.lp: dict[int, float] = {0: 0.0}
         self.mean_error: dict[int, float] = {0: 0.0}
         self.terms: dict[int, dict[str, tuple[float, int]]] = {}
@@ -55,6 +56,8 @@ class RegionMirror:
     def _set(self, ids: list[int], lower: np.ndarray, upper: np.ndarray) -> None:
         self.ids, self.lower, self.upper = ids, lower, upper
         self.upper_open = np.where(upper >= 1.0, np.inf, upper)
+        self._sensor_lower = np.ascontiguousarray(lower[:, :SENSOR_DIM])
+        self._sensor_upper = np.ascontiguousarray(self.upper_open[:, :SENSOR_DIM])
 
     def on_rewards(self, msg: Rewards) -> None:
         for term in msg.terms:
@@ -76,8 +79,7 @@ class RegionMirror:
 
     def containing(self, s: np.ndarray) -> np.ndarray:
         """Indices of the leaves whose box contains S(t) on the sensor dimensions."""
-        n = len(s)
-        inside = (self.lower[:, :n] <= s) & (s < self.upper_open[:, :n])
+        inside = (self._sensor_lower <= s) & (s < self._sensor_upper)
         return np.flatnonzero(inside.all(axis=1))
 
     def leaf_of(self, sm: np.ndarray) -> int:

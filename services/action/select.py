@@ -48,15 +48,20 @@ class MotorSpace:
         return m
 
     def sample_in(self, rng: np.random.Generator, lo: np.ndarray, hi_open: np.ndarray) -> np.ndarray:
-        """A uniform action inside (box ∩ allowed); the box must have positive measure."""
-        a = np.full(3, 0.5)
+        """A uniform action inside (box ∩ allowed); the box must have positive measure.
+
+        One draw of three uniforms serves all dimensions (a generator call costs more
+        than the arithmetic here)."""
+        u = rng.random(3).tolist()
+        a = [0.5, 0.5, 0.5]
         for d, free in ((0, self.translational), (1, self.rotational)):
             if free:
-                a[d] = rng.uniform(max(lo[d], 0.0), min(hi_open[d], 1.0))
+                low, high = max(lo[d], 0.0), min(hi_open[d], 1.0)
+                a[d] = low + u[d] * (high - low)
         if self.gripper:
             levels = [g for g in LEVELS if lo[2] <= g < hi_open[2]]
-            a[2] = levels[int(rng.integers(len(levels)))]
-        return a
+            a[2] = levels[min(int(u[2] * len(levels)), len(levels) - 1)]
+        return np.array(a)
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
         """Uniform allowed actions: one (3,) or n of them (n, 3)."""

@@ -24,22 +24,70 @@ log = logging.getLogger("curiobot.world")
 STOP = m.Motor(t=-1, translational=0.0, rotational=0.0, gripper="none")
 
 
+class Checkpoint:
+    """The world's state after every step, cheaply: two slots written in turn, in place.
+
+    A rename per step costs about a millisecond here; rewriting an open file costs tens
+    of microseconds. A kill during a write can spoil at most the slot being written, so
+    ``load`` takes the valid slot with the later step. ``path`` itself always holds the
+    latest state, as JSON, when the world stops cleanly (tests and tools read it).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._slots = [path.with_suffix(".a"), path.with_suffix(".b")]
+        self._files = [None, None]
+        self._next = 0
+        self._last: dict | None = None
+
+    def save(self, snap: dict) -> None:
+        i = self._next
+        f = self._files[i]
+        if f is None:
+            f = self._files[i] = open(self._slots[i], "w")
+        f.seek(0)
+        f.write(json.dumps(snap))
+        f.truncate()
+        f.flush()
+        self._next = 1 - i
+        self._last = snap
+
+    def load(self) -> dict | None:
+        best = None
+        for slot in (*self._slots, self.path):
+            try:
+                snap = json.loads(slot.read_text())
+            except (OSError, ValueError):
+                continue
+            if best is None or snap["t"] > best["t"]:
+                best = snap
+        return best
+
+    def close(self) -> None:
+        for f in self._files:
+            if f is not None:
+                f.close()
+        if self._last is not None:
+            self.path.write_text(json.dumps(self._last))
+
+
 class WorldNode:
     def __init__(self, cfg: RunConfig, bus: ZenohBus, mode: str, steps: int | None,
                  run_dir: Path | None = None, republish: float = 0.5, deadman: int = 3) -> None:
         self.cfg, self.bus, self.mode = cfg, bus, mode
         self.core = build("world", cfg).core
         self.steps = steps
-        self._checkpoint = run_dir / "world.json" if run_dir is not None else None
+        self._checkpoint = Checkpoint(run_dir / "world.json") if run_dir is not None else None
         self.republish, self.deadman = republish, deadman
         self.node = Node("world", bus)
         self.goal = False
         self._latest = STOP
         self._last_raw = self.core.reset()
-        if self._checkpoint is not None and self._checkpoint.exists():
-            self.core.restore(json.loads(self._checkpoint.read_text()))
+        snap = self._checkpoint.load() if self._checkpoint is not None else None
+        if snap is not None:
+            self.core.restore(snap)
             self._last_raw = self.core.sense()
-            log.info("resumed at step %d from %s", self.core.t, self._checkpoint)
+            log.info("resumed at step %d from %s", self.core.t, self._checkpoint.path)
         self._sent_at = 0.0
         self._done = False
         bus.subscribe(m.Motor, self.on_motor)
@@ -51,17 +99,20 @@ class WorldNode:
         self.node.every(0.05, self._check_done)
 
     def run(self) -> int:
+        if self._checkpoint is not None:
+            self.node.on_exit.append(self._checkpoint.close)
         self._publish(self._last_raw)
         return self.node.run()
 
     def _publish(self, raw: m.Raw) -> None:
-        if self._checkpoint is not None and raw is not self._last_raw:
-            tmp = self._checkpoint.with_suffix(".tmp")
-            tmp.write_text(json.dumps(self.core.snapshot()))
-            tmp.replace(self._checkpoint)  # a killed world resumes at this very step
+        fresh = raw is not self._last_raw
         self._last_raw = raw
         self._sent_at = time.monotonic()
         self.bus.publish(raw)
+        if self._checkpoint is not None and fresh:
+            # After the publish, while the rest of the loop works on raw(t): a killed world
+            # resumes at this very step (its motor(t) has not been applied before this).
+            self._checkpoint.save(self.core.snapshot())
 
     def _finished(self) -> bool:
         return (self.steps is not None and self.core.t >= self.steps) or (self.goal and self.cfg.scenario.end_at_goal)

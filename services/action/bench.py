@@ -1,0 +1,59 @@
+"""``curiobot bench action``: the exact eq.-3 selector against the 100,000-candidate oracle.
+
+Region tables of 10, 100 and 1,000 leaves are grown by random splits on sensor and
+motor dimensions; both selectors decide for the same S(t) in the same run, so the
+ratio is meaningful on a noisy machine.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from shared.messages import Learning, Split
+from services.action.mirror import RegionMirror
+from services.action.select import MotorSpace, select_exact, select_sampled
+
+
+class _LP:
+    greedy = True
+
+    def value(self, mirror, rid, t):
+        return mirror.lp.get(rid, 0.0)
+
+
+def grown_mirror(leaves: int, rng: np.random.Generator) -> RegionMirror:
+    mirror = RegionMirror()
+    next_id = 1
+    while len(mirror.ids) < leaves:
+        i = int(rng.integers(len(mirror.ids)))
+        dim = int(rng.integers(28))
+        lo, hi = mirror.lower[i, dim], min(mirror.upper[i, dim], 1.0)
+        value = float(rng.uniform(lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)))
+        split = Split(parent=mirror.ids[i], dim=dim, value=value, low=next_id, high=next_id + 1)
+        mirror.on_learning(Learning(t=0, region=-1, error=0, mean_error=0, lp=0, region_count=0, split=split))
+        mirror.lp[next_id], mirror.lp[next_id + 1] = float(rng.normal()), float(rng.normal())
+        next_id += 2
+    return mirror
+
+
+def bench_action(args) -> dict:
+    rng = np.random.default_rng(0)
+    out = {}
+    for n in (10, 100, 1000):
+        mirror = grown_mirror(n, rng)
+        states = rng.uniform(0, 1, (200, 25))
+        start = time.perf_counter()
+        for s in states:
+            select_exact(mirror, s, 0, _LP(), MotorSpace(), rng)
+        exact = (time.perf_counter() - start) / len(states)
+        reps = 20 if n < 1000 else 5
+        start = time.perf_counter()
+        for s in states[:reps]:
+            select_sampled(mirror, s, 0, _LP(), MotorSpace(), rng, candidates=100_000)
+        oracle = (time.perf_counter() - start) / reps
+        out[f"exact_us_{n}_regions"] = round(1e6 * exact, 1)
+        out[f"oracle_ms_{n}_regions"] = round(1e3 * oracle, 2)
+        out[f"speedup_{n}_regions"] = round(oracle / exact, 1)
+    return out
