@@ -93,8 +93,12 @@ def bench_zenoh(args) -> dict:
                 marks.append((time.perf_counter(), snap["t"]))
             time.sleep(0.05)
         proc.wait()
-    # steady state: from step 10% to the last step seen (start-up excluded)
+    # steady state: from step 10% to the first sight of the last step (start-up and the
+    # shutdown after the last step excluded)
     marks = [m for m in marks if m[1] >= steps // 10]
+    if marks:
+        last = marks[-1][1]
+        marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
     rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
     hops = 5  # raw -> percept -> learning -> rewards -> motor, each through the router
     return {"steps": steps, "lockstep_steps_per_second": round(rate, 1), "zenoh_rtt_ms": round(rtt, 3),

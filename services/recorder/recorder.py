@@ -1,9 +1,12 @@
 """Turns bus messages into Rerun entities; holds the recording stream.
 
 This is the only module that writes Rerun data. A ``Recorder`` subscribes to every
-key (``attach``), logs each message at timelines ``step`` and ``sim_time``, and
-``close()`` flushes and finalises the file (called on SIGTERM/SIGINT and on stop, so
-the .rrd always gets its footer).
+key (``attach``) and files each message under timelines ``step`` and ``sim_time``.
+Per-step data is buffered and sent in columns (``send_columns``) every
+``FLUSH_EVERY`` steps: one ``rr.log`` per value costs ~100 µs of Python here, which
+would make the recorder the busiest process on a 2-core machine. ``close()`` flushes
+and finalises the file (called on SIGTERM/SIGINT and on stop, so the .rrd always gets
+its footer).
 """
 
 from __future__ import annotations
@@ -24,6 +27,38 @@ from services.world.robot import SONAR_ANGLE, SONAR_XY
 
 PATH_EVERY = 25
 """steps between re-logging the whole path strip."""
+FLUSH_EVERY = 25
+"""steps of per-step data buffered before it is sent as columns."""
+
+
+class ColumnBuffer:
+    """Rows of (step, payload) per (entity, kind), sent as Rerun columns on flush."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt = dt
+        self.rows: dict[tuple[str, str], list] = {}
+
+    def add(self, entity: str, kind: str, t: int, payload) -> None:
+        self.rows.setdefault((entity, kind), []).append((t, payload))
+
+    def flush(self, rec: rr.RecordingStream) -> None:
+        for (entity, kind), rows in self.rows.items():
+            steps = np.array([t for t, _ in rows], dtype=np.int64)
+            indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * self.dt)]
+            payloads = [p for _, p in rows]
+            n = len(rows)
+            if kind == "scalars":
+                lengths = [len(p) for p in payloads]
+                cols = rr.Scalars.columns(scalars=np.concatenate(payloads)).partition(lengths)
+            elif kind == "points":
+                cols = rr.Points2D.columns(positions=np.array(payloads)).partition([1] * n)
+            elif kind == "arrows":
+                arr = np.array(payloads)
+                cols = rr.Arrows2D.columns(origins=arr[:, 0], vectors=arr[:, 1]).partition([1] * n)
+            else:  # strips: each payload an (k, 2, 2) array of segments
+                cols = rr.LineStrips2D.columns(strips=list(np.concatenate(payloads))).partition([len(p) for p in payloads])
+            rec.send_columns(entity, indexes=indexes, columns=cols)
+        self.rows.clear()
 
 
 def blueprint() -> rrb.Blueprint:
@@ -50,6 +85,9 @@ class Recorder:
         self.rec = rr.RecordingStream("curiobot", recording_id=f"{cfg.scenario.name}-{cfg.condition}-{cfg.seed}")
         self.rec.save(str(path), default_blueprint=blueprint())
         self._path: list[tuple[float, float]] = []
+        self._buffer = ColumnBuffer(cfg.world.dt)
+        self._flushed_at = 0
+        self._last_raw_t = 0
         self._t = -1
         self._goal: tuple[float, float] | None = None
         self._region_count = -1
@@ -74,82 +112,89 @@ class Recorder:
             bus.subscribe(cls, fn)
 
     def _at(self, t: int) -> None:
-        self.logged += 1
+        """Set the time for a direct ``rr.log`` (text logs, the path strip)."""
         if t == self._t:
             return
         self._t = t
         self.rec.set_time("step", sequence=t)
         self.rec.set_time("sim_time", duration=t * self.cfg.world.dt)
 
+    def _add(self, entity: str, kind: str, t: int, payload) -> None:
+        self.logged += 1
+        self._buffer.add(entity, kind, t, payload)
+
     def on_raw(self, raw: m.Raw) -> None:
-        self._at(raw.t)
+        t = self._last_raw_t = raw.t
         x, y, h = raw.pose
-        log = self.rec.log
-        log(E.ROBOT, rr.Points2D([[x, y]], radii=0.2))
-        log(E.HEADING, rr.Arrows2D(origins=[[x, y]], vectors=[[0.3 * math.cos(h), 0.3 * math.sin(h)]]))
+        self._add(E.ROBOT, "points", t, (x, y))
+        self._add(E.HEADING, "arrows", t, ((x, y), (0.3 * math.cos(h), 0.3 * math.sin(h))))
         if raw.goal != self._goal:
             self._goal = raw.goal
-            log(E.GOAL, rr.Points2D([list(raw.goal)], radii=0.05, colors=[220, 40, 40]))
+            self._add(E.GOAL, "points", t, raw.goal)
         c, s = math.cos(h), math.sin(h)
         ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s
         oy = y + SONAR_XY[:, 0] * s + SONAR_XY[:, 1] * c
         r = np.asarray(raw.sonar)
         ex, ey = ox + r * np.cos(SONAR_ANGLE + h), oy + r * np.sin(SONAR_ANGLE + h)
-        log(E.SONAR, rr.LineStrips2D(np.stack([np.c_[ox, oy], np.c_[ex, ey]], axis=1)))
+        self._add(E.SONAR, "strips", t, np.stack([np.c_[ox, oy], np.c_[ex, ey]], axis=1))
         if raw.fiducials:
             f = raw.fiducials[0]
-            log(E.FIDUCIAL, rr.Points2D([[x + f.x * c - f.y * s, y + f.x * s + f.y * c]], radii=0.08))
+            self._add(E.FIDUCIAL, "points", t, (x + f.x * c - f.y * s, y + f.x * s + f.y * c))
         self._path.append((x, y))
-        if raw.t % PATH_EVERY == 0:
-            log(E.PATH, rr.LineStrips2D([self._path], colors=[30, 110, 220]))
+        if t - self._flushed_at >= FLUSH_EVERY:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the buffered columns and the path so far (re-logged whole, at the last step)."""
+        self._buffer.flush(self.rec)
+        self._flushed_at = self._last_raw_t
+        if self._path:
+            self._at(self._last_raw_t)
+            self.rec.log(E.PATH, rr.LineStrips2D([self._path], colors=[30, 110, 220]))
 
     def on_percept(self, p: m.Percept) -> None:
-        self._at(p.t)
-        self.rec.log(E.SENSORS, rr.Scalars(list(p.s)))
+        self._add(E.SENSORS, "scalars", p.t, p.s)
         if p.collision:
-            self.rec.log(E.COLLISION, rr.Scalars([1.0]))
+            self._add(E.COLLISION, "scalars", p.t, (1.0,))
         if p.goal_reached:
+            self._at(p.t)
             self.rec.log(E.LOG, rr.TextLog(f"{E.GOAL_PREFIX} at step {p.t}", level="INFO"))
 
     def on_learning(self, msg: m.Learning) -> None:
-        self._at(msg.t)
         if msg.region_count != self._region_count:
             self._region_count = msg.region_count
-            self.rec.log(E.REGION_COUNT, rr.Scalars([float(msg.region_count)]))
+            self._add(E.REGION_COUNT, "scalars", msg.t, (float(msg.region_count),))
         if msg.region < 0:
             return
-        self.rec.log(f"{E.LP}/{msg.region}", rr.Scalars([msg.lp]))
-        self.rec.log(f"{E.ERROR}/{msg.region}", rr.Scalars([msg.mean_error]))
+        self._add(f"{E.LP}/{msg.region}", "scalars", msg.t, (msg.lp,))
+        self._add(f"{E.ERROR}/{msg.region}", "scalars", msg.t, (msg.mean_error,))
         if msg.split is not None:
             sp = msg.split
+            self._at(msg.t)
             self.rec.log(E.LOG, rr.TextLog(
                 f"{E.SPLIT_PREFIX} region {sp.parent} on {_dim_name(sp.dim)} at {sp.value:.3f} -> {sp.low}, {sp.high}",
                 level="INFO"))
 
     def on_rewards(self, msg: m.Rewards) -> None:
-        if not msg.events:
-            return
-        self._at(msg.t)
         for ev in msg.events:
-            self.rec.log(f"{E.REWARD_EVENTS}/{ev.kind}", rr.Scalars([ev.value]))
+            self._add(f"{E.REWARD_EVENTS}/{ev.kind}", "scalars", msg.t, (ev.value,))
 
     def on_motor(self, msg: m.Motor) -> None:
-        self._at(msg.t)
         close = 1.0 if msg.gripper == "close" else 0.0
-        self.rec.log(E.COMMAND, rr.Scalars([msg.translational, msg.rotational, close, float(msg.region)]))
+        self._add(E.COMMAND, "scalars", msg.t, (msg.translational, msg.rotational, close, float(msg.region)))
 
     def on_tutor(self, msg: m.TutorReward) -> None:
-        self._at(max(msg.t, 0))
-        self.rec.log(E.TUTOR, rr.Scalars([msg.value if math.isfinite(msg.value) else 0.0]))
+        t = max(msg.t, 0)
+        self._add(E.TUTOR, "scalars", t, (msg.value if math.isfinite(msg.value) else 0.0,))
         note = f" ({msg.note})" if msg.note else ""
+        self._at(t)
         self.rec.log(E.LOG, rr.TextLog(f"tutor {msg.sender}: {msg.value:+g}{note}", level="INFO"))
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        if self._path:
-            self.rec.log(E.PATH, rr.LineStrips2D([self._path], colors=[30, 110, 220]))
+        self.flush()
         self.rec.flush()
         self.rec.disconnect()
 
