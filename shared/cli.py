@@ -98,9 +98,10 @@ def build_parser() -> Parser:
 
 def _extra_commands() -> list[Callable[[argparse._SubParsersAction], None]]:
     from shared import procset, report, serve
+    from services.experiment import cli as experiment
     from services.tutor import cli as tutor
 
-    return [serve.register, procset.register, report.register, tutor.register]
+    return [serve.register, procset.register, report.register, tutor.register, experiment.register]
 
 
 EXTRA_COMMANDS = _extra_commands()

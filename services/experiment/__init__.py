@@ -1,0 +1,1 @@
+"""Experiments: the paper's scenario x condition matrix, in-process, in parallel, with plots."""

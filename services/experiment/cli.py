@@ -1,0 +1,82 @@
+"""``curiobot experiment``: the scenario x condition x seed matrix, its table and plots."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+from shared.config import CONDITIONS, load_run_config, scenario_names
+
+
+def _names(allowed: list[str] | tuple[str, ...], what: str):
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if n not in allowed]
+        if not names or bad:
+            raise argparse.ArgumentTypeError(f"unknown {what} {', '.join(bad) or '(none)'} (choose from {', '.join(allowed)})")
+        return names
+
+    return parse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from shared.cli import positive_int, seed_int
+
+    p = sub.add_parser("experiment", help="run the paper's experiment matrix in parallel; table + plots")
+    p.add_argument("--scenarios", type=_names(scenario_names(), "scenario"), default=["reach_goal", "full"],
+                   help="comma-separated (default reach_goal,full)")
+    p.add_argument("--conditions", type=_names(CONDITIONS, "condition"),
+                   default=["intrinsic", "extrinsic", "interactive"], help="comma-separated")
+    p.add_argument("--seeds", type=positive_int, default=20, help="seeds per cell (default 20)")
+    p.add_argument("--first-seed", type=seed_int, default=0, help="first seed (default 0)")
+    p.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
+    p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: one per core)")
+    p.add_argument("--record", action="store_true", help="also write an .rrd per run under OUT/recordings")
+    p.add_argument("--config", default=None, help="run configuration TOML (default deploy/curiobot.toml)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_experiment)
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from services.experiment import plots, report
+    from services.experiment.matrix import RESULT_FIELDS, Job, run_matrix
+
+    load_run_config(args.config)  # a bad config file fails here, once, with one line
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = str(out / "recordings") if args.record else None
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    traced = {(s, c) for s in args.scenarios for c in args.conditions[:1]}  # first seed of the first condition
+    jobs = [Job(s, c, seed, trace=(s, c) in traced and seed == args.first_seed, record_dir=record, config=args.config)
+            for s in args.scenarios for c in args.conditions for seed in seeds]
+    results = run_matrix(jobs, args.jobs, progress=not args.quiet)
+    rows = [row for row, _ in results]
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=RESULT_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    summary = report.markdown(rows, args.scenarios, args.conditions, command=_command(args))
+    (out / "summary.md").write_text(summary)
+    made = [plots.plot_steps_to_goal(rows, args.scenarios, args.conditions, out)]
+    for job, (_, trace) in zip(jobs, results):
+        if trace is None:
+            continue
+        title = f"{job.scenario}, {job.condition}, seed {job.seed}"
+        if job.scenario == "gripping":
+            made.append(plots.plot_gripping(trace, out, f"Learning progress and gripping ({title})"))
+        if job.scenario == "full":
+            made.append(plots.plot_path(trace, load_run_config(scenario="full").scenario.world, out,
+                                        f"A path in the full scenario ({title})"))
+    (out / "cells.json").write_text(json.dumps(report.cells(rows, args.scenarios, args.conditions), indent=1))
+    print(summary)
+    for p in made:
+        print(f"plot: {p}")
+    print(f"results: {out / 'results.csv'}")
+    return 0
+
+
+def _command(args: argparse.Namespace) -> str:
+    return (f"curiobot experiment --scenarios {','.join(args.scenarios)} --conditions {','.join(args.conditions)} "
+            f"--seeds {args.seeds} --first-seed {args.first_seed}")

@@ -1,0 +1,121 @@
+"""Running a matrix of (scenario, condition, seed) runs in parallel, deterministically.
+
+Each run is the in-process loop of ``shared.runner`` with the scenario's step limit;
+runs are independent, so a pool of worker processes (one per core by default) takes
+them in any order and the results are sorted afterwards: the same command gives the
+same results file whatever the scheduling. A run may also record a trace for the
+plots (learning progress per region, gripper closing, the path) and an .rrd.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from shared import messages as m
+from shared.config import load_run_config
+from shared.runner import run
+
+RESULT_FIELDS = ("scenario", "condition", "seed", "goal_reached", "goal_step", "steps", "step_limit", "collisions",
+                 "grips", "regions", "greedy_fraction", "wall_seconds")
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str
+    condition: str
+    seed: int
+    trace: bool = False
+    record_dir: str | None = None
+    config: str | None = None
+
+
+@dataclass
+class Trace:
+    """What the plots need from one run."""
+
+    lp: dict[int, list[tuple[int, float]]] = field(default_factory=dict)
+    closes: list[int] = field(default_factory=list)
+    grips: list[int] = field(default_factory=list)
+    path: list[tuple[float, float]] = field(default_factory=list)
+
+    def attach(self, bus) -> None:
+        bus.subscribe(m.Learning, self._on_learning)
+        bus.subscribe(m.Motor, self._on_motor)
+        bus.subscribe(m.Raw, lambda raw: self.path.append(raw.pose[:2]))
+        bus.subscribe(m.Percept, lambda p: p.grip and self.grips.append(p.t))
+
+    def _on_learning(self, msg: m.Learning) -> None:
+        if msg.region >= 0:
+            self.lp.setdefault(msg.region, []).append((msg.t, msg.lp))
+
+    def _on_motor(self, msg: m.Motor) -> None:
+        if msg.gripper == "close":
+            self.closes.append(msg.t)
+
+
+def run_job(job: Job) -> tuple[dict, Trace | None]:
+    cfg = load_run_config(job.config, scenario=job.scenario, condition=job.condition, seed=job.seed)
+    trace = Trace() if job.trace else None
+    observers = [trace.attach] if trace else []
+    recorder = None
+    if job.record_dir:
+        from services.recorder.recorder import Recorder
+
+        recorder = Recorder(cfg, Path(job.record_dir) / f"{job.scenario}-{job.condition}-s{job.seed}.rrd")
+        observers.append(recorder.attach)
+    result = run(cfg, observers=tuple(observers))
+    if recorder is not None:
+        recorder.close()
+    s = result.summary()
+    row = {k: s[k] for k in RESULT_FIELDS if k in s}
+    row["step_limit"] = cfg.scenario.step_limit
+    return row, trace
+
+
+def run_matrix(jobs: list[Job], workers: int | None = None, progress: bool = True) -> list[tuple[dict, Trace | None]]:
+    """All jobs, in parallel, results in job order."""
+    workers = workers or os.cpu_count() or 1
+    bar = Progress(len(jobs), enabled=progress)
+    if workers == 1:
+        out = []
+        for job in jobs:
+            out.append(run_job(job))
+            bar.tick()
+        return out
+    ctx = mp.get_context("spawn")  # no state inherited from the parent: each run starts clean
+    with ctx.Pool(workers) as pool:
+        results = []
+        for res in pool.imap(run_job, jobs, chunksize=1):
+            results.append(res)
+            bar.tick()
+    return results
+
+
+class Progress:
+    """A one-line progress bar on stderr (a plain line per 10% when not a terminal)."""
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        self.total, self.done, self.enabled = total, 0, enabled
+        self.start = time.monotonic()
+        self.tty = sys.stderr.isatty()
+        self._last_decile = -1
+
+    def tick(self) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        width = 30
+        filled = int(width * self.done / self.total)
+        line = f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs  {elapsed:.0f} s  eta {eta:.0f} s"
+        if self.tty:
+            print("\r" + line, end="" if self.done < self.total else "\n", file=sys.stderr, flush=True)
+        elif (decile := 10 * self.done // self.total) != self._last_decile:
+            self._last_decile = decile
+            print(line, file=sys.stderr, flush=True)

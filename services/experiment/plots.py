@@ -1,0 +1,85 @@
+"""Experiment plots: steps to goal per condition, the paper's Fig. 2 and Fig. 4."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from services.experiment.matrix import Trace  # noqa: E402
+from services.experiment.stats import steps_to_goal  # noqa: E402
+from services.world.arena import load_arena  # noqa: E402
+
+
+def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[str], out: Path) -> Path:
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
+    for ax, scen in zip(axes[0], scenarios):
+        data, labels = [], []
+        for cond in conditions:
+            cell = [r for r in rows if r["scenario"] == scen and r["condition"] == cond]
+            if cell:
+                data.append(steps_to_goal(cell))
+                labels.append(cond)
+        ax.boxplot(data, showfliers=False)
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=20)
+        rng = np.random.default_rng(0)
+        for i, values in enumerate(data, start=1):
+            ax.plot(i + rng.uniform(-0.12, 0.12, len(values)), values, "o", ms=3, alpha=0.6)
+        limit = max(r["step_limit"] for r in rows if r["scenario"] == scen)
+        ax.axhline(limit, color="tab:red", lw=0.8, ls="--", label="step limit (goal not reached)")
+        ax.set(title=scen, ylabel="steps to goal")
+        ax.legend(fontsize=7, loc="upper right")
+    return _save(fig, out / "steps_to_goal.png")
+
+
+def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: int = 4) -> Path:
+    """Fig. 2: LP of the busiest regions over time, and how often the gripper is closed."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    busiest = sorted(trace.lp, key=lambda r: -len(trace.lp[r]))[:top]
+    for rid in busiest:
+        t, v = zip(*trace.lp[rid])
+        ax.plot(t, v, lw=0.9, label=f"LP region {rid}")
+    ax.set(xlabel="step", ylabel="learning progress", title=title)
+    ax2 = ax.twinx()
+    steps = max((t for pts in trace.lp.values() for t, _ in pts), default=0) + 1
+    closes = np.zeros(steps)
+    closes[[t for t in trace.closes if t < steps]] = 1.0
+    kernel = np.ones(window) / window
+    ax2.plot(np.convolve(closes, kernel, mode="same"), color="k", lw=1.4, label=f"gripper closing ({window}-step mean)")
+    if trace.grips:
+        ax2.plot(trace.grips, [1.02] * len(trace.grips), "v", color="tab:red", ms=4, label="grip")
+    ax2.set(ylabel="frequency of closing actions", ylim=(0, 1.08))
+    lines = ax.get_legend_handles_labels()
+    lines2 = ax2.get_legend_handles_labels()
+    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=7, loc="upper left")
+    return _save(fig, out / "gripping_lp.png")
+
+
+def plot_path(trace: Trace, world: str, out: Path, title: str) -> Path:
+    """Fig. 4: one path through the arena."""
+    arena = load_arena(world)
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for box in arena.boxes:
+        xs, ys = zip(*box.corners)
+        ax.fill(xs, ys, color="0.35" if box.kind == "wall" else "tab:green", alpha=0.85)
+    if trace.path:
+        xs, ys = zip(*trace.path)
+        ax.plot(xs, ys, lw=0.7, color="tab:blue")
+        ax.plot(xs[0], ys[0], "o", color="tab:blue", label="start")
+        ax.plot(xs[-1], ys[-1], "s", color="tab:blue", label="end")
+    ax.set_aspect("equal")
+    ax.set(title=title, xlabel="x (m)", ylabel="y (m)")
+    ax.legend(fontsize=8, loc="upper right")
+    return _save(fig, out / "full_path.png")
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,59 @@
+"""The markdown summary of an experiment: one table per scenario and the paper's question."""
+
+from __future__ import annotations
+
+from services.experiment.stats import cell, median_difference
+
+PAPER = {
+    "reach_goal": {"intrinsic": "~100", "extrinsic": "~40", "interactive": "~20"},
+    "full": {"intrinsic": "~3000", "extrinsic": "~3000 (no gain)", "interactive": "no gain"},
+    "gripping": {"intrinsic": "grips frequent from ~1050"},
+}
+
+
+def cells(rows: list[dict], scenarios: list[str], conditions: list[str]) -> dict:
+    out = {}
+    for s in scenarios:
+        for c in conditions:
+            sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
+            if sel:
+                out[f"{s}/{c}"] = cell(sel)
+    return out
+
+
+def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], command: str) -> str:
+    lines = [f"Command: `{command}`", "",
+             "Steps to goal (a run that does not reach the goal counts at its step limit).", ""]
+    for s in scenarios:
+        lines += [f"### {s}", "",
+                  "| condition | runs | success | mean | median [95% CI] | IQR | paper |",
+                  "|---|---:|---:|---:|---:|---:|---|"]
+        for c in conditions:
+            sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
+            if not sel:
+                continue
+            k = cell(sel)
+            lines.append(f"| {c} | {k['runs']} | {k['success']:.0%} | {k['mean']:.0f} | "
+                         f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
+                         f"{PAPER.get(s, {}).get(c, '')} |")
+        lines += [""] + _answers(rows, s, conditions) + [""]
+    return "\n".join(lines)
+
+
+def _answers(rows: list[dict], scenario: str, conditions: list[str]) -> list[str]:
+    """Does adding extrinsic rewards, then the tutor, cut the steps to the goal beyond the spread?"""
+    out = []
+    for base, more in (("intrinsic", "extrinsic"), ("extrinsic", "interactive"), ("random", "intrinsic")):
+        a = [r for r in rows if r["scenario"] == scenario and r["condition"] == base]
+        b = [r for r in rows if r["scenario"] == scenario and r["condition"] == more]
+        if not a or not b:
+            continue
+        d, lo, hi = median_difference(a, b)
+        if hi < 0:
+            verdict = "yes: fewer steps, and the 95% interval of the difference excludes 0"
+        elif lo > 0:
+            verdict = "no: more steps, beyond the spread"
+        else:
+            verdict = "no difference beyond the spread (the 95% interval includes 0)"
+        out.append(f"- {more} vs {base}: median difference {d:+.0f} steps [{lo:+.0f}, {hi:+.0f}] — {verdict}")
+    return out
