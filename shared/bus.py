@@ -12,8 +12,9 @@ import json
 import logging
 import queue
 from collections import Counter, deque
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 from shared import codec
 from shared.config import DEPLOY

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 from shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names
 
@@ -97,9 +97,9 @@ def build_parser() -> Parser:
 
 
 def _extra_commands() -> list[Callable[[argparse._SubParsersAction], None]]:
-    from shared import procset, report, serve
     from services.experiment import cli as experiment
     from services.tutor import cli as tutor
+    from shared import procset, report, serve
 
     return [serve.register, procset.register, report.register, tutor.register, experiment.register]
 

@@ -13,8 +13,9 @@ import dataclasses
 import math
 import types
 import typing
+from collections.abc import Callable
 from functools import cache
-from typing import Any, Callable, TypeVar
+from typing import Any, TypeVar
 
 import msgpack
 

@@ -13,7 +13,7 @@ import logging
 import signal
 import threading
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from shared import messages as m
 from shared.bus import ZenohBus
@@ -54,6 +54,7 @@ class Node:
             while not self.stop.is_set():
                 self.bus.process(timeout=self._wait())
                 self._tick()
+            self._drain()
         finally:
             for hook in self.on_exit:
                 try:
@@ -64,6 +65,12 @@ class Node:
             self.bus.close()
             log.info("%s: stopped (%s)", self.name, stats)
         return 0
+
+    def _drain(self, budget: float = 3.0) -> None:
+        """Handle what is still queued (the recorder's backlog) before closing, within a budget."""
+        deadline = time.monotonic() + budget
+        while time.monotonic() < deadline and self.bus.process(timeout=0.05):
+            pass
 
     def _wait(self) -> float:
         if not self._next:

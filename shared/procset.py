@@ -79,6 +79,8 @@ def supervisor_conf(run_dir: Path, names: list[str], service_args: list[str], po
             cmd = f"{py} -m shared.cli service router --listen {endpoint}"
         else:
             cmd = f"{py} -m shared.cli service {name} --connect {endpoint} --run-dir {run_dir} {' '.join(service_args)}"
+        if name == "world":
+            cmd += "".join(f" --wait-for {other}" for other in names if other not in ("world", "router"))
         if name == "recorder":
             # The recorder is off the loop's critical path; on 2 cores it must not steal the
             # loop's CPU. It catches up from its inbox and drains it before it stops.

@@ -8,8 +8,8 @@ ends there) has not been reached.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from shared import messages as m
 from shared.bus import LocalBus

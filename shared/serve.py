@@ -28,20 +28,28 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default=None, help="robot id: the key segment after curiobot/")
 
 
-def open_bus(args: argparse.Namespace, robot: str) -> ZenohBus:
-    """A session from the flags; an unreachable router is a one-line ConfigError."""
+def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0) -> ZenohBus:
+    """A session from the flags, retrying for ``wait`` seconds (a service may start before
+    its router); an unreachable router is then a one-line ConfigError."""
+    import time
+
     from shared.config import ConfigError
 
-    try:
-        conf = zenoh_config(args.zenoh, connect=args.connect)
-    except FileNotFoundError as exc:
-        raise ConfigError(str(exc)) from None
-    try:
-        return ZenohBus(Keys(robot), conf, inbox=200_000)
-    except Exception as exc:  # zenoh.ZError: nothing listening there
-        where = ", ".join(args.connect) if args.connect else (args.zenoh or "deploy/zenoh/local.json5")
-        first = str(exc).split(" at ")[0]
-        raise ConfigError(f"cannot reach zenoh ({where}): {first} — is the process set up (`make up`)?") from None
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            conf = zenoh_config(args.zenoh, connect=args.connect)
+        except FileNotFoundError as exc:
+            raise ConfigError(str(exc)) from None
+        try:
+            return ZenohBus(Keys(robot), conf, inbox=200_000)
+        except Exception as exc:  # zenoh.ZError: nothing listening there (yet)
+            if time.monotonic() < deadline:
+                time.sleep(0.2)
+                continue
+            where = ", ".join(args.connect) if args.connect else (args.zenoh or "deploy/zenoh/local.json5")
+            first = str(exc).split(" at ")[0]
+            raise ConfigError(f"cannot reach zenoh ({where}): {first} — is the process set up (`make up`)?") from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,6 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="world clock")
     p.add_argument("--run-dir", default=None, help="run directory (recording, checkpoints)")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="router: listen endpoint")
+    p.add_argument("--wait-for", action="append", default=None, metavar="SERVICE",
+                   help="world: start the loop only once this service is alive (repeatable)")
     p.set_defaults(func=cmd_service)
 
 
@@ -64,12 +74,12 @@ def cmd_service(args: argparse.Namespace) -> int:
         return run_router(args)
     cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
     robot = args.robot or cfg.robot
-    bus = open_bus(args, robot)
+    bus = open_bus(args, robot, wait=20.0)
     run_dir = Path(args.run_dir) if args.run_dir else None
     if args.name == "world":
         from services.world.node import WorldNode
 
-        return WorldNode(cfg, bus, args.mode, args.steps, run_dir).run()
+        return WorldNode(cfg, bus, args.mode, args.steps, run_dir).run(wait_for=tuple(args.wait_for or ()))
     if args.name == "recorder":
         from services.recorder.node import recorder_node
 

@@ -6,13 +6,10 @@ experiments, tests) and, one service per process, to a ZenohBus (``curiobot up``
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
-from shared import messages as m
-from shared.bus import Bus
-from shared.config import RunConfig
-from shared.seeding import service_seeds
 from services.action.conditions import condition
 from services.action.core import ActionCore
 from services.fusion.core import FusionConfig, FusionCore
@@ -20,6 +17,10 @@ from services.motivation.core import MotivationCore
 from services.rewards.core import RewardsCore
 from services.tutor.scripted import ScriptedTutor
 from services.world.core import WorldCore
+from shared import messages as m
+from shared.bus import Bus
+from shared.config import RunConfig
+from shared.seeding import service_seeds
 
 LOOP = ("world", "fusion", "motivation", "rewards", "action")
 """the services of the learning loop, in data-flow order."""

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from shared.config import Scenario, WorldConfig
 from services.world.arena import arena_from_dict
 from services.world.core import WorldCore
+from shared.config import Scenario, WorldConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 CURIOBOT = [sys.executable, "-m", "shared.cli"]
@@ -46,3 +46,20 @@ def run_cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProce
 @pytest.fixture
 def port() -> int:
     return free_port()
+
+
+def client_bus(endpoint: str, wait: float = 15.0):
+    """A client ZenohBus on ``endpoint``, retrying while the router process starts."""
+    import time
+
+    from shared.bus import ZenohBus, zenoh_config
+    from shared.keys import Keys
+
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            return ZenohBus(Keys(), zenoh_config(connect=[endpoint]))
+        except Exception:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)

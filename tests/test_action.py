@@ -7,13 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from shared.config import ActionConfig, Scenario, WorldConfig, load_run_config
-from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from services.action.conditions import condition
 from services.action.core import ActionCore
 from services.action.mirror import RegionMirror
 from services.action.safety import FRONT, safe_translational, speed_bound
 from services.action.select import MotorSpace, select_exact, select_sampled
+from shared.config import ActionConfig, WorldConfig, load_run_config
+from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 
 

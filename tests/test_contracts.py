@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 from shared import codec
 from shared import messages as m
+from shared.config import load_run_config
 from shared.keys import SUFFIX_OF, TOPICS, Keys
 from shared.wiring import build, services_for
-from shared.config import load_run_config
 from tests.examples import EXAMPLES
 
 ROOT = Path(__file__).resolve().parent.parent

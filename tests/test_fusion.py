@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shared.config import WorldConfig, load_run_config
-from shared.messages import Blob, Fiducial, Raw
 from services.fusion.core import FusionConfig, FusionCore
 from services.fusion.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
 from services.world.core import WorldCore
+from shared.config import WorldConfig, load_run_config
+from shared.messages import Blob, Fiducial, Raw
 
 
 def raw(**kw) -> Raw:

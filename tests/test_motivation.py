@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shared.config import MotivationConfig, WorldConfig
-from shared.messages import Motor, Percept
 from services.motivation import Learner, LearnerFileError
 from services.motivation.core import MotivationCore
 from services.motivation.expert import Memory, predict
 from services.motivation.progress import ErrorHistory
+from shared.config import MotivationConfig, WorldConfig
+from shared.messages import Motor, Percept
 
 
 def test_knn_expert_with_literal_exemplars():

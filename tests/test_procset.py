@@ -10,9 +10,7 @@ import time
 import pytest
 
 from shared import messages as m
-from shared.bus import ZenohBus, zenoh_config
-from shared.keys import Keys
-from tests.conftest import run_cli
+from tests.conftest import client_bus, run_cli
 from tests.procset import ProcessSet, leftover_processes
 
 pytestmark = pytest.mark.integration
@@ -92,7 +90,7 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
                     "--tutor", "person")
     try:
         ps.wait_step(50)
-        with ZenohBus(Keys(), zenoh_config(connect=[ps.endpoint])) as bus:
+        with client_bus(ps.endpoint) as bus:
             tutor_events = []
             bus.subscribe(m.Rewards, lambda r: tutor_events.extend(e.value for e in r.events if e.kind == "tutor"))
             time.sleep(0.5)

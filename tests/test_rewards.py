@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from shared.config import RewardsConfig
-from shared.messages import Learning, Percept, Split, TutorReward
 from services.rewards.core import RewardsCore
 from services.rewards.history import RewardHistory
+from shared.config import RewardsConfig
+from shared.messages import Learning, Percept, Split, TutorReward
 
 
 def percept(t, **kw) -> Percept:

@@ -8,17 +8,14 @@ import pty
 import re
 import struct
 import subprocess
-import sys
 import termios
 import time
 
 import pytest
 
-from shared import messages as m
-from shared.bus import ZenohBus, zenoh_config
-from shared.keys import Keys
 from services.tutor.client import TutorInputError, parse_entry
-from tests.conftest import CURIOBOT, ROOT
+from shared import messages as m
+from tests.conftest import CURIOBOT, ROOT, client_bus
 
 ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
 
@@ -78,14 +75,17 @@ def test_parse_entry_refuses(text):
 @pytest.mark.integration
 def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
     endpoint = f"tcp/127.0.0.1:{port}"
-    with ZenohBus(Keys(), zenoh_config(mode="router", listen=[endpoint], connect=[])) as bus:
+    # the deployment's shape: a router process, the hub and the tool as its clients, the test a client too
+    router = subprocess.Popen([*CURIOBOT, "service", "router", "--listen", endpoint], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with client_bus(endpoint) as bus:
         rewards, acks = [], []
         bus.subscribe(m.TutorReward, rewards.append)
         bus.subscribe(m.TutorAck, acks.append)
         hub = subprocess.Popen([*CURIOBOT, "service", "rewards", "--connect", endpoint], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         term = Terminal(*CURIOBOT, "tutor", "--connect", endpoint, "--sender", "pat")
-        pump = lambda: bus.process(timeout=0.02)  # noqa: E731
+        pump = lambda: bus.process(timeout=0.02)
         try:
             term.wait_for("curiobot tutor", pump=pump)
             deadline = time.monotonic() + 20
@@ -112,3 +112,5 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             term.close()
             hub.terminate()
             hub.wait(timeout=10)
+    router.terminate()
+    router.wait(timeout=10)

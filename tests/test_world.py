@@ -8,11 +8,11 @@ import numpy as np
 import pymunk
 import pytest
 
-from shared.config import WorldConfig
 from services.world import robot as rb
 from services.world.arena import build_space, load_arena, ray_segments
 from services.world.collide import Collider, PymunkCollider
 from services.world.raycast import RayCaster, cast_numpy
+from shared.config import WorldConfig
 from tests.conftest import world_with
 
 
@@ -74,11 +74,11 @@ def test_driving_into_a_wall_stalls_without_passing_through():
 
 
 def test_full_speed_into_a_thin_wall_does_not_tunnel():
-    cfg = WorldConfig(dt=0.5)  # 0.25 m per step against a wall 1 cm thick
-    data_world = world_with(walls=[(1.0, -2.0, 1.0, 2.0)], cfg=cfg)
-    data_world.arena  # geometry built with the default 0.1 m; rebuild thinner below
     from services.world.arena import arena_from_dict
     from services.world.core import WorldCore
+
+    cfg = WorldConfig(dt=0.5)  # 0.25 m per step against a wall 1 cm thick
+    data_world = world_with(cfg=cfg)
     thin = arena_from_dict({"wall_thickness": 0.01, "walls": [{"from": [1.0, -2.0], "to": [1.0, 2.0]}],
                             "goal": {"radius": 0.04, "height": 0.2, "colour": "red", "fiducial_id": 1}})
     world = WorldCore(cfg, data_world.scenario, 0, arena=thin)

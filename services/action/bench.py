@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 
-from shared.messages import Learning, Split
 from services.action.mirror import RegionMirror
 from services.action.select import MotorSpace, select_exact, select_sampled
+from shared.messages import Learning, Split
 
 
 class _LP:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from shared.config import RewardsConfig
 from services.action.mirror import RegionMirror
+from shared.config import RewardsConfig
 
 
 @dataclass(frozen=True)

@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from shared.config import ActionConfig, Scenario, WorldConfig
-from shared.messages import SENSOR_DIM, Learning, Motor, Percept, RegionTable, Rewards
 from services.action.mirror import RegionMirror
 from services.action.safety import safe_translational
 from services.action.select import MotorSpace, select_exact
+from shared.config import ActionConfig, Scenario, WorldConfig
+from shared.messages import SENSOR_DIM, Learning, Motor, Percept, RegionTable, Rewards
 
 GRIPPER_OF_LEVEL = {0.0: "open", 0.5: "none", 1.0: "close"}
 

@@ -7,12 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from services.experiment.matrix import Trace  # noqa: E402
-from services.experiment.stats import steps_to_goal  # noqa: E402
-from services.world.arena import load_arena  # noqa: E402
+from services.experiment.matrix import Trace
+from services.experiment.stats import steps_to_goal
+from services.world.arena import load_arena
 
 
 def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[str], out: Path) -> Path:

@@ -14,9 +14,9 @@ import tracemalloc
 import numpy as np
 from scipy.spatial import cKDTree
 
-from shared.config import MotivationConfig
 from services.motivation.expert import predict
 from services.motivation.learner import Learner
+from shared.config import MotivationConfig
 
 
 def synthetic(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from services.motivation.learner import Learner
 from shared.config import MotivationConfig, WorldConfig
 from shared.messages import MOTOR_DIM, SENSOR_DIM, SM_DIM, Learning, Motor, Percept, RegionTable
-from services.motivation.learner import Learner
 
 GRIPPER_LEVEL = {"open": 0.0, "none": 0.5, "close": 1.0}
 

@@ -15,7 +15,7 @@ import numpy as np
 class Memory:
     """Growable exemplar storage of one leaf: inputs X, outputs Y, cached squared norms."""
 
-    __slots__ = ("x", "y", "norms", "n", "limit")
+    __slots__ = ("limit", "n", "norms", "x", "y")
 
     def __init__(self, x_dim: int, y_dim: int, capacity: int = 32, limit: int = 1 << 30) -> None:
         """``limit``: the most rows this memory will ever hold (growth stops there)."""

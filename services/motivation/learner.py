@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from shared.config import MotivationConfig
-from shared.messages import RegionInfo, Split
 from services.motivation.expert import Memory, predict
 from services.motivation.progress import ErrorHistory
 from services.motivation.regions import Region, best_cut, split
+from shared.config import MotivationConfig
+from shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
 VERSION = 1

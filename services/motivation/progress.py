@@ -12,7 +12,7 @@ from collections import deque
 
 
 class ErrorHistory:
-    __slots__ = ("theta", "tau", "errors")
+    __slots__ = ("errors", "tau", "theta")
 
     def __init__(self, theta: int, tau: int, errors: deque | list | None = None) -> None:
         self.theta = theta

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from services.recorder.recorder import Recorder
 from shared.bus import ZenohBus
 from shared.config import RunConfig
 from shared.node import Node
-from services.recorder.recorder import Recorder
 
 
 def recorder_node(cfg: RunConfig, bus: ZenohBus, run_dir: Path | None) -> Node:

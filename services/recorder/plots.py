@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from services.recorder import entities as E  # noqa: E402
-from services.recorder.reader import Recording  # noqa: E402
+from services.recorder import entities as E
+from services.recorder.reader import Recording
 
 
 def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:

@@ -13,7 +13,6 @@ from pathlib import Path
 
 from services.recorder import entities as E
 
-
 _COMPONENTS = ("scalars", "positions", "text", "strips")
 
 

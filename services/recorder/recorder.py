@@ -18,12 +18,12 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from shared import messages as m
-from shared.config import RunConfig
 from services.fusion.layout import SENSOR_NAMES
 from services.recorder import entities as E
 from services.world.arena import OBSTACLE, load_arena
 from services.world.robot import SONAR_ANGLE, SONAR_XY
+from shared import messages as m
+from shared.config import RunConfig
 
 PATH_EVERY = 25
 """steps between re-logging the whole path strip."""

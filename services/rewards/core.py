@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
+from services.rewards.history import RewardHistory
 from shared.config import RewardsConfig
 from shared.messages import Learning, Percept, RewardEvent, Rewards, RewardTerm, TutorAck, TutorReward
-from services.rewards.history import RewardHistory
 
 
 class RewardsCore:

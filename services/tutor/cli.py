@@ -32,9 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_tutor(args: argparse.Namespace) -> int:
+    from services.tutor.client import TutorClient, TutorInputError, parse_entry
     from shared.config import load_run_config
     from shared.serve import open_bus
-    from services.tutor.client import TutorClient, TutorInputError, parse_entry
 
     cfg = load_run_config(args.config, seed=getattr(args, "seed", None))
     bound = cfg.rewards.tutor_bound

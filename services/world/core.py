@@ -11,12 +11,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from shared.config import Scenario, WorldConfig
-from shared.messages import Blob, Fiducial, Motor, Raw
+
 from services.world import robot as rb
 from services.world.arena import Arena, build_space, load_arena, ray_segments
 from services.world.collide import kinds, make_collider
 from services.world.raycast import RayCaster, place_rays
+from shared.config import Scenario, WorldConfig
+from shared.messages import Blob, Fiducial, Motor, Raw
 
 _BLOB_VFOV = math.radians(45.0)
 

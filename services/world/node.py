@@ -98,11 +98,26 @@ class WorldNode:
             self.node.every(cfg.world.dt, self._realtime_step)
         self.node.every(0.05, self._check_done)
 
-    def run(self) -> int:
+    def run(self, wait_for: tuple[str, ...] = (), timeout: float = 30.0) -> int:
+        """Start the loop once the ``wait_for`` services are alive (so nothing misses step 0)."""
         if self._checkpoint is not None:
             self.node.on_exit.append(self._checkpoint.close)
+        self._await(wait_for, timeout)
         self._publish(self._last_raw)
         return self.node.run()
+
+    def _await(self, services: tuple[str, ...], timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        missing = list(services)
+        while missing and time.monotonic() < deadline and not self.node.stop.is_set():
+            alive = self.bus.alive(timeout=0.5)
+            missing = [s for s in services if s not in alive]
+            if missing:
+                time.sleep(0.1)
+        if missing:
+            log.warning("starting without %s (not alive after %.0f s)", ", ".join(missing), timeout)
+        else:
+            time.sleep(0.2)  # their subscriptions travel with their tokens; let them land
 
     def _publish(self, raw: m.Raw) -> None:
         fresh = raw is not self._last_raw
