@@ -21,24 +21,22 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def positive_int(text: str) -> int:
+def _whole_number(text: str, minimum: int, complaint: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    if value < minimum:
+        raise argparse.ArgumentTypeError(complaint.format(value))
     return value
+
+
+def positive_int(text: str) -> int:
+    return _whole_number(text, 1, "{} must be at least 1")
 
 
 def seed_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"seed {value} must be 0 or more")
-    return value
+    return _whole_number(text, 0, "seed {} must be 0 or more")
 
 
 def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (default: the scenario's limit)") -> None:

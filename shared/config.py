@@ -30,7 +30,10 @@ class WorldConfig:
     """The simulated Pioneer P2-DX and its sensors (Stage's numbers, DESIGN §4)."""
 
     dt: float = 0.1
-    """simulation step, s (Stage's default interval)."""
+    """simulation tick, s (Stage's default interval)."""
+    ticks_per_step: int = 1
+    """world ticks per learning step: a motor command is held for ticks_per_step · dt
+    seconds (the control period), sensors are read at its end."""
     sonar_range: float = 5.0
     """sonar maximum range, m; the reading when nothing is hit."""
     sonar_noise_prop: float = 0.0
@@ -73,6 +76,10 @@ class MotivationConfig:
     """LP = <e(t - tau)> - <e(t)>."""
     min_child_fraction: float = 0.2
     """C2: each child keeps at least this fraction of the parent's exemplars."""
+    split_on_change: bool = False
+    """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
+    being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
+    so no region ever offers action selection a motor choice (see README, Results)."""
 
 
 @dataclass(frozen=True)

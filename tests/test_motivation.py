@@ -245,3 +245,19 @@ def test_core_learns_from_sm_t_minus_1_and_s_t():
     [fourth] = core.on_percept(percept(4))
     assert (fourth.t, fourth.region) == (3, -1)
     assert core.learner.exemplar_count == 2
+
+
+def test_a_cut_between_adjacent_float32_values_still_separates_them():
+    # Two clusters one float32 ulp apart on dimension 0: the cut must fall between them.
+    a = np.float32(0.3)
+    b = np.nextafter(a, np.float32(1.0))
+    learner = Learner(2, 1, MotivationConfig(split_threshold=19, min_child_fraction=0.2))
+    split = None
+    for i in range(20):
+        x = a if i % 2 else b
+        split = learner.observe([float(x), 0.5], [0.1 if i % 2 else 0.9]).split or split
+    assert split is not None and split.dim == 0
+    low, high = learner.region(split.low), learner.region(split.high)
+    assert low.memory.n == high.memory.n == 10
+    assert learner.region_of([float(a), 0.5]) == split.low
+    assert learner.region_of([float(b), 0.5]) == split.high

@@ -51,3 +51,17 @@ def test_bad_flags_get_one_line_and_a_nonzero_exit(args, words):
 def test_a_missing_config_file_is_a_one_line_error(tmp_path):
     out = run_cli("run", "--config", str(tmp_path / "nope.toml"), "--steps", "5")
     assert out.returncode == 2 and "nope.toml" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_reach_goal_with_extrinsic_rewards_reaches_the_goal_and_repeats():
+    a = summary("--scenario", "reach_goal", "--condition", "extrinsic", "--seed", "1")
+    b = summary("--scenario", "reach_goal", "--condition", "extrinsic", "--seed", "1")
+    assert a["goal_reached"] and a["goal_step"] == a["steps"] < 600
+    assert untimed(a) == untimed(b)
+
+
+@pytest.mark.parametrize("condition", ["intrinsic", "extrinsic", "interactive", "random", "max_error"])
+def test_every_condition_runs_the_whole_loop(condition):
+    s = summary("--scenario", "full", "--condition", condition, "--steps", "300", "--seed", "2")
+    assert s["steps"] == 300 and s["condition"] == condition
+    assert (s["greedy_fraction"] == 0.0) == (condition == "random")

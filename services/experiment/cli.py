@@ -48,7 +48,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     record = str(out / "recordings") if args.record else None
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    traced = {(s, c) for s in args.scenarios for c in args.conditions[:1]}  # first seed of the first condition
+    # the plots follow the first seed of one condition: intrinsic, as in the paper's figures, if it runs
+    shown = "intrinsic" if "intrinsic" in args.conditions else args.conditions[0]
+    traced = {(s, shown) for s in args.scenarios}
     jobs = [Job(s, c, seed, trace=(s, c) in traced and seed == args.first_seed, record_dir=record, config=args.config)
             for s in args.scenarios for c in args.conditions for seed in seeds]
     results = run_matrix(jobs, args.jobs, progress=not args.quiet)
@@ -67,8 +69,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if job.scenario == "gripping":
             made.append(plots.plot_gripping(trace, out, f"Learning progress and gripping ({title})"))
         if job.scenario == "full":
-            made.append(plots.plot_path(trace, load_run_config(scenario="full").scenario.world, out,
-                                        f"A path in the full scenario ({title})"))
+            scen = load_run_config(scenario="full").scenario
+            made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
     (out / "cells.json").write_text(json.dumps(report.cells(rows, args.scenarios, args.conditions), indent=1))
     print(summary)
     for p in made:
@@ -78,5 +80,6 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _command(args: argparse.Namespace) -> str:
-    return (f"curiobot experiment --scenarios {','.join(args.scenarios)} --conditions {','.join(args.conditions)} "
-            f"--seeds {args.seeds} --first-seed {args.first_seed}")
+    config = f" --config {args.config}" if args.config else ""
+    return (f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
+            f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}")

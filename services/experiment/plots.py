@@ -12,6 +12,7 @@ import numpy as np
 
 from services.experiment.matrix import Trace
 from services.experiment.stats import steps_to_goal
+from services.recorder.plots import save_figure
 from services.world.arena import load_arena
 
 
@@ -33,7 +34,7 @@ def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[
         ax.axhline(limit, color="tab:red", lw=0.8, ls="--", label="step limit (goal not reached)")
         ax.set(title=scen, ylabel="steps to goal")
         ax.legend(fontsize=7, loc="upper right")
-    return _save(fig, out / "steps_to_goal.png")
+    return save_figure(fig, out / "steps_to_goal.png")
 
 
 def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: int = 4) -> Path:
@@ -43,6 +44,11 @@ def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: i
     for rid in busiest:
         t, v = zip(*trace.lp[rid])
         ax.plot(t, v, lw=0.9, label=f"LP region {rid}")
+    values = [v for rid in busiest for _, v in trace.lp[rid]]
+    if values:  # the first few errors of a fresh region swing LP wildly: scale to the bulk
+        lo, hi = np.quantile(values, [0.01, 0.99])
+        pad = 0.1 * (hi - lo or 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
     ax.set(xlabel="step", ylabel="learning progress", title=title)
     ax2 = ax.twinx()
     steps = max((t for pts in trace.lp.values() for t, _ in pts), default=0) + 1
@@ -56,10 +62,10 @@ def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: i
     lines = ax.get_legend_handles_labels()
     lines2 = ax2.get_legend_handles_labels()
     ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=7, loc="upper left")
-    return _save(fig, out / "gripping_lp.png")
+    return save_figure(fig, out / "gripping_lp.png")
 
 
-def plot_path(trace: Trace, world: str, out: Path, title: str) -> Path:
+def plot_path(trace: Trace, world: str, goal: tuple[float, float], out: Path, title: str) -> Path:
     """Fig. 4: one path through the arena."""
     arena = load_arena(world)
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -71,15 +77,8 @@ def plot_path(trace: Trace, world: str, out: Path, title: str) -> Path:
         ax.plot(xs, ys, lw=0.7, color="tab:blue")
         ax.plot(xs[0], ys[0], "o", color="tab:blue", label="start")
         ax.plot(xs[-1], ys[-1], "s", color="tab:blue", label="end")
+    ax.plot(*goal, "o", color="tab:red", ms=7, label="goal object")
     ax.set_aspect("equal")
     ax.set(title=title, xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, out / "full_path.png")
-
-
-def _save(fig, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "full_path.png")

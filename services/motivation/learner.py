@@ -69,8 +69,8 @@ class Learner:
     # --- learning ------------------------------------------------------------------
     def leaf(self, sm: np.ndarray) -> Region:
         node = self.root
-        while node.low is not None:
-            node = node.low if sm[node.dim] < node.value else node.high  # type: ignore[assignment]
+        while node.low is not None:  # float() compares exactly, as the split did
+            node = node.low if float(sm[node.dim]) < node.value else node.high  # type: ignore[assignment]
         return node
 
     def region_of(self, sm) -> int:
@@ -98,7 +98,10 @@ class Learner:
         mem = leaf.memory
         if mem.n <= self.cfg.split_threshold or mem.n == leaf.uncuttable_at:
             return None
-        cut = best_cut(mem.x[: mem.n], mem.y[: mem.n], self.cfg.min_child_fraction)
+        x, y = mem.x[: mem.n], mem.y[: mem.n]
+        if self.cfg.split_on_change:
+            y = y - x[:, : self.s_dim]
+        cut = best_cut(x, y, self.cfg.min_child_fraction)
         if cut is None:
             # No valid cut (all exemplars alike): stay one region, bounded in size.
             mem.drop_oldest()

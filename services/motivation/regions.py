@@ -78,7 +78,9 @@ def split(region: Region, dim: int, value: float, next_id: int, limit: int) -> t
     mem = region.memory
     assert mem is not None
     x, y = mem.x[: mem.n], mem.y[: mem.n]
-    below = x[:, dim] < value
+    # Compare in float64: the cut lies between two float32 values, and a float64 midpoint
+    # cast back to float32 can land on one of them, sending everything to one side.
+    below = x[:, dim].astype(np.float64) < value
     children = []
     for child_id, mask, bound in ((next_id, below, "upper"), (next_id + 1, ~below, "lower")):
         lower, upper = region.lower.copy(), region.upper.copy()

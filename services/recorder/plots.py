@@ -28,7 +28,7 @@ def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
     ax.set(xlabel="step", ylabel="learning progress", title="Learning progress per region")
     if busiest:
         ax.legend(fontsize=7, ncol=2)
-    return _save(fig, out / "learning_progress.png")
+    return save_figure(fig, out / "learning_progress.png")
 
 
 def plot_rewards(rec: Recording, out: Path) -> Path:
@@ -43,7 +43,7 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
     ax.set(xlabel="step", ylabel="cumulative reward", title="Rewards earned, by kind")
     if ax.lines:
         ax.legend(fontsize=8)
-    return _save(fig, out / "rewards.png")
+    return save_figure(fig, out / "rewards.png")
 
 
 def plot_path(rec: Recording, out: Path, title: str = "Robot path") -> Path:
@@ -63,10 +63,11 @@ def plot_path(rec: Recording, out: Path, title: str = "Robot path") -> Path:
     ax.set_aspect("equal")
     ax.set(title=title, xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, out / "path.png")
+    return save_figure(fig, out / "path.png")
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Write a figure as PNG (creating its folder) and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -85,7 +85,8 @@ class Recorder:
         self.rec = rr.RecordingStream("curiobot", recording_id=f"{cfg.scenario.name}-{cfg.condition}-{cfg.seed}")
         self.rec.save(str(path), default_blueprint=blueprint())
         self._path: list[tuple[float, float]] = []
-        self._buffer = ColumnBuffer(cfg.world.dt)
+        self._period = cfg.world.dt * cfg.world.ticks_per_step
+        self._buffer = ColumnBuffer(self._period)
         self._flushed_at = 0
         self._last_raw_t = 0
         self._t = -1
@@ -117,7 +118,7 @@ class Recorder:
             return
         self._t = t
         self.rec.set_time("step", sequence=t)
-        self.rec.set_time("sim_time", duration=t * self.cfg.world.dt)
+        self.rec.set_time("sim_time", duration=t * self._period)
 
     def _add(self, entity: str, kind: str, t: int, payload) -> None:
         self.logged += 1

@@ -97,14 +97,21 @@ class WorldCore:
         return [self.step(msg.translational, msg.rotational, msg.gripper)]
 
     def step(self, v: float, w: float, gripper: str = "none") -> Raw:
+        """Hold (v, w, gripper) for ticks_per_step ticks; events of any tick are reported."""
         cfg = self.cfg
         v = min(max(v, -cfg.max_translational), cfg.max_translational)
         w = min(max(w, -cfg.max_rotational), cfg.max_rotational)
-        stall = self._move(v * cfg.dt, w * cfg.dt)
-        contacts, bumpers = self._contacts()
-        gripped = self._actuate_gripper(gripper)
+        stall = gripped = False
+        touched: set[str] = set()
+        pressed = [False, False, False]
+        for _ in range(cfg.ticks_per_step):
+            stall |= self._move(v * cfg.dt, w * cfg.dt)
+            contacts, bumpers = self._contacts()
+            touched.update(contacts)
+            pressed = [a or b for a, b in zip(pressed, bumpers)]
+            gripped |= self._actuate_gripper(gripper)
         self.t += 1
-        return self._sense(stall=stall, contacts=contacts, bumpers=bumpers, gripped=gripped)
+        return self._sense(stall=stall, contacts=tuple(sorted(touched)), bumpers=tuple(pressed), gripped=gripped)
 
     def _blocked(self, x: float, y: float, heading: float) -> bool:
         return bool(self._collider.bits(x, y, heading, rb.HULL, None if self.holding else self._goal_xy))
@@ -202,7 +209,7 @@ class WorldCore:
         seen = [h == lm[0] for h, lm in zip(hit.tolist(), self._landmarks)]
         fiducials, blobs = self._finders(seen, los_r, targets)
         return Raw(
-            t=self.t, sim_time=self.t * cfg.dt, sonar=sonar, bumpers=bumpers,
+            t=self.t, sim_time=self.t * cfg.dt * cfg.ticks_per_step, sonar=sonar, bumpers=bumpers,
             beams=self._beams(), gripper=self.closure,
             gripper_closed=self.holding or self.closure >= 1.0 - 1e-9, holding=self.holding,
             gripped=gripped, stall=stall, contacts=contacts, fiducials=fiducials, blobs=blobs,

@@ -2,8 +2,8 @@
 
 lockstep: raw(t+1) as soon as motor(t) arrives; if it does not arrive within
 ``republish`` seconds, raw(t) goes out again, so a restarted service picks the loop up
-(every consumer repeats its answer to a repeated input). realtime: a step every dt of
-wall time with the latest command; a command older than ``deadman`` steps means stop.
+(every consumer repeats its answer to a repeated input). realtime: a step every control
+period (ticks_per_step · dt) of wall time with the latest command; a command older than ``deadman`` steps means stop.
 The world ends the run (a ``control`` stop) after ``steps`` steps or at the goal.
 """
 
@@ -95,7 +95,7 @@ class WorldNode:
         if mode == "lockstep":
             self.node.every(0.05, self._watchdog)
         else:
-            self.node.every(cfg.world.dt, self._realtime_step)
+            self.node.every(cfg.world.dt * cfg.world.ticks_per_step, self._realtime_step)
         self.node.every(0.05, self._check_done)
 
     def run(self, wait_for: tuple[str, ...] = (), timeout: float = 30.0) -> int:

@@ -1,0 +1,93 @@
+"""Experiments: a small matrix end to end, determinism, the statistics."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from services.experiment.matrix import RESULT_FIELDS
+from services.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal
+from tests.conftest import run_cli
+
+
+def rows_of(path) -> list[dict]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def untimed(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def small_matrix(tmp_path_factory):
+    outs = []
+    for name in ("a", "b"):
+        out = tmp_path_factory.mktemp(name)
+        done = run_cli("experiment", "--scenarios", "reach_goal,gripping", "--conditions", "intrinsic,extrinsic",
+                       "--seeds", "2", "--first-seed", "3", "--out", str(out), "--jobs", "2", timeout=600)
+        assert done.returncode == 0, done.stderr
+        outs.append((out, done))
+    return outs
+
+
+def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
+    out, done = small_matrix[0]
+    rows = rows_of(out / "results.csv")
+    assert len(rows) == 2 * 2 * 2
+    assert list(rows[0]) == list(RESULT_FIELDS)
+    assert {(r["scenario"], r["condition"], r["seed"]) for r in rows} == {
+        (s, c, str(seed)) for s in ("reach_goal", "gripping") for c in ("intrinsic", "extrinsic") for seed in (3, 4)}
+    for r in rows:
+        assert r["goal_reached"] in ("True", "False")
+        assert int(r["steps"]) <= int(r["step_limit"])
+        if r["goal_reached"] == "True":
+            assert 0 < int(r["goal_step"]) <= int(r["steps"])
+    summary = (out / "summary.md").read_text()
+    assert "### reach_goal" in summary and "### gripping" in summary and "median [95% CI]" in summary
+    assert "extrinsic vs intrinsic" in summary
+    for png in ("steps_to_goal.png", "gripping_lp.png"):
+        assert (out / png).stat().st_size > 10_000
+    assert "runs" in done.stderr  # the progress bar
+
+
+def test_the_same_command_twice_gives_identical_results(small_matrix):
+    (a, _), (b, _) = small_matrix
+    assert untimed(rows_of(a / "results.csv")) == untimed(rows_of(b / "results.csv"))
+    assert (a / "summary.md").read_text() == (b / "summary.md").read_text()
+
+
+def test_bad_experiment_flags_are_one_line_errors(tmp_path):
+    out = run_cli("experiment", "--scenarios", "moon", "--out", str(tmp_path))
+    assert out.returncode == 2 and "unknown scenario moon" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    out = run_cli("experiment", "--seeds", "0", "--out", str(tmp_path))
+    assert out.returncode == 2
+
+
+def test_runs_that_miss_the_goal_count_at_their_limit():
+    rows = [{"goal_reached": True, "goal_step": 30, "step_limit": 600},
+            {"goal_reached": False, "goal_step": None, "step_limit": 600}]
+    assert steps_to_goal(rows).tolist() == [30.0, 600.0]
+    k = cell(rows)
+    assert k["success"] == 0.5 and k["median"] == 315.0
+
+
+def test_bootstrap_is_deterministic_and_brackets_the_median():
+    x = np.random.default_rng(0).normal(100, 10, 40)
+    lo, hi = bootstrap_ci(x)
+    assert (lo, hi) == bootstrap_ci(x)
+    assert lo < np.median(x) < hi
+
+
+def test_median_difference_sees_a_real_gap_and_not_a_fake_one():
+    rng = np.random.default_rng(1)
+    slow = [{"goal_reached": True, "goal_step": int(v), "step_limit": 10**6} for v in rng.normal(100, 10, 20)]
+    fast = [{"goal_reached": True, "goal_step": int(v), "step_limit": 10**6} for v in rng.normal(40, 10, 20)]
+    same = [{"goal_reached": True, "goal_step": int(v), "step_limit": 10**6} for v in rng.normal(100, 10, 20)]
+    d, lo, hi = median_difference(slow, fast)
+    assert d < 0 and hi < 0
+    d, lo, hi = median_difference(slow, same)
+    assert lo < 0 < hi
