@@ -30,6 +30,9 @@ class Tally:
     gripper_closes: int = 0
     tutor_rewards: int = 0
     regions: int = 1
+    splits: int = 0
+    motor_splits: int = 0
+    """splits that cut a motor dimension: only those give action selection a choice."""
 
     def on_percept(self, p: m.Percept) -> None:
         self.collisions += p.collision
@@ -43,6 +46,9 @@ class Tally:
 
     def on_learning(self, msg: m.Learning) -> None:
         self.regions = msg.region_count
+        if msg.split is not None:
+            self.splits += 1
+            self.motor_splits += msg.split.dim >= m.SENSOR_DIM
 
 
 @dataclass
@@ -65,6 +71,8 @@ class RunResult:
             "goal_reached": t.goal_step is not None,
             "goal_step": t.goal_step,
             "regions": t.regions,
+            "splits": t.splits,
+            "motor_splits": t.motor_splits,
             "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
             "final_pose": [round(v, 6) for v in self.final_pose],
             "wall_seconds": round(self.wall_seconds, 3),

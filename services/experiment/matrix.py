@@ -21,7 +21,7 @@ from shared.config import load_run_config
 from shared.runner import run
 
 RESULT_FIELDS = ("scenario", "condition", "seed", "goal_reached", "goal_step", "steps", "step_limit", "collisions",
-                 "grips", "regions", "greedy_fraction", "wall_seconds")
+                 "grips", "regions", "splits", "motor_splits", "greedy_fraction", "wall_seconds")
 
 
 @dataclass(frozen=True)
