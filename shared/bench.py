@@ -16,16 +16,36 @@ from shared.config import load_run_config
 
 
 def bench_world(args: argparse.Namespace) -> dict:
-    """World + fusion steps per second under uniformly random motor commands (full scenario)."""
-    from services.fusion.core import FusionConfig, FusionCore
-    from services.world.core import WorldCore
+    """World + fusion under uniformly random motor commands (full scenario).
+
+    The headline is steps of one 0.1 s tick (Stage's step, what the simulator costs);
+    the second figure is learning steps at the configured control period
+    (``ticks_per_step`` ticks held, sensors read once at the end).
+    """
+    import dataclasses
 
     steps = args.steps or 20_000
     cfg = load_run_config(scenario="full")
-    world = WorldCore(cfg.world, cfg.scenario, 0)
-    fusion = FusionCore(FusionConfig(cfg.world, cfg.scenario.goal_event))
+    one_tick = _world_rate(dataclasses.replace(cfg.world, ticks_per_step=1), cfg.scenario, steps)
+    held = _world_rate(cfg.world, cfg.scenario, max(1, steps // cfg.world.ticks_per_step))
+    return {
+        "steps": steps,
+        "steps_per_second": round(one_tick["rate"], 1),
+        "us_per_step": round(1e6 / one_tick["rate"], 1),
+        "stalled_fraction": one_tick["stalled"],
+        f"learning_steps_per_second_at_{cfg.world.ticks_per_step}_ticks": round(held["rate"], 1),
+        "native_kernel": one_tick["native"],
+    }
+
+
+def _world_rate(world_cfg, scenario, steps: int) -> dict:
+    from services.fusion.core import FusionConfig, FusionCore
+    from services.world.core import WorldCore
+
+    world = WorldCore(world_cfg, scenario, 0)
+    fusion = FusionCore(FusionConfig(world_cfg, scenario.goal_event))
     rng = np.random.default_rng(0)
-    vmax, wmax = cfg.world.max_translational, cfg.world.max_rotational
+    vmax, wmax = world_cfg.max_translational, world_cfg.max_rotational
     commands = [(float(v), float(w), g) for v, w, g in zip(
         rng.uniform(-vmax, vmax, steps), rng.uniform(-wmax, wmax, steps), rng.choice(["open", "none", "close"], steps))]
     fusion.fuse(world.reset())
@@ -36,14 +56,7 @@ def bench_world(args: argparse.Namespace) -> dict:
         fusion.fuse(raw)
         stalls += raw.stall
     elapsed = time.perf_counter() - start
-    return {
-        "steps": steps,
-        "seconds": round(elapsed, 3),
-        "steps_per_second": round(steps / elapsed, 1),
-        "us_per_step": round(1e6 * elapsed / steps, 1),
-        "stalled_fraction": round(stalls / steps, 3),
-        "native_kernel": world._sonar_caster.native,
-    }
+    return {"rate": steps / elapsed, "stalled": round(stalls / steps, 3), "native": world._sonar_caster.native}
 
 
 def bench_learner(args: argparse.Namespace) -> dict:

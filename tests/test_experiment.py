@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from services.experiment.matrix import RESULT_FIELDS
-from services.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal
+from services.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal, success_difference
 from tests.conftest import run_cli
 
 
@@ -91,3 +91,13 @@ def test_median_difference_sees_a_real_gap_and_not_a_fake_one():
     assert d < 0 and hi < 0
     d, lo, hi = median_difference(slow, same)
     assert lo < 0 < hi
+
+
+def test_success_difference():
+    always = [{"goal_reached": True}] * 20
+    never = [{"goal_reached": False}] * 20
+    d, lo, hi = success_difference(never, always)
+    assert (d, lo, hi) == (1.0, 1.0, 1.0)
+    half = [{"goal_reached": i % 2 == 0} for i in range(20)]
+    d, lo, hi = success_difference(half, half)
+    assert d == 0.0 and lo < 0 < hi

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.experiment.stats import cell, median_difference
+from services.experiment.stats import cell, median_difference, success_difference
 
 PAPER = {
     "reach_goal": {"intrinsic": "~100", "extrinsic": "~40", "interactive": "~20"},
@@ -58,4 +58,7 @@ def _answers(rows: list[dict], scenario: str, conditions: list[str]) -> list[str
         else:
             verdict = "no difference beyond the spread (the 95% interval includes 0)"
         out.append(f"- {more} vs {base}: median difference {d:+.0f} steps [{lo:+.0f}, {hi:+.0f}] — {verdict}")
+        sd, slo, shi = success_difference(a, b)
+        beyond = "beyond the spread" if slo > 0 or shi < 0 else "within the spread"
+        out.append(f"  success rate {sd:+.0%} [{slo:+.0%}, {shi:+.0%}] ({beyond})")
     return out

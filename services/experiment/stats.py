@@ -44,3 +44,14 @@ def median_difference(a: list[dict], b: list[dict], seed: int = 0) -> tuple[floa
     db = np.median(rng.choice(xb, size=(BOOTSTRAP, len(xb))), axis=1)
     lo, hi = np.quantile(db - da, [0.025, 0.975])
     return float(np.median(xb) - np.median(xa)), float(lo), float(hi)
+
+
+def success_difference(a: list[dict], b: list[dict], seed: int = 0) -> tuple[float, float, float]:
+    """success rate of b minus that of a, with a bootstrap 95% interval."""
+    sa = np.array([bool(r["goal_reached"]) for r in a], dtype=float)
+    sb = np.array([bool(r["goal_reached"]) for r in b], dtype=float)
+    rng = np.random.default_rng(seed)
+    da = rng.choice(sa, size=(BOOTSTRAP, len(sa))).mean(axis=1)
+    db = rng.choice(sb, size=(BOOTSTRAP, len(sb))).mean(axis=1)
+    lo, hi = np.quantile(db - da, [0.025, 0.975])
+    return float(sb.mean() - sa.mean()), float(lo), float(hi)
