@@ -60,6 +60,13 @@ class Terminal:
         os.close(self.fd)
 
 
+def settle(pump, done, timeout: float = 10.0) -> None:
+    """Process our own bus until ``done()`` (the screen may show an ack before we handled ours)."""
+    deadline = time.monotonic() + timeout
+    while not done() and time.monotonic() < deadline:
+        pump()
+
+
 @pytest.mark.parametrize("text,value,note", [("1", 1.0, ""), ("-0.5 too fast", -0.5, "too fast"), (" 2e-1 ", 0.2, "")])
 def test_parse_entry(text, value, note):
     entry = parse_entry(text, 10.0)
@@ -94,6 +101,7 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             time.sleep(0.5)
             term.type("g")
             term.wait_for("received by the hub", pump=pump)
+            settle(pump, lambda: rewards and acks)
             assert [(r.value, r.sender) for r in rewards] == [(1.0, "pat")]
             assert acks and acks[-1].accepted and acks[-1].sender == "pat"
             term.type("abc\r")
@@ -102,6 +110,7 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             term.wait_for("outside", pump=pump)
             term.type("-2 nope\r")
             term.wait_for("reward -2 received", pump=pump)
+            settle(pump, lambda: len(rewards) >= 2)
             for _ in range(10):
                 pump()
             assert [r.value for r in rewards] == [1.0, -2.0]  # the bad input sent nothing
