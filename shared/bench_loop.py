@@ -82,7 +82,8 @@ def bench_zenoh(args) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
         proc = subprocess.Popen([sys.executable, "-m", "shared.cli", "up", "--mode", "lockstep", "--steps", str(steps),
-                                 "--port", str(port), "--run-dir", str(run_dir), "--scenario", "full"],
+                                 "--port", str(port), "--run-dir", str(run_dir), "--scenario", "full",
+                                 "--condition", "intrinsic"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
         from services.world.node import Checkpoint
 

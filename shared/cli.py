@@ -115,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. `curiobot report … | head`: the reader left, not an error
+        sys.stdout = None  # type: ignore[assignment]  (no flush at exit into the closed pipe)
+        return 0
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("up", help="start the process set under supervision (Ctrl-C stops it)")
     add_run_flags(p, steps_help="end the run after this many steps (default: run until stopped)")
+    p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
     p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime", help="world clock")
     p.add_argument("--port", type=positive_int, default=7447, help="router port on 127.0.0.1")
     p.add_argument("--tutor", choices=("person", "auto"), default=None,
@@ -103,7 +104,9 @@ def rpc(run_dir: Path):
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
+    # The default process set is the one a person can tutor: the interactive condition.
+    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition or "interactive",
+                          seed=args.seed)
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
     names = [n for n, _ in ORDER if n != "tutor" or (cfg.condition == "interactive" and tutor == "auto")]
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -25,7 +25,8 @@ def rerun_verify(path) -> subprocess.CompletedProcess:
 
 
 def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "300", "--seed", "5", "--scenario", "full")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "300", "--seed", "5", "--scenario", "full",
+                    "--condition", "intrinsic")
     try:
         assert ps.wait(120) == 0, ps.output()
     finally:
@@ -40,7 +41,8 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     for name in ("world", "fusion", "motivation", "rewards", "action", "recorder", "router"):
         assert (ps.run_dir / "logs" / f"{name}.log").exists()
     # the same seed in one process: the same trajectory, step for step at the end
-    inproc = json.loads(run_cli("run", "--steps", "300", "--seed", "5", "--scenario", "full", "--json").stdout)
+    inproc = json.loads(run_cli("run", "--steps", "300", "--seed", "5", "--scenario", "full", "--condition", "intrinsic",
+                                "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == 300
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
