@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 from shared import codec
 from shared.config import DEPLOY
-from shared.keys import TOPICS, Keys
+from shared.keys import Keys
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]
@@ -230,6 +230,3 @@ class ZenohBus:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-def subscribed_types() -> list[type]:
-    return list(TOPICS.values())

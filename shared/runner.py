@@ -27,7 +27,6 @@ class Tally:
     grips: int = 0
     goal_step: int | None = None
     greedy: int = 0
-    gripper_closes: int = 0
     tutor_rewards: int = 0
     regions: int = 1
     splits: int = 0
@@ -42,7 +41,9 @@ class Tally:
 
     def on_motor(self, msg: m.Motor) -> None:
         self.greedy += msg.greedy
-        self.gripper_closes += msg.gripper == "close"
+
+    def on_tutor(self, msg: m.TutorReward) -> None:
+        self.tutor_rewards += 1
 
     def on_learning(self, msg: m.Learning) -> None:
         self.regions = msg.region_count
@@ -73,6 +74,7 @@ class RunResult:
             "regions": t.regions,
             "splits": t.splits,
             "motor_splits": t.motor_splits,
+            "tutor_rewards": t.tutor_rewards,
             "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
             "final_pose": [round(v, 6) for v in self.final_pose],
             "wall_seconds": round(self.wall_seconds, 3),
@@ -93,6 +95,7 @@ def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[Loc
     bus.subscribe(m.Percept, tally.on_percept)
     bus.subscribe(m.Motor, tally.on_motor)
     bus.subscribe(m.Learning, tally.on_learning)
+    bus.subscribe(m.TutorReward, tally.on_tutor)
     for observe in observers:
         observe(bus)
     for name, service in services.items():

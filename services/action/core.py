@@ -15,7 +15,7 @@ from services.action.mirror import RegionMirror
 from services.action.safety import safe_translational
 from services.action.select import MotorSpace, select_exact
 from shared.config import ActionConfig, Scenario, WorldConfig
-from shared.messages import SENSOR_DIM, Learning, Motor, Percept, RegionTable, Rewards
+from shared.messages import Learning, Motor, Percept, RegionTable, Rewards
 
 GRIPPER_OF_LEVEL = {0.0: "open", 0.5: "none", 1.0: "close"}
 
@@ -77,5 +77,3 @@ class ActionCore:
         return Motor(t=t, translational=float(v), rotational=float(rot), gripper=GRIPPER_OF_LEVEL[float(action[2])],
                      region=int(region), greedy=greedy, expected=float(expected))
 
-
-assert SENSOR_DIM == 25

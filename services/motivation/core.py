@@ -13,7 +13,7 @@ import numpy as np
 
 from services.motivation.learner import Learner
 from shared.config import MotivationConfig, WorldConfig
-from shared.messages import MOTOR_DIM, SENSOR_DIM, SM_DIM, Learning, Motor, Percept, RegionTable
+from shared.messages import SENSOR_DIM, SM_DIM, Learning, Motor, Percept, RegionTable
 
 GRIPPER_LEVEL = {"open": 0.0, "none": 0.5, "close": 1.0}
 
@@ -78,5 +78,3 @@ class MotivationCore:
         t = self._last.t if self._last is not None else -1
         return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()))
 
-
-assert SM_DIM == SENSOR_DIM + MOTOR_DIM

@@ -93,7 +93,6 @@ class Recorder:
         self._goal: tuple[float, float] | None = None
         self._region_count = -1
         self._closed = False
-        self.logged = 0
         self._static_world()
 
     def _static_world(self) -> None:
@@ -121,7 +120,6 @@ class Recorder:
         self.rec.set_time("sim_time", duration=t * self._period)
 
     def _add(self, entity: str, kind: str, t: int, payload) -> None:
-        self.logged += 1
         self._buffer.add(entity, kind, t, payload)
 
     def on_raw(self, raw: m.Raw) -> None:

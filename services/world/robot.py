@@ -46,15 +46,6 @@ BUMPERS = (
 )
 
 
-def sonar_rays(x: float, y: float, heading: float) -> tuple[np.ndarray, np.ndarray]:
-    """World origins and unit directions of the 16 sonars."""
-    c, s = math.cos(heading), math.sin(heading)
-    ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s
-    oy = y + SONAR_XY[:, 0] * s + SONAR_XY[:, 1] * c
-    a = SONAR_ANGLE + heading
-    return np.stack([ox, oy], axis=1), np.stack([np.cos(a), np.sin(a)], axis=1)
-
-
 def to_robot_frame(x: float, y: float, heading: float, px: float, py: float) -> tuple[float, float]:
     dx, dy = px - x, py - y
     c, s = math.cos(heading), math.sin(heading)
