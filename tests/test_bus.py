@@ -107,3 +107,44 @@ def test_zenoh_bus_between_two_processes(port):
         finally:
             assert peer.wait(timeout=30) == 0
         assert _per_key(got) == _per_key(EXAMPLES)
+
+
+@pytest.mark.integration
+def test_the_motivation_node_drops_counts_and_logs_garbage_and_keeps_learning(tmp_path, port):
+    from tests.conftest import CURIOBOT, client_bus
+
+    endpoint = f"tcp/127.0.0.1:{port}"
+    router = subprocess.Popen([*CURIOBOT, "service", "router", "--listen", endpoint], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = open(tmp_path / "motivation.log", "w")
+    node = subprocess.Popen([*CURIOBOT, "service", "motivation", "--connect", endpoint], cwd=ROOT,
+                            stdout=log, stderr=subprocess.STDOUT)
+    try:
+        with client_bus(endpoint) as bus:
+            learned = []
+            bus.subscribe(m.Learning, learned.append)
+            deadline = time.monotonic() + 30
+            while "motivation" not in bus.alive(timeout=0.3):
+                assert time.monotonic() < deadline and node.poll() is None
+            time.sleep(0.3)
+            for junk in (b"\x00\x01garbage", b"", codec.encode(m.Motor(t=0, translational=0.0, rotational=0.0))):
+                bus.publish_raw(m.Percept, junk)  # the last one: a valid message of the wrong type
+                bus.publish_raw(m.Motor, junk[:3])
+            s = tuple([0.5] * 25)
+            bus.publish(m.Percept(t=0, s=s))
+            bus.publish(m.Motor(t=0, translational=0.1, rotational=0.0, gripper="none"))
+            time.sleep(0.2)
+            bus.publish(m.Percept(t=1, s=s))
+            deadline = time.monotonic() + 10
+            while len(learned) < 2 and time.monotonic() < deadline:
+                bus.process(timeout=0.1)
+        assert [x.t for x in learned] == [0, 1] and learned[1].region == 0  # it learnt after the garbage
+        assert node.poll() is None  # still running
+    finally:
+        node.terminate()
+        node.wait(timeout=10)
+        router.terminate()
+        router.wait(timeout=10)
+        log.close()
+    text = (tmp_path / "motivation.log").read_text()
+    assert "dropped malformed message" in text and "(6 so far)" in text

@@ -101,3 +101,20 @@ def test_success_difference():
     half = [{"goal_reached": i % 2 == 0} for i in range(20)]
     d, lo, hi = success_difference(half, half)
     assert d == 0.0 and lo < 0 < hi
+
+
+def test_record_writes_a_verified_rrd_per_run(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    done = run_cli("experiment", "--scenarios", "reach_goal", "--conditions", "extrinsic", "--seeds", "2",
+                   "--out", str(tmp_path), "--record", "--quiet", "--jobs", "1", timeout=300)
+    assert done.returncode == 0, done.stderr
+    rrds = sorted((tmp_path / "recordings").glob("*.rrd"))
+    assert [p.name for p in rrds] == ["reach_goal-extrinsic-s0.rrd", "reach_goal-extrinsic-s1.rrd"]
+    rerun = Path(sys.executable).parent / "rerun"
+    for p in rrds:
+        assert subprocess.run([str(rerun), "rrd", "verify", str(p)], capture_output=True).returncode == 0
+    report = run_cli("report", str(rrds[0]), "--json", "--out", str(tmp_path / "report"))
+    assert report.returncode == 0 and '"goal_reached": true' in report.stdout
