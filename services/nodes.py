@@ -1,8 +1,9 @@
 """Nodes of the services that need no clock of their own: fusion, motivation, rewards, action.
 
 Each is the generic node loop around its core. Two additions for restarts: the
-motivation node checkpoints its learner into the run
-directory (every ``checkpoint_every`` seconds and at exit) and resumes from it; the action node asks for the region table on start.
+motivation node checkpoints its learner into the run directory (every
+``checkpoint_every`` seconds and at exit) and resumes from it; the action node asks for
+the region table on start, and again whenever its mirror meets a region it cannot place.
 """
 
 from __future__ import annotations
@@ -25,10 +26,16 @@ def service_node(name: str, cfg: RunConfig, bus: ZenohBus, run_dir: Path | None,
     if name == "motivation" and run_dir is not None:
         _resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", checkpoint_every)
     if name == "action":
-        for table in bus.query(m.RegionTable, timeout=1.0):
-            log.info("action: loaded %d regions from the motivation node", len(table.regions))
-            service.core.on_regions(table)
+        _load_regions(service.core, bus)
+        # After a motivation restart its region ids may not match ours: reload the table.
+        bus.subscribe(m.Learning, lambda msg: service.core.mirror.stale and _load_regions(service.core, bus))
     return node
+
+
+def _load_regions(core, bus: ZenohBus) -> None:
+    for table in bus.query(m.RegionTable, timeout=1.0):
+        log.info("action: loaded %d regions from the motivation node", len(table.regions))
+        core.on_regions(table)
 
 
 def _resume_and_checkpoint(core, node: Node, path: Path, every: float) -> None:

@@ -47,6 +47,23 @@ def test_mirror_follows_splits():
     assert mirror.leaf_of(np.concatenate([S, [0.7, 0.5, 1.0]])) == 6
 
 
+def test_mirror_flags_what_it_cannot_place_and_a_table_clears_it():
+    from shared.messages import RegionInfo, RegionTable
+
+    mirror = mirror_with_splits()
+    again = Learning(t=9, region=-1, error=0, mean_error=0, lp=0, region_count=0,
+                     split=Split(parent=4, dim=27, value=0.75, low=5, high=6))
+    mirror.on_learning(again)  # a repeated split: harmless
+    assert not mirror.stale
+    mirror.on_learning(Learning(t=10, region=42, error=0, mean_error=0, lp=0, region_count=0))
+    assert mirror.stale  # region 42 is unknown here
+    mirror.load(RegionTable(t=10, sm_dim=28, regions=(RegionInfo(42, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2),)))
+    assert not mirror.stale and mirror.ids == [42] and mirror.lp[42] == 0.2
+    conflicting = Split(parent=7, dim=1, value=0.5, low=42, high=43)  # parent unknown, child exists
+    mirror.on_learning(Learning(t=11, region=-1, error=0, mean_error=0, lp=0, region_count=0, split=conflicting))
+    assert mirror.stale
+
+
 def test_exact_selector_matches_the_oracle_when_values_are_distinct():
     mirror = mirror_with_splits()
     rng = np.random.default_rng(0)

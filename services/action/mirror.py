@@ -25,11 +25,16 @@ class RegionMirror:
         self.lp: dict[int, float] = {0: 0.0}
         self.mean_error: dict[int, float] = {0: 0.0}
         self.terms: dict[int, dict[str, tuple[float, int]]] = {}
+        self.stale = False
+        """set when a message names a region this mirror cannot place (the motivation node
+        restarted from an older checkpoint): the node then reloads the region table."""
 
     def index(self, rid: int) -> int:
         return self.ids.index(rid)
 
     def on_learning(self, msg: Learning) -> None:
+        if msg.region >= 0 and msg.region not in self.lp:
+            self.stale = True
         if msg.region >= 0:
             self.lp[msg.region] = msg.lp
             self.mean_error[msg.region] = msg.mean_error
@@ -37,8 +42,11 @@ class RegionMirror:
             self._split(msg.split.parent, msg.split.dim, msg.split.value, msg.split.low, msg.split.high)
 
     def _split(self, parent: int, dim: int, value: float, low: int, high: int) -> None:
-        if parent not in self.ids or low in self.ids:
+        if low in self.ids and high in self.ids and parent not in self.ids:
             return  # already applied (a repeated message)
+        if parent not in self.ids or low in self.ids or high in self.ids:
+            self.stale = True  # a split this mirror cannot place
+            return
         i = self.index(parent)
         lo_upper = self.upper[i].copy()
         lo_upper[dim] = value
@@ -69,6 +77,7 @@ class RegionMirror:
         self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
         self.lp = {r.id: r.lp for r in regions}
         self.mean_error = {r.id: r.mean_error for r in regions}
+        self.stale = False
 
     def term(self, rid: int, kind: str, t: int, phi: float) -> float:
         entry = self.terms.get(rid, {}).get(kind)
