@@ -151,7 +151,6 @@ def _watch(sup: subprocess.Popen, run_dir: Path) -> int:
     signal.signal(signal.SIGINT, ask_stop)
     signal.signal(signal.SIGTERM, ask_stop)
     server = rpc(run_dir)
-    status = 0
     try:
         while sup.poll() is None and not stopping["asked"]:
             time.sleep(0.3)
@@ -171,7 +170,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path) -> int:
         recording = finalise(run_dir)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
-    return status
+    return 0
 
 
 def _processes(server) -> dict:

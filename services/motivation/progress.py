@@ -39,9 +39,3 @@ class ErrorHistory:
             return mean, 0.0
         past = errs[max(0, n - self.tau - w): n - self.tau]
         return mean, sum(past) / len(past) - mean
-
-    def mean_error(self) -> float:
-        return self.stats()[0]
-
-    def learning_progress(self) -> float:
-        return self.stats()[1]

@@ -17,7 +17,6 @@ import pymunk
 from shared.config import DEPLOY, ConfigError
 
 WALL, OBSTACLE, GOAL = "wall", "obstacle", "goal"
-KINDS = (WALL, OBSTACLE, GOAL)
 # collision categories; the robot's footprint is queried with a mask of all three.
 CATEGORY = {WALL: 0b001, OBSTACLE: 0b010, GOAL: 0b100}
 
