@@ -6,15 +6,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 ARGS ?=
 
-.PHONY: up down test test-fast bench experiment status clean help
+.PHONY: help up down status test test-fast lint format typecheck bench experiment clean
 
-help:
-	@echo "make up          start the process set (full scenario, real time, interactive); ARGS='--mode lockstep --steps 300'"
-	@echo "make down        stop a running process set"
-	@echo "make test        run the whole test suite"
-	@echo "make bench       print the benchmark figures"
-	@echo "make experiment  run the paper's experiment matrix (see README, Results)"
-	@echo "make status      which services are alive, step, steps/s"
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## (.*)/  make \1\t\2/' | expand -t 20
 
 $(STAMP): pyproject.toml setup.py services/world/_raykernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,26 +17,37 @@ $(STAMP): pyproject.toml setup.py services/world/_raykernel.c
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-up: $(STAMP)
+up: $(STAMP)  ## start the process set (full scenario, real time, interactive); ARGS='--mode lockstep --steps 300'
 	$(BIN)/curiobot up $(ARGS)
 
-down: $(STAMP)
+down: $(STAMP)  ## stop a running process set
 	$(BIN)/curiobot down
 
-status: $(STAMP)
+status: $(STAMP)  ## which services are alive, step, steps/s
 	$(BIN)/curiobot status
 
-test: $(STAMP)
+test: lint typecheck  ## lint, type check, then the whole test suite (ARGS go to pytest)
 	$(BIN)/python -m pytest $(ARGS)
 
-test-fast: $(STAMP)
+test-fast: $(STAMP)  ## the suite without the integration tests (real zenoh, real processes)
 	$(BIN)/python -m pytest -m "not integration" $(ARGS)
 
-bench: $(STAMP)
+lint: $(STAMP)  ## ruff check and ruff format --check
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)  ## apply ruff's fixes and formatting
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+typecheck: $(STAMP)  ## mypy: strict on shared/ and the service cores, checked elsewhere
+	$(BIN)/mypy
+
+bench: $(STAMP)  ## print the benchmark figures
 	$(BIN)/curiobot bench all
 
-experiment: $(STAMP)
+experiment: $(STAMP)  ## the paper's experiment matrix (see README, Results); ARGS='--seeds 20 ...'
 	$(BIN)/curiobot experiment $(ARGS)
 
-clean:
+clean:  ## remove the virtual environment and build products
 	rm -rf $(VENV) build *.egg-info services/world/*.so

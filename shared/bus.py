@@ -11,13 +11,16 @@ from __future__ import annotations
 import json
 import logging
 import queue
+import time
 from collections import Counter, deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
+import zenoh
+
 from shared import codec
-from shared.config import DEPLOY
+from shared.config import DEPLOY, ConfigError
 from shared.keys import Keys
 
 log = logging.getLogger("curiobot.bus")
@@ -26,16 +29,38 @@ DEFAULT_ZENOH_CONFIG = DEPLOY / "zenoh" / "local.json5"
 
 
 class Bus(Protocol):
+    """What a node needs of a transport: typed pub/sub, queries, liveliness."""
+
     keys: Keys
-    stats: Counter
+    stats: Counter[str]
 
-    def publish(self, msg: object) -> None: ...
+    def publish(self, msg: object) -> None:
+        """Send ``msg`` on the key of its type."""
 
-    def subscribe(self, cls: type, handler: Handler) -> None: ...
+    def subscribe(self, cls: type, handler: Handler) -> None:
+        """Call ``handler(msg)`` from ``process`` for every message of type ``cls``."""
 
-    def process(self, timeout: float | None = 0.0) -> int: ...
+    def process(self, timeout: float | None = 0.0) -> int:
+        """Deliver what has arrived (waiting up to ``timeout`` for the first); the count."""
 
-    def close(self) -> None: ...
+    def serve(self, cls: type, answer: Callable[[], object]) -> None:
+        """Answer queries on ``cls``'s key with ``answer()``."""
+
+    def query(self, cls: type, timeout: float = 2.0) -> list[Any]:
+        """Every answer to a query on ``cls``'s key."""
+
+    def declare_alive(self, service: str) -> None:
+        """Hold the liveliness token ``alive/<service>`` while the bus is open."""
+
+    def alive(self, timeout: float = 1.0) -> list[str]:
+        """The services whose token is present now."""
+
+    def watch_alive(self, handler: Callable[[str, bool], None]) -> None:
+        """Call ``handler(service, present)`` from ``process`` for every token that
+        appears (also those already there) or vanishes."""
+
+    def close(self) -> None:
+        """Release everything; the bus is unusable afterwards."""
 
 
 class LocalBus:
@@ -48,10 +73,13 @@ class LocalBus:
 
     def __init__(self, keys: Keys | None = None, through_codec: bool = False) -> None:
         self.keys = keys or Keys()
-        self.stats: Counter = Counter()
+        self.stats: Counter[str] = Counter()
         self._handlers: dict[type, list[Handler]] = {}
-        self._queue: deque = deque()
+        self._queue: deque[object] = deque()
         self._through_codec = through_codec
+        self._answers: dict[type, Callable[[], object]] = {}
+        self._alive: set[str] = set()
+        self._watchers: list[Callable[[str, bool], None]] = []
 
     def publish(self, msg: object) -> None:
         if self._through_codec:
@@ -72,15 +100,44 @@ class LocalBus:
         self.stats["delivered"] += n
         return n
 
+    def serve(self, cls: type, answer: Callable[[], object]) -> None:
+        self._answers[cls] = answer
+
+    def query(self, cls: type, timeout: float = 2.0) -> list[Any]:
+        """The answer of the one queryable, synchronously (none served: no answers)."""
+        answer = self._answers.get(cls)
+        if answer is None:
+            return []
+        msg = answer()
+        return [codec.decode(cls, codec.encode(msg)) if self._through_codec else msg]
+
+    def declare_alive(self, service: str) -> None:
+        self._alive.add(service)
+        for watch in self._watchers:
+            watch(service, True)
+
+    def vanish(self, service: str) -> None:
+        """Withdraw a token, as a killed process's vanishes (tests)."""
+        self._alive.discard(service)
+        for watch in self._watchers:
+            watch(service, False)
+
+    def alive(self, timeout: float = 1.0) -> list[str]:
+        return sorted(self._alive)
+
+    def watch_alive(self, handler: Callable[[str, bool], None]) -> None:
+        self._watchers.append(handler)
+        for service in sorted(self._alive):
+            handler(service, True)
+
     def close(self) -> None:
         self._queue.clear()
+        self._alive.clear()
 
 
-def zenoh_config(path: Path | None = None, *, mode: str | None = None, listen: list[str] | None = None,
-                 connect: list[str] | None = None):
+def zenoh_config(path: Path | str | None = None, *, mode: str | None = None, listen: list[str] | None = None,
+                 connect: list[str] | None = None) -> zenoh.Config:
     """A zenoh Config from a JSON5 file in deploy/ with optional endpoint overrides."""
-    import zenoh
-
     path = Path(path or DEFAULT_ZENOH_CONFIG)
     if not path.exists():
         raise FileNotFoundError(f"zenoh config {path} does not exist")
@@ -99,16 +156,15 @@ class ZenohBus:
     """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
 
     def __init__(self, keys: Keys | None = None, config: Any = None, *, inbox: int = 4096) -> None:
-        import zenoh
-
         self._zenoh = zenoh
         self.keys = keys or Keys()
-        self.stats: Counter = Counter()
-        self.session = zenoh.open(config if config is not None else zenoh_config())
-        self._inbox: queue.Queue = queue.Queue(maxsize=inbox)
+        self.stats: Counter[str] = Counter()
+        self.session: Any = zenoh.open(config if config is not None else zenoh_config())
+        self._inbox: queue.Queue[tuple[str, Any, Any]] = queue.Queue(maxsize=inbox)
         self._handlers: dict[type, list[Handler]] = {}
         self._publishers: dict[type, Any] = {}
         self._answers: dict[type, Callable[[], object]] = {}
+        self._watchers: list[Callable[[str, bool], None]] = []
         self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
         self._closed = False
 
@@ -127,7 +183,10 @@ class ZenohBus:
     def subscribe(self, cls: type, handler: Handler) -> None:
         if cls not in self._handlers:
             self._handlers[cls] = []
-            sub = self.session.declare_subscriber(self.keys.for_type(cls), lambda s, c=cls: self._enqueue(c, s))
+            def on_sample(sample: Any, c: type = cls) -> None:
+                self._enqueue(c, sample)
+
+            sub = self.session.declare_subscriber(self.keys.for_type(cls), on_sample)
             self._keep.append(sub)
         self._handlers[cls].append(handler)
 
@@ -152,8 +211,12 @@ class ZenohBus:
             except queue.Empty:
                 return n
 
-    def _deliver(self, item: tuple) -> int:
+    def _deliver(self, item: tuple[str, Any, Any]) -> int:
         kind, cls, payload = item
+        if kind == "alive":
+            for watch in self._watchers:
+                watch(*payload)
+            return 0
         if kind == "query":
             answer = self._answers[cls]()
             payload.reply(self.keys.for_type(cls), codec.encode(answer))
@@ -184,9 +247,9 @@ class ZenohBus:
 
         self._keep.append(self.session.declare_queryable(self.keys.for_type(cls), on_query))
 
-    def query(self, cls: type, timeout: float = 2.0) -> list:
+    def query(self, cls: type, timeout: float = 2.0) -> list[Any]:
         """Ask every queryable of ``cls``'s key; the valid answers."""
-        out = []
+        out: list[Any] = []
         for reply in self.session.get(self.keys.for_type(cls), timeout=timeout):
             if reply.ok is None:
                 continue
@@ -207,6 +270,21 @@ class ZenohBus:
             if reply.ok is not None:
                 names.append(str(reply.ok.key_expr).rsplit("/", 1)[-1])
         return sorted(set(names))
+
+    def watch_alive(self, handler: Callable[[str, bool], None]) -> None:
+        self._watchers.append(handler)
+        if len(self._watchers) > 1:
+            return  # one liveliness subscriber serves every watcher
+
+        def on_token(sample: Any) -> None:
+            """Runs on a zenoh thread: hand the event over, nothing else."""
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            try:
+                self._inbox.put_nowait(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT)))
+            except queue.Full:
+                self.stats["dropped_overflow"] += 1
+
+        self._keep.append(self.session.liveliness().declare_subscriber(self.keys.alive_any, on_token, history=True))
 
     def publish_raw(self, cls: type, payload: bytes) -> None:
         """Put arbitrary bytes on ``cls``'s key (fault-injection tests and tools)."""
@@ -230,3 +308,24 @@ class ZenohBus:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+
+
+def open_zenoh_bus(robot: str, zenoh_file: Path | str | None = None, connect: list[str] | None = None,
+                   wait: float = 0.0, inbox: int = 200_000) -> ZenohBus:
+    """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
+    may start before its router); an unreachable router is then a one-line ConfigError."""
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            conf = zenoh_config(zenoh_file, connect=connect)
+        except FileNotFoundError as exc:
+            raise ConfigError(str(exc)) from None
+        try:
+            return ZenohBus(Keys(robot), conf, inbox=inbox)
+        except zenoh.ZError as exc:  # nothing listening there (yet)
+            if time.monotonic() < deadline:
+                time.sleep(0.2)
+                continue
+            where = ", ".join(connect) if connect else str(zenoh_file or DEFAULT_ZENOH_CONFIG)
+            first = str(exc).split(" at ")[0]
+            raise ConfigError(f"cannot reach zenoh ({where}): {first} — is the process set up (`make up`)?") from None

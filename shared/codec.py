@@ -30,7 +30,8 @@ def encode(msg: object) -> bytes:
     """Pack a message; the type tag lets the receiver check it got what it expected."""
     body = _to_plain(msg)
     body["_type"] = type(msg).__name__
-    return _packer().pack(body)
+    packed: bytes = _packer().pack(body)
+    return packed
 
 
 @cache
@@ -38,8 +39,7 @@ def _packer() -> msgpack.Packer:
     return msgpack.Packer(use_bin_type=True, autoreset=True)
 
 
-@cache
-def _plain_fields(cls: type) -> tuple[tuple[str, int], ...]:
+def _fields_of(cls: Any) -> tuple[tuple[str, int], ...]:
     """Per field: its name and how to flatten it (0 as is, 1 nested message, 2 tuple of messages)."""
     hints = typing.get_type_hints(cls)
     out = []
@@ -55,8 +55,8 @@ def _plain_fields(cls: type) -> tuple[tuple[str, int], ...]:
     return tuple(out)
 
 
-def _to_plain(obj: object) -> dict:
-    body = {}
+def _to_plain(obj: object) -> dict[str, Any]:
+    body: dict[str, Any] = {}
     for name, kind in _plain_fields(type(obj)):
         value = getattr(obj, name)
         if kind == 1 and value is not None:
@@ -88,7 +88,8 @@ def decode(cls: type[T], data: bytes) -> T:
     if tag != cls.__name__:
         raise DecodeError(f"expected a {cls.__name__} message, got type tag {tag!r}")
     try:
-        return _checker(cls)(body)
+        out: T = _checker(cls)(body)
+        return out
     except _Invalid as bad:
         where = cls.__name__ + "".join(reversed(bad.path))
         raise DecodeError(f"{where}: {bad.reason}") from None
@@ -105,8 +106,7 @@ def _at(segment: str, fn: Checker, value: Any) -> Any:
         raise
 
 
-@cache
-def _checker(cls: type) -> Checker:
+def _build_checker(cls: Any) -> Checker:
     """Build (once per class) a function that validates a plain map into ``cls``."""
     hints = typing.get_type_hints(cls)
     fields = [(f.name, _field_checker(hints[f.name], f)) for f in dataclasses.fields(cls)]
@@ -139,7 +139,7 @@ def _checker(cls: type) -> Checker:
     return check
 
 
-def _field_checker(hint: Any, f: dataclasses.Field | None) -> Checker:
+def _field_checker(hint: Any, f: dataclasses.Field[Any] | None) -> Checker:
     meta = f.metadata if f is not None else {}
     origin = typing.get_origin(hint)
     if origin in (types.UnionType, typing.Union):
@@ -168,7 +168,7 @@ def _tuple_checker(item: Checker, meta: typing.Mapping[str, Any], fast: type | N
     length, max_length = meta.get("length"), meta.get("max_length")
     isfinite = math.isfinite
 
-    def check(v: Any) -> tuple:
+    def check(v: Any) -> tuple[Any, ...]:
         if type(v) is not list:
             raise _Invalid(f"expected a list, got {type(v).__name__}")
         if length is not None and len(v) != length:
@@ -189,10 +189,10 @@ def _float_checker(nonfinite: bool) -> Checker:
         t = type(v)
         if t is not float and t is not int:
             raise _Invalid(f"expected a number, got {t.__name__}")
-        v = float(v)
-        if not nonfinite and not math.isfinite(v):
-            raise _Invalid(f"{v} is not finite")
-        return v
+        out = float(v)
+        if not nonfinite and not math.isfinite(out):
+            raise _Invalid(f"{out} is not finite")
+        return out
 
     return check
 
@@ -221,3 +221,8 @@ def _str_checker(choices: tuple[str, ...] | None) -> Checker:
         return v
 
     return check
+
+
+# Built once per message class (types hash by identity; the wrappers keep mypy's Hashable check quiet).
+_plain_fields: Callable[[Any], tuple[tuple[str, int], ...]] = cache(_fields_of)
+_checker: Callable[[Any], Checker] = cache(_build_checker)

@@ -1,9 +1,10 @@
 """Typed configuration: one frozen dataclass per service, loaded from TOML in deploy/.
 
-``deploy/curiobot.toml`` holds a section per service; scenario files in
-``deploy/scenarios/`` describe a start state, motor restrictions and overrides of
-any section. CLI flags are applied last, at the entry point, and the resulting
-``RunConfig`` is passed down explicitly.
+``deploy/curiobot.toml`` holds a section per service; overlay files (``--config``,
+e.g. ``deploy/overlays/*.toml``) stack on it, each changing only what it names;
+scenario files in ``deploy/scenarios/`` describe a start state, motor restrictions
+and overrides of [motivation]. CLI flags are applied last, at the entry point, and
+the resulting ``RunConfig`` is passed down explicitly.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import math
 import tomllib
 import typing
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -41,11 +43,17 @@ class WorldConfig:
     sonar_noise_const: float = 0.0
     """constant range noise, standard deviation of N(0, const), m."""
     fiducial_range: float = 8.0
+    """fiducial finder range, m."""
     fiducial_fov_deg: float = 180.0
+    """fiducial finder field of view, degrees (centred ahead)."""
     blob_range: float = 12.0
+    """blob finder range, m."""
     blob_fov_deg: float = 60.0
+    """blob finder horizontal field of view, degrees."""
     blob_image_width: int = 80
+    """blob finder image width, pixels."""
     blob_image_height: int = 60
+    """blob finder image height, pixels."""
     max_translational: float = 0.5
     """|v| bound, m/s."""
     wheel_omega: float = 24.0
@@ -91,15 +99,21 @@ class RewardsConfig:
     phi: float = 0.99
     """eq. 2 discount per step."""
     collision_penalty: float = -1.0
+    """K of a collision event (eq. 2)."""
     grip_reward: float = 1.0
+    """K of a grip event (eq. 2)."""
     tutor_bound: float = 10.0
     """tutor rewards outside [-bound, bound] are refused."""
     alpha_lp: float = 1.0
+    """eq. 1 weight of learning progress r^l."""
     alpha_collision: float = 0.3
     """collisions weigh less than the other terms (the paper's choice)."""
     alpha_grip: float = 1.0
+    """eq. 1 weight of the grip term r^g."""
     alpha_fiducial: float = 1.0
+    """eq. 1 weight of the fiducial-progress term r^f."""
     alpha_tutor: float = 1.0
+    """eq. 1 weight of the tutor term r^int."""
 
 
 @dataclass(frozen=True)
@@ -137,18 +151,25 @@ class Scenario:
     """A start state, what the robot may do and when the run ends."""
 
     name: str = "full"
+    """the scenario's name (its file name in deploy/scenarios/)."""
     world: str = "two_rooms"
+    """the world file in deploy/worlds/ (without .toml)."""
     robot: tuple[float, float, float] = (3.0, 0.0, 180.0)
     """start pose x, y (m), heading (degrees)."""
     goal: tuple[float, float] = (-2.5, 0.0)
+    """where the goal object stands, x, y (m)."""
     translational: bool = True
+    """the robot may translate (else v is pinned at 0)."""
     rotational: bool = True
+    """the robot may rotate (else w is pinned at 0)."""
     gripper: bool = True
+    """the robot may use its gripper (else the command is "none")."""
     goal_event: str = "grip"
     """what ends the run: 'grip' (object held) or 'beam' (object between the paddles)."""
     end_at_goal: bool = True
     """stop the run at the goal event (else run to step_limit, counting goal events)."""
     step_limit: int = 6000
+    """learning steps after which the run ends."""
     motivation: dict[str, Any] = field(default_factory=dict)
     """overrides of the [motivation] section for this scenario."""
 
@@ -158,17 +179,26 @@ class RunConfig:
     """Everything one run needs."""
 
     seed: int = 0
+    """run seed: every random draw derives from it."""
     robot: str = "p2dx"
+    """robot id, the key segment after curiobot/."""
     condition: str = "intrinsic"
+    """reward setting or baseline (CONDITIONS)."""
     scenario: Scenario = field(default_factory=Scenario)
+    """start state, motor restrictions, end of the run."""
     world: WorldConfig = field(default_factory=WorldConfig)
+    """the [world] section."""
     motivation: MotivationConfig = field(default_factory=MotivationConfig)
+    """the [motivation] section (with the scenario's overrides)."""
     rewards: RewardsConfig = field(default_factory=RewardsConfig)
+    """the [rewards] section."""
     action: ActionConfig = field(default_factory=ActionConfig)
+    """the [action] section."""
     tutor: TutorConfig = field(default_factory=TutorConfig)
+    """the [tutor] section."""
 
 
-def from_dict(cls: type[T], data: dict[str, Any], where: str) -> T:
+def from_dict(cls: Any, data: dict[str, Any], where: str) -> Any:
     """Build a config dataclass from a TOML table, rejecting unknown keys and bad types."""
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
@@ -203,7 +233,8 @@ def load_scenario(name: str) -> Scenario:
     path = DEPLOY / "scenarios" / f"{name}.toml"
     if not path.exists():
         raise ConfigError(f"unknown scenario {name!r} (choose from {', '.join(scenario_names())})")
-    return from_dict(Scenario, _read_toml(path), path.name)
+    scen: Scenario = from_dict(Scenario, _read_toml(path), path.name)
+    return scen
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
@@ -215,32 +246,59 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: {exc}") from None
 
 
+ConfigPaths = Path | str | Sequence[Path | str] | None
+SECTIONS: tuple[str, ...] = tuple(
+    name for name, hint in typing.get_type_hints(RunConfig).items()
+    if dataclasses.is_dataclass(hint) and hint is not Scenario)
+"""the TOML sections: one per config dataclass of RunConfig (a scenario has its own files)."""
+
+
+def _stack(paths: ConfigPaths) -> list[Path]:
+    """The default file, then each given file on top of it, in order."""
+    if paths is None:
+        extra: list[Path] = []
+    elif isinstance(paths, (str, Path)):
+        extra = [Path(paths)]
+    else:
+        extra = [Path(p) for p in paths]
+    default = DEPLOY / "curiobot.toml"
+    return [default] + [p for p in extra if p.resolve() != default.resolve()]
+
+
 def load_run_config(
-    path: Path | str | None = None,
+    paths: ConfigPaths = None,
     *,
     scenario: str | None = None,
     condition: str | None = None,
     seed: int | None = None,
 ) -> RunConfig:
-    """Read ``deploy/curiobot.toml`` (or ``path``), pick a scenario, apply CLI values."""
-    data = _read_toml(Path(path) if path else DEPLOY / "curiobot.toml")
-    run = data.pop("run", {})
-    sections = {name: data.pop(name, {}) for name in ("world", "motivation", "rewards", "action", "tutor")}
-    if data:
-        raise ConfigError(f"unknown section [{sorted(data)[0]}] in {path or 'curiobot.toml'}")
+    """``deploy/curiobot.toml`` with each file of ``paths`` stacked on it (a later file's
+    settings win, section by section), then the scenario and the CLI values.
+
+    An overlay needs only the settings it changes, e.g. ``[motivation]
+    split_on_change = true``; every ablation stays one ``--config`` away."""
+    run: dict[str, Any] = {}
+    sections: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    for path in _stack(paths):
+        data = _read_toml(path)
+        run.update(data.pop("run", {}))
+        for name in SECTIONS:
+            sections[name].update(data.pop(name, {}))
+        if data:
+            raise ConfigError(f"{path}: unknown section [{sorted(data)[0]}] (known: run, {', '.join(SECTIONS)})")
+    unknown = set(run) - {"scenario", "condition", "seed", "robot"}
+    if unknown:
+        raise ConfigError(f"[run]: unknown setting {sorted(unknown)[0]!r} (known: condition, robot, scenario, seed)")
     scen = load_scenario(scenario or run.get("scenario", "full"))
     sections["motivation"] = {**sections["motivation"], **scen.motivation}
     cond = condition or run.get("condition", "intrinsic")
     if cond not in CONDITIONS:
         raise ConfigError(f"unknown condition {cond!r} (choose from {', '.join(CONDITIONS)})")
+    hints = typing.get_type_hints(RunConfig)
     return RunConfig(
         seed=seed if seed is not None else int(run.get("seed", 0)),
         robot=str(run.get("robot", "p2dx")),
         condition=cond,
         scenario=scen,
-        world=from_dict(WorldConfig, sections["world"], "[world]"),
-        motivation=from_dict(MotivationConfig, sections["motivation"], "[motivation]"),
-        rewards=from_dict(RewardsConfig, sections["rewards"], "[rewards]"),
-        action=from_dict(ActionConfig, sections["action"], "[action]"),
-        tutor=from_dict(TutorConfig, sections["tutor"], "[tutor]"),
+        **{name: from_dict(hints[name], sections[name], f"[{name}]") for name in SECTIONS},
     )

@@ -27,8 +27,6 @@ TOPICS: dict[str, type] = {
 }
 SUFFIX_OF: dict[type, str] = {cls: suffix for suffix, cls in TOPICS.items()}
 
-SERVICES = ("world", "fusion", "motivation", "rewards", "action", "recorder")
-
 
 @dataclass(frozen=True)
 class Keys:

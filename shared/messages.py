@@ -10,22 +10,21 @@ in-process bus skips it: messages built by cores are trusted).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
-SENSOR_DIM = 25
-MOTOR_DIM = 3
-SM_DIM = SENSOR_DIM + MOTOR_DIM
-GRIPPER_COMMANDS = ("open", "none", "close")
+from shared.layout import GRIPPER_COMMANDS, SENSOR_DIM
+
 REWARD_KINDS = ("collision", "grip", "fiducial", "tutor")
 CONTROL_COMMANDS = ("reset", "pause", "resume", "stop")
 
 
-def vec(length: int | None = None, max_length: int | None = None, **extra: object):
+def vec(length: int | None = None, max_length: int | None = None, **extra: object) -> Any:
     """A tuple field with an exact or maximal length."""
     meta = {"length": length, "max_length": max_length, **extra}
     return field(default=(), metadata=meta)
 
 
-def choice(*options: str, default: str | None = None):
+def choice(*options: str, default: str | None = None) -> Any:
     """A string field restricted to ``options`` (default: the first)."""
     return field(default=options[0] if default is None else default, metadata={"choices": options})
 
@@ -79,7 +78,7 @@ class Raw:
 
 @dataclass(frozen=True)
 class Percept:
-    """``percept``: S(t) in [0,1] (layout in services.fusion.layout) and salient events."""
+    """``percept``: S(t) in [0,1] (layout in shared.layout) and salient events."""
 
     t: int
     s: tuple[float, ...] = vec(SENSOR_DIM)

@@ -1,10 +1,17 @@
-"""The one generic node loop: any service core over a ZenohBus, as its own process.
+"""The one generic node loop: a service core bound to any Bus, run as its own process.
 
-Subscribes the core's inputs (bounded inbox; zenoh callbacks only enqueue bytes),
-answers its queries, holds a liveliness token ``alive/<service>``, and blocks on the
-inbox in the main thread, calling the core and publishing what it returns. SIGTERM,
-SIGINT and a ``control`` stop end the loop; the session is always closed and
-``on_exit`` hooks (the recorder's file) always run.
+``Service`` is a core with its wiring: which message type reaches which method, and
+which queries it answers. ``bind`` subscribes those methods on a bus and publishes
+whatever they return; the in-process runner and every node use it. ``Node`` holds a
+liveliness token ``alive/<service>``, blocks on the bus in the main thread and calls
+periodic ticks between deliveries. SIGTERM, SIGINT and a ``control`` stop end the
+loop; the bus is always closed and ``on_exit`` hooks (the recorder's file, the
+learner's checkpoint) always run.
+
+The node knows no service: a service that needs more than this loop (the world's
+clock, the learner's checkpoints, the action node's region reload) adds ticks,
+handlers and exit hooks to a ``Node`` in its own ``node.py``. The clock is injectable
+so those additions have unit tests over ``LocalBus`` without sleeping.
 """
 
 from __future__ import annotations
@@ -14,17 +21,42 @@ import signal
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 from shared import messages as m
-from shared.bus import ZenohBus
-from shared.wiring import Service, bind
+from shared.bus import Bus
 
 log = logging.getLogger("curiobot.node")
+Clock = Callable[[], float]
+
+
+@dataclass
+class Service:
+    """A service core and its wiring: the inputs it handles and the queries it answers."""
+
+    name: str
+    core: Any
+    inputs: dict[type, Callable[[Any], list[Any]]]
+    answers: dict[type, Callable[[], object]] = field(default_factory=dict)
+
+
+def bind(bus: Bus, service: Service, skip: tuple[type, ...] = ()) -> None:
+    """Subscribe each input to its method and publish whatever the method returns."""
+    for cls, method in service.inputs.items():
+        if cls in skip:
+            continue
+
+        def handle(msg: Any, method: Callable[[Any], list[Any]] = method) -> None:
+            for out in method(msg):
+                bus.publish(out)
+
+        bus.subscribe(cls, handle)
 
 
 class Node:
-    def __init__(self, name: str, bus: ZenohBus, service: Service | None = None) -> None:
-        self.name, self.bus, self.service = name, bus, service
+    def __init__(self, name: str, bus: Bus, service: Service | None = None, clock: Clock = time.monotonic) -> None:
+        self.name, self.bus, self.service, self.clock = name, bus, service, clock
         self.stop = threading.Event()
         self.ticks: list[tuple[float, Callable[[], None]]] = []
         self.on_exit: list[Callable[[], None]] = []
@@ -41,9 +73,9 @@ class Node:
             self.stop.set()
 
     def every(self, period: float, fn: Callable[[], None]) -> None:
-        """Call ``fn`` every ``period`` seconds of wall time from the loop (also once running)."""
+        """Call ``fn`` every ``period`` seconds of the node's clock from the loop."""
         self.ticks.append((period, fn))
-        self._next.append(time.monotonic() + period)
+        self._next.append(self.clock() + period)
 
     def run(self) -> int:
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -53,32 +85,37 @@ class Node:
         try:
             while not self.stop.is_set():
                 self.bus.process(timeout=self._wait())
-                self._tick()
+                self.tick()
             self._drain()
         finally:
-            for hook in self.on_exit:
-                try:
-                    hook()
-                except Exception:
-                    log.exception("%s: exit hook failed", self.name)
-            stats = dict(self.bus.stats)
-            self.bus.close()
-            log.info("%s: stopped (%s)", self.name, stats)
+            self.close()
         return 0
+
+    def close(self) -> None:
+        """Run the exit hooks and close the bus (also when a hook fails)."""
+        for hook in self.on_exit:
+            try:
+                hook()
+            except Exception:  # one failing hook must not keep the others from running
+                log.exception("%s: exit hook failed", self.name)
+        stats = dict(self.bus.stats)
+        self.bus.close()
+        log.info("%s: stopped (%s)", self.name, stats)
 
     def _drain(self, budget: float = 3.0) -> None:
         """Handle what is still queued (the recorder's backlog) before closing, within a budget."""
-        deadline = time.monotonic() + budget
-        while time.monotonic() < deadline and self.bus.process(timeout=0.05):
+        deadline = self.clock() + budget
+        while self.clock() < deadline and self.bus.process(timeout=0.05):
             pass
 
     def _wait(self) -> float:
         if not self._next:
             return 0.1
-        return max(0.0, min(0.1, min(self._next) - time.monotonic()))
+        return max(0.0, min(0.1, min(self._next) - self.clock()))
 
-    def _tick(self) -> None:
-        now = time.monotonic()
+    def tick(self) -> None:
+        """Call every periodic function that is due (the loop calls this between deliveries)."""
+        now = self.clock()
         for i, (period, fn) in enumerate(self.ticks):
             if now >= self._next[i]:
                 self._next[i] = max(self._next[i] + period, now - period)

@@ -1,18 +1,18 @@
-"""Per-service random generators derived from one run seed (SeedSequence.spawn)."""
+"""Per-service random generators derived from one run seed (SeedSequence.spawn).
+
+The order of the names decides which child each service gets; the program passes its
+registry's order (``curiobot.services.SEEDED``), so a run seed means the same draws
+in every entry point.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-SERVICE_ORDER = ("world", "fusion", "motivation", "rewards", "action", "tutor")
 
-
-def service_seeds(seed: int) -> dict[str, np.random.SeedSequence]:
-    """One independent seed sequence per service, stable for a given run seed."""
-    children = np.random.SeedSequence(seed).spawn(len(SERVICE_ORDER))
-    return dict(zip(SERVICE_ORDER, children))
-
-
-def generator(seed: int, service: str) -> np.random.Generator:
-    """The seeded generator a service core owns."""
-    return np.random.default_rng(service_seeds(seed)[service])
+def service_seeds(seed: int, names: Sequence[str]) -> dict[str, np.random.SeedSequence]:
+    """One independent seed sequence per named service, stable for a given run seed and order."""
+    children = np.random.SeedSequence(seed).spawn(len(names))
+    return dict(zip(names, children))

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from services.world.arena import arena_from_dict
 from services.world.core import WorldCore
 from shared.config import Scenario, WorldConfig
+from shared.worlds import arena_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
-CURIOBOT = [sys.executable, "-m", "shared.cli"]
+CURIOBOT = [sys.executable, "-m", "curiobot"]
 
 
 def world_with(walls=(), obstacles=(), robot=(0.0, 0.0, 0.0), goal=(50.0, 50.0), cfg: WorldConfig | None = None,

@@ -8,6 +8,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from curiobot.processes import rpc
+from services.world.node import Checkpoint
 from tests.conftest import CURIOBOT, ROOT, free_port
 
 
@@ -24,8 +26,6 @@ class ProcessSet:
         return f"tcp/127.0.0.1:{self.port}"
 
     def step(self) -> int:
-        from services.world.node import Checkpoint
-
         snap = Checkpoint(self.run_dir / "world.json").load()
         return snap["t"] if snap else -1
 
@@ -37,8 +37,6 @@ class ProcessSet:
             time.sleep(0.1)
 
     def pid_of(self, name: str) -> int:
-        from shared.procset import rpc
-
         return rpc(self.run_dir)._ServerProxy__request("supervisor.getProcessInfo", (name,))["pid"]
 
     def wait(self, timeout: float = 120) -> int:

@@ -10,9 +10,10 @@ import pytest
 from services.action.conditions import condition
 from services.action.core import ActionCore
 from services.action.mirror import RegionMirror
-from services.action.safety import FRONT, safe_translational, speed_bound
+from services.action.safety import safe_translational, speed_bound
 from services.action.select import MotorSpace, select_exact, select_sampled
 from shared.config import ActionConfig, WorldConfig, load_run_config
+from shared.layout import FRONT_SONARS as FRONT
 from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 

@@ -13,11 +13,11 @@ import zenoh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from curiobot.services import build, loop_specs
 from shared import codec
 from shared import messages as m
 from shared.config import load_run_config
 from shared.keys import SUFFIX_OF, TOPICS, Keys
-from shared.wiring import build, services_for
 from tests.examples import EXAMPLES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,7 +39,7 @@ def test_one_type_per_key():
 def test_every_subscribed_key_is_matched_by_a_published_key():
     keys = Keys()
     cfg = load_run_config(condition="interactive")
-    subscribed = {cls for name in services_for(cfg) for cls in build(name, cfg).inputs}
+    subscribed = {cls for s in loop_specs(cfg) for cls in build(s.name, cfg).inputs}
     published = {type(e) for e in EXAMPLES}  # every type some service or tool publishes
     for cls in subscribed:
         sub = zenoh.KeyExpr(keys.for_type(cls))

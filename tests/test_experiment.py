@@ -7,8 +7,8 @@ import csv
 import numpy as np
 import pytest
 
-from services.experiment.matrix import RESULT_FIELDS
-from services.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal, success_difference
+from curiobot.experiment.matrix import RESULT_FIELDS
+from curiobot.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal, success_difference
 from tests.conftest import run_cli
 
 

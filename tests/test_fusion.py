@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from services.fusion.core import FusionConfig, FusionCore
-from services.fusion.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
 from services.world.core import WorldCore
 from shared.config import WorldConfig, load_run_config
+from shared.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
 from shared.messages import Blob, Fiducial, Raw
 
 

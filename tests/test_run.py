@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from shared.runner import TIMING_FIELDS
+from curiobot.runner import TIMING_FIELDS
 from tests.conftest import run_cli
 
 

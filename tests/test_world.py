@@ -9,10 +9,11 @@ import pymunk
 import pytest
 
 from services.world import robot as rb
-from services.world.arena import build_space, load_arena, ray_segments
+from services.world.arena import build_space, ray_segments
 from services.world.collide import Collider, PymunkCollider
 from services.world.raycast import RayCaster, cast_numpy
 from shared.config import WorldConfig
+from shared.worlds import arena_from_dict, load_arena
 from tests.conftest import world_with
 
 
@@ -74,7 +75,6 @@ def test_driving_into_a_wall_stalls_without_passing_through():
 
 
 def test_full_speed_into_a_thin_wall_does_not_tunnel():
-    from services.world.arena import arena_from_dict
     from services.world.core import WorldCore
 
     cfg = WorldConfig(dt=0.5)  # 0.25 m per step against a wall 1 cm thick

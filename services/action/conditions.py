@@ -7,7 +7,9 @@ region with the highest mean error) and random (no greedy choice at all).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 from services.action.mirror import RegionMirror
 from shared.config import RewardsConfig
@@ -50,10 +52,24 @@ class RandomActions:
         return 0.0
 
 
-def condition(name: str, rewards: RewardsConfig):
+class Valuation(Protocol):
+    """What a region is worth to action selection under one condition."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def greedy(self) -> bool:
+        """False: no greedy choice at all (the random baseline)."""
+        ...
+
+    def value(self, mirror: RegionMirror, rid: int, t: int) -> float: ...
+
+
+def condition(name: str, rewards: RewardsConfig) -> Valuation:
     """The valuation of a condition name (chosen once, at the entry point)."""
     extrinsic = ("collision", "grip", "fiducial")
-    table = {
+    table: dict[str, Callable[[], Valuation]] = {
         "intrinsic": lambda: RewardSum("intrinsic", (), rewards),
         "extrinsic": lambda: RewardSum("extrinsic", extrinsic, rewards),
         "interactive": lambda: RewardSum("interactive", extrinsic + ("tutor",), rewards),

@@ -15,9 +15,8 @@ from services.action.mirror import RegionMirror
 from services.action.safety import safe_translational
 from services.action.select import MotorSpace, select_exact
 from shared.config import ActionConfig, Scenario, WorldConfig
+from shared.layout import denormalise_motor
 from shared.messages import Learning, Motor, Percept, RegionTable, Rewards
-
-GRIPPER_OF_LEVEL = {0.0: "open", 0.5: "none", 1.0: "close"}
 
 
 class ActionCore:
@@ -71,9 +70,8 @@ class ActionCore:
         else:
             action, region, expected, greedy = choice.action, choice.region, choice.value, True
         w = self.world
-        v = (2.0 * action[0] - 1.0) * w.max_translational
+        v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
         v = safe_translational(v, s, self.cfg, w)
-        rot = (2.0 * action[1] - 1.0) * w.max_rotational
-        return Motor(t=t, translational=float(v), rotational=float(rot), gripper=GRIPPER_OF_LEVEL[float(action[2])],
+        return Motor(t=t, translational=float(v), rotational=float(rot), gripper=gripper,
                      region=int(region), greedy=greedy, expected=float(expected))
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.messages import SENSOR_DIM, SM_DIM, Learning, RegionTable, Rewards
+from shared.layout import SENSOR_DIM, SM_DIM
+from shared.messages import Learning, RegionTable, Rewards
 
 
 class RegionMirror:

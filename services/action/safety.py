@@ -9,9 +9,7 @@ see as an obstacle.
 from __future__ import annotations
 
 from shared.config import ActionConfig, WorldConfig
-
-FRONT = (2, 3, 4, 5)
-REAR = (10, 11, 12, 13)
+from shared.layout import FRONT_SONARS, REAR_SONARS
 
 
 def speed_bound(clearance: float, cfg: ActionConfig) -> float:
@@ -20,7 +18,7 @@ def speed_bound(clearance: float, cfg: ActionConfig) -> float:
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """Clip v (m/s) to the bound of the clearance in its direction; s is S(t) (sonar / range)."""
-    sonars = FRONT if v > 0 else REAR
+    sonars = FRONT_SONARS if v > 0 else REAR_SONARS
     clearance = min(s[i] for i in sonars) * world.sonar_range
     bound = speed_bound(clearance, cfg)
     return min(v, bound) if v > 0 else max(v, -bound)

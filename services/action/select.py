@@ -21,8 +21,7 @@ from typing import Any
 import numpy as np
 
 from services.action.mirror import RegionMirror
-
-LEVELS = (0.0, 0.5, 1.0)
+from shared.layout import LEVELS
 
 
 @dataclass(frozen=True)
@@ -121,7 +120,7 @@ def select_sampled(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, 
     actions = motor.sample(rng, candidates)
     values = np.full(candidates, -np.inf)
     region = np.full(candidates, -1)
-    sensor_in = ((mirror.lower[:, :ns] <= s) & (s < mirror.upper_open[:, :ns])).all(axis=1)
+    sensor_in = np.asarray(((mirror.lower[:, :ns] <= s) & (s < mirror.upper_open[:, :ns])).all(axis=1))
     for i in range(len(mirror.ids)):
         if not sensor_in[i]:
             continue

@@ -12,7 +12,6 @@ import time
 import tracemalloc
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from services.motivation.expert import predict
 from services.motivation.learner import Learner
@@ -71,11 +70,13 @@ def _traced_bytes_per_exemplar(rng: np.random.Generator, n: int = 20_000) -> flo
 
 def _knn_search_choice(rng: np.random.Generator, leaf: int = 251, queries: int = 2_000) -> dict:
     """Exact search vs a scipy KD-tree at a full leaf: the tree must be rebuilt per insertion."""
+    from scipy.spatial import cKDTree  # heavy (~0.2 s) and only this comparison needs it
+
     learner = Learner(28, 25, MotivationConfig(split_threshold=10**9), seed=2)
     x, y = synthetic(rng, leaf)
     for xi, yi in zip(x, y):
         learner.observe(xi, yi)
-    mem = learner.root.memory
+    mem = learner.root.mem
     qs = rng.uniform(0, 1, (queries, 28)).astype(np.float32)
     start = time.perf_counter()
     for q in qs:

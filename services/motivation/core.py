@@ -13,16 +13,8 @@ import numpy as np
 
 from services.motivation.learner import Learner
 from shared.config import MotivationConfig, WorldConfig
-from shared.messages import SENSOR_DIM, SM_DIM, Learning, Motor, Percept, RegionTable
-
-GRIPPER_LEVEL = {"open": 0.0, "none": 0.5, "close": 1.0}
-
-
-def normalise_motor(msg: Motor, world: WorldConfig) -> tuple[float, float, float]:
-    """M(t) in [0,1]³: v and w from their symmetric bounds, gripper open 0 / none 0.5 / close 1."""
-    v = (msg.translational / world.max_translational + 1.0) / 2.0
-    w = (msg.rotational / world.max_rotational + 1.0) / 2.0
-    return (min(1.0, max(0.0, v)), min(1.0, max(0.0, w)), GRIPPER_LEVEL[msg.gripper])
+from shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
+from shared.messages import Learning, Motor, Percept, RegionTable
 
 
 class MotivationCore:
@@ -36,7 +28,9 @@ class MotivationCore:
         self._pending: Percept | None = None
 
     def on_motor(self, msg: Motor) -> list[Learning]:
-        self._motors[msg.t] = normalise_motor(msg, self.world)
+        w = self.world
+        self._motors[msg.t] = normalise_motor(msg.translational, msg.rotational, msg.gripper,
+                                              w.max_translational, w.max_rotational)
         pending = self._pending
         if pending is not None and pending.t == msg.t + 1:
             self._pending = None

@@ -69,7 +69,8 @@ class Memory:
 
 def _squared_norms(rows: np.ndarray) -> np.ndarray:
     """Row norms computed one way everywhere, so a reloaded memory predicts bit for bit the same."""
-    return np.einsum("ij,ij->i", rows, rows)
+    norms: np.ndarray = np.einsum("ij,ij->i", rows, rows)
+    return norms
 
 
 def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndarray) -> np.ndarray:
@@ -84,8 +85,10 @@ def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndar
         idx = np.arange(n)
     ys = mem.y[idx]
     if not weighted:
-        return ys.mean(axis=0, dtype=np.float64)
+        mean: np.ndarray = ys.mean(axis=0, dtype=np.float64)
+        return mean
     # ||q||² was left out of d2; add it back before taking distances.
     dist = np.sqrt(np.maximum(d2[idx] + q @ q, 0.0)) + 1e-6
     w = 1.0 / dist
-    return (w @ ys) / w.sum()
+    estimate: np.ndarray = (w @ ys) / w.sum()
+    return estimate

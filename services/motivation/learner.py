@@ -16,8 +16,10 @@ from __future__ import annotations
 import io
 import json
 import zipfile
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,17 +75,17 @@ class Learner:
             node = node.low if float(sm[node.dim]) < node.value else node.high  # type: ignore[assignment]
         return node
 
-    def region_of(self, sm) -> int:
+    def region_of(self, sm: Sequence[float] | np.ndarray) -> int:
         return self.leaf(np.asarray(sm, dtype=np.float64)).id
 
-    def observe(self, sm, s) -> Observation:
+    def observe(self, sm: Sequence[float] | np.ndarray, s: Sequence[float] | np.ndarray) -> Observation:
         """Predict S from SM with the leaf's expert, record the error, then learn the exemplar."""
         q = np.asarray(sm, dtype=np.float32)
         target = np.asarray(s, dtype=np.float64)
         if q.shape != (self.sm_dim,) or target.shape != (self.s_dim,):
             raise ValueError(f"expected sm of {self.sm_dim} and s of {self.s_dim} values")
         leaf = self.leaf(q)
-        mem = leaf.memory
+        mem = leaf.mem
         guess = predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default)
         diff = target - guess
         error = float(diff @ diff)
@@ -95,7 +97,7 @@ class Learner:
         return Observation(leaf.id, error, mean, lp, event)
 
     def _maybe_split(self, leaf: Region) -> Split | None:
-        mem = leaf.memory
+        mem = leaf.mem
         if mem.n <= self.cfg.split_threshold or mem.n == leaf.uncuttable_at:
             return None
         x, y = mem.x[: mem.n], mem.y[: mem.n]
@@ -121,14 +123,14 @@ class Learner:
             if node.is_leaf:
                 out.append(node)
             else:
-                stack.extend((node.high, node.low))
+                stack.extend(node.children())
         return out
 
     def regions(self) -> list[RegionInfo]:
         """Leaf regions in id order: box, exemplar count, mean error, LP."""
         return [
             RegionInfo(
-                id=r.id, lower=tuple(r.lower.tolist()), upper=tuple(r.upper.tolist()), count=r.memory.n,
+                id=r.id, lower=tuple(r.lower.tolist()), upper=tuple(r.upper.tolist()), count=r.mem.n,
                 mean_error=stats[0], lp=stats[1],
             )
             for r, stats in ((r, r.history.stats()) for r in sorted(self.leaves(), key=lambda r: r.id))
@@ -143,10 +145,10 @@ class Learner:
 
     @property
     def exemplar_count(self) -> int:
-        return sum(r.memory.n for r in self.leaves())
+        return sum(r.mem.n for r in self.leaves())
 
     def memory_bytes(self) -> int:
-        return sum(r.memory.nbytes() for r in self.leaves())
+        return sum(r.mem.nbytes() for r in self.leaves())
 
     # --- persistence -------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
@@ -163,13 +165,13 @@ class Learner:
                 arrays[f"x_{r.id}"], arrays[f"y_{r.id}"] = r.memory.x[: r.memory.n], r.memory.y[: r.memory.n]
             nodes.append(node)
             if not r.is_leaf:
-                stack.extend((r.high, r.low))
+                stack.extend(r.children())
         header = {"format": FORMAT, "version": VERSION, "sm_dim": self.sm_dim, "s_dim": self.s_dim,
                   "seed": self.seed, "steps": self.steps, "next_id": self._next_id,
                   "config": asdict(self.cfg), "nodes": nodes}
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
         buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)
+        np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy stubs type **kwds as bool
         Path(path).write_bytes(buf.getvalue())
 
     @classmethod
@@ -192,7 +194,7 @@ class Learner:
             raise LearnerFileError(f"{path}: cannot read learner state ({type(exc).__name__}: {exc})") from None
 
     @classmethod
-    def _from_state(cls, header: dict, arrays: dict) -> Learner:
+    def _from_state(cls, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Learner:
         self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"])
         self.steps, self._next_id = header["steps"], header["next_id"]
         regions: dict[int, Region] = {}

@@ -14,7 +14,7 @@ from collections import deque
 class ErrorHistory:
     __slots__ = ("errors", "tau", "theta")
 
-    def __init__(self, theta: int, tau: int, errors: deque | list | None = None) -> None:
+    def __init__(self, theta: int, tau: int, errors: deque[float] | list[float] | None = None) -> None:
         self.theta = theta
         self.tau = tau
         self.errors: deque[float] = deque(errors or (), maxlen=theta + tau + 1)

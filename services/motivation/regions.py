@@ -39,6 +39,17 @@ class Region:
     def is_leaf(self) -> bool:
         return self.low is None
 
+    @property
+    def mem(self) -> Memory:
+        """A leaf's memory (an inner node has handed its exemplars to its children)."""
+        assert self.memory is not None, f"region {self.id} is not a leaf"
+        return self.memory
+
+    def children(self) -> tuple[Region, Region]:
+        """An inner node's two children, high first (the order of a depth-first stack)."""
+        assert self.low is not None and self.high is not None, f"region {self.id} is a leaf"
+        return self.high, self.low
+
 
 def best_cut(x: np.ndarray, y: np.ndarray, min_fraction: float) -> tuple[int, float, float] | None:
     """IAC's C2 over every dimension of ``x``: (dim, value, cost) or None if none is valid."""

@@ -7,15 +7,17 @@ merges the segments into ``recording.rrd`` when the run ends (``finalise``).
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 from services.recorder.recorder import Recorder
-from shared.bus import ZenohBus
+from shared.bus import Bus
 from shared.config import RunConfig
 from shared.node import Node
 
 
-def recorder_node(cfg: RunConfig, bus: ZenohBus, run_dir: Path | None) -> Node:
+def recorder_node(cfg: RunConfig, bus: Bus, run_dir: Path | None) -> Node:
     run_dir = run_dir or Path("runs") / "manual"
     part = len(list(run_dir.glob("recording.part*.rrd")))
     recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd")
@@ -28,9 +30,6 @@ def recorder_node(cfg: RunConfig, bus: ZenohBus, run_dir: Path | None) -> Node:
 def finalise(run_dir: Path) -> Path | None:
     """Merge the segments into ``recording.rrd`` with the rerun CLI (also repairs a killed
     recorder's segment, which lacks its footer). Returns the recording, or None."""
-    import subprocess
-    import sys
-
     parts = sorted(run_dir.glob("recording.part*.rrd"), key=lambda p: int(p.stem.split("part")[1]))
     if not parts:
         return None

@@ -4,17 +4,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-
 from services.recorder import entities as E
 from services.recorder.reader import Recording
 
 
+def pyplot():  # noqa: ANN201 (matplotlib.pyplot)
+    """matplotlib's pyplot on the Agg backend, on first use."""
+    import matplotlib  # heavy (~0.3 s) and only for plots: not at module level
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # heavy, as above
+
+    return plt
+
+
 def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
     """LP of the regions that learnt most often, over steps; other regions in grey."""
+    plt = pyplot()
     series = {e.rsplit("/", 1)[1]: rec.series(e) for e in rec.scalars if e.startswith(E.LP + "/")}
     busiest = sorted(series, key=lambda k: -len(series[k][0]))[:top]
     fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -32,6 +38,7 @@ def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
 
 
 def plot_rewards(rec: Recording, out: Path) -> Path:
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 3.5))
     for entity in sorted(e for e in rec.scalars if e.startswith(E.REWARD_EVENTS + "/")):
         t, v = rec.series(entity)
@@ -47,6 +54,7 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
 
 
 def plot_path(rec: Recording, out: Path, title: str = "Robot path") -> Path:
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 5))
     for entity, colour in ((E.WALLS, "0.3"), (E.OBSTACLES, "tab:green")):
         for strip in rec.strips.get(entity, []):
@@ -68,6 +76,7 @@ def plot_path(rec: Recording, out: Path, title: str = "Robot path") -> Path:
 
 def save_figure(fig, path: Path) -> Path:
     """Write a figure as PNG (creating its folder) and close it."""
+    plt = pyplot()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

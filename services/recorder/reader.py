@@ -35,7 +35,7 @@ class Recording:
 
 
 def load(path: str | Path) -> Recording:
-    from rerun.chunk import RrdReader
+    from rerun.chunk import RrdReader  # heavy (~0.3 s): only reading a recording needs rerun
 
     path = Path(path)
     if not path.exists():

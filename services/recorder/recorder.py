@@ -13,17 +13,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
-from services.fusion.layout import SENSOR_NAMES
 from services.recorder import entities as E
-from services.world.arena import OBSTACLE, load_arena
-from services.world.robot import SONAR_ANGLE, SONAR_XY
 from shared import messages as m
 from shared.config import RunConfig
+from shared.layout import SENSOR_NAMES, SONAR_ANGLE, SONAR_XY
+from shared.lazy import lazy_import
+from shared.worlds import OBSTACLE, load_arena
+
+rr = lazy_import("rerun")  # heavy (~0.3 s): loaded when a recorder starts
+if TYPE_CHECKING:
+    import rerun
 
 PATH_EVERY = 25
 """steps between re-logging the whole path strip."""
@@ -38,10 +41,10 @@ class ColumnBuffer:
         self.dt = dt
         self.rows: dict[tuple[str, str], list] = {}
 
-    def add(self, entity: str, kind: str, t: int, payload) -> None:
+    def add(self, entity: str, kind: str, t: int, payload: Any) -> None:
         self.rows.setdefault((entity, kind), []).append((t, payload))
 
-    def flush(self, rec: rr.RecordingStream) -> None:
+    def flush(self, rec: rerun.RecordingStream) -> None:
         for (entity, kind), rows in self.rows.items():
             steps = np.array([t for t, _ in rows], dtype=np.int64)
             indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * self.dt)]
@@ -61,15 +64,15 @@ class ColumnBuffer:
         self.rows.clear()
 
 
-def blueprint() -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(origin="world", name="World"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin=E.LP, name="Learning progress per region"),
-                rrb.TimeSeriesView(origin="rewards", name="Rewards"),
-                rrb.TimeSeriesView(origin="action", name="Actions"),
-                rrb.TextLogView(origin=E.LOG, name="Log"),
+def blueprint() -> rerun.blueprint.Blueprint:
+    return rr.blueprint.Blueprint(
+        rr.blueprint.Horizontal(
+            rr.blueprint.Spatial2DView(origin="world", name="World"),
+            rr.blueprint.Vertical(
+                rr.blueprint.TimeSeriesView(origin=E.LP, name="Learning progress per region"),
+                rr.blueprint.TimeSeriesView(origin="rewards", name="Rewards"),
+                rr.blueprint.TimeSeriesView(origin="action", name="Actions"),
+                rr.blueprint.TextLogView(origin=E.LOG, name="Log"),
             ),
             column_shares=[3, 2],
         ),
@@ -128,7 +131,7 @@ class Recorder:
         self._add(E.ROBOT, "points", t, (x, y))
         self._add(E.HEADING, "arrows", t, ((x, y), (0.3 * math.cos(h), 0.3 * math.sin(h))))
         if raw.goal != self._goal:
-            self._goal = raw.goal
+            self._goal = (raw.goal[0], raw.goal[1])
             self._add(E.GOAL, "points", t, raw.goal)
         c, s = math.cos(h), math.sin(h)
         ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s

@@ -12,7 +12,7 @@ from collections import deque
 class RewardHistory:
     __slots__ = ("events", "phi")
 
-    def __init__(self, size: int, phi: float, events: deque | None = None) -> None:
+    def __init__(self, size: int, phi: float, events: deque[tuple[int, float]] | None = None) -> None:
         self.events: deque[tuple[int, float]] = deque(events or (), maxlen=size)
         self.phi = phi
 

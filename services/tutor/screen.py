@@ -52,7 +52,7 @@ class TutorScreen:
             Window(FormattedTextControl("reward> "), height=1, dont_extend_width=True),
             Window(BufferControl(self.input), height=1),
         ])
-        self.app = Application(layout=Layout(body, focused_element=self.input), key_bindings=keys, full_screen=True)
+        self.app: Application[None] = Application(layout=Layout(body, focused_element=self.input), key_bindings=keys, full_screen=True)
 
     def _status(self) -> str:
         c = self.client

@@ -32,7 +32,7 @@ class ScriptedTutor:
         x, y, _ = raw.pose
         self._distance.append(math.hypot(raw.goal[0] - x, raw.goal[1] - y))
         watching = self.rng.random() < self.cfg.attention
-        if not watching or len(self._distance) < self._distance.maxlen:
+        if not watching or len(self._distance) < self.cfg.delay + 2:
             return []
         before, seen = self._distance[0], self._distance[1]
         approach = before - seen

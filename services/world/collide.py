@@ -12,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from services.world.arena import CATEGORY, GOAL, Arena
+from services.world.arena import CATEGORY
+from shared.worlds import GOAL, Arena
 
 try:
     from services.world import _raykernel
 except ImportError:  # pragma: no cover
-    _raykernel = None
+    _raykernel = None  # type: ignore[assignment]
 
 Rect = tuple[float, float, float, float]
 

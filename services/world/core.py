@@ -9,15 +9,18 @@ resulting state in one batched ray cast.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from services.world import robot as rb
-from services.world.arena import Arena, build_space, load_arena, ray_segments
+from services.world.arena import build_space, ray_segments
 from services.world.collide import kinds, make_collider
 from services.world.raycast import RayCaster, place_rays
 from shared.config import Scenario, WorldConfig
+from shared.layout import SONAR_ANGLE, SONAR_XY
 from shared.messages import Blob, Fiducial, Motor, Raw
+from shared.worlds import Arena, load_arena
 
 _BLOB_VFOV = math.radians(45.0)
 
@@ -40,7 +43,7 @@ class WorldCore:
         g = self.arena.goal
         self._landmarks.append((self._goal_id, g.colour, g.radius, g.height))
         self._centers = [self.arena.boxes[i].center for i, *_ in self._landmarks[:-1]]
-        self._local_sonar = np.ascontiguousarray(np.column_stack([rb.SONAR_XY, rb.SONAR_ANGLE]))
+        self._local_sonar = np.ascontiguousarray(np.column_stack([SONAR_XY, SONAR_ANGLE]))
         self._sonar_rays = np.zeros((16, 4))
         self._landmark_ids = np.array([lm[0] for lm in self._landmarks])
         self._circle_ids = np.array([self._goal_id], dtype=np.int64)
@@ -64,13 +67,13 @@ class WorldCore:
         self._held_offset = (0.0, 0.0)
         return self._sense(stall=False, contacts=(), bumpers=(False,) * 3, gripped=False)
 
-    def snapshot(self) -> dict:
+    def snapshot(self) -> dict[str, Any]:
         """Everything needed to resume exactly (JSON-able): the world node checkpoints it."""
         return {"t": self.t, "pose": [self.x, self.y, self.heading], "closure": self.closure,
                 "holding": self.holding, "held_offset": list(self._held_offset), "goal": list(self._goal_xy),
                 "rng": self.rng.bit_generator.state}
 
-    def restore(self, snap: dict) -> None:
+    def restore(self, snap: dict[str, Any]) -> None:
         self.t = int(snap["t"])
         self.x, self.y, self.heading = (float(v) for v in snap["pose"])
         self.closure, self.holding = float(snap["closure"]), bool(snap["holding"])
@@ -216,7 +219,8 @@ class WorldCore:
             pose=(x, y, self.heading), goal=(gx, gy),
         )
 
-    def _finders(self, seen: list[bool], dist: list[float], targets: list) -> tuple[tuple, tuple]:
+    def _finders(self, seen: list[bool], dist: list[float],
+                 targets: list[tuple[float, float]]) -> tuple[tuple[Fiducial, ...], tuple[Blob, ...]]:
         """Fiducial (goal only) and blob detections of the landmarks in line of sight."""
         cfg = self.cfg
         fiducials: tuple[Fiducial, ...] = ()

@@ -1,10 +1,13 @@
 """The world's node: the loop's clock, in lock-step or in real time (DESIGN §3).
 
+Two clocks, chosen at the entry point (``Lockstep`` or ``Realtime``):
 lockstep: raw(t+1) as soon as motor(t) arrives; if it does not arrive within
 ``republish`` seconds, raw(t) goes out again, so a restarted service picks the loop up
 (every consumer repeats its answer to a repeated input). realtime: a step every control
-period (ticks_per_step · dt) of wall time with the latest command; a command older than ``deadman`` steps means stop.
-The world ends the run (a ``control`` stop) after ``steps`` steps or at the goal.
+period (ticks_per_step · dt) of wall time with the latest command; a command older than
+``deadman`` steps means stop. The world ends the run (a ``control`` stop) after
+``steps`` steps or at the goal; it checkpoints its state after every step and resumes
+from the checkpoint when restarted.
 """
 
 from __future__ import annotations
@@ -13,12 +16,12 @@ import json
 import logging
 import time
 from pathlib import Path
+from typing import Protocol, TextIO
 
 from shared import messages as m
-from shared.bus import ZenohBus
+from shared.bus import Bus
 from shared.config import RunConfig
-from shared.node import Node
-from shared.wiring import build
+from shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
 STOP = m.Motor(t=-1, translational=0.0, rotational=0.0, gripper="none")
@@ -36,7 +39,7 @@ class Checkpoint:
     def __init__(self, path: Path) -> None:
         self.path = path
         self._slots = [path.with_suffix(".a"), path.with_suffix(".b")]
-        self._files = [None, None]
+        self._files: list[TextIO | None] = [None, None]
         self._next = 0
         self._last: dict | None = None
 
@@ -71,42 +74,140 @@ class Checkpoint:
             self.path.write_text(json.dumps(self._last))
 
 
+class WorldClock(Protocol):
+    """When the world steps: on each motor command, on a timer, or both."""
+
+    def attach(self, world: WorldNode) -> None:
+        """Add the clock's ticks to the world's node."""
+
+    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
+        """A motor command arrived."""
+
+    def on_peers(self, world: WorldNode) -> None:
+        """A peer the world waits for came or went (``world.missing`` says who is gone)."""
+
+
+class Lockstep:
+    """raw(t+1) as soon as motor(t) arrives; raw(t) again after ``republish`` s without it.
+
+    While a peer the world waited for at the start is gone (its liveliness token
+    vanished: killed, restarting), the world holds motor(t) and steps on only when the
+    peer is back, so a restarted service (the recorder above all) misses no step it
+    could have seen."""
+
+    def __init__(self, republish: float = 0.5) -> None:
+        self.republish = republish
+        self.held: m.Motor | None = None
+
+    def attach(self, world: WorldNode) -> None:
+        world.node.every(0.05, lambda: self._watchdog(world))
+
+    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
+        if msg.t != world.core.t or world.finished():
+            return
+        if world.missing:
+            self.held = msg
+            return
+        self.held = None
+        for raw in world.core.on_motor(msg):
+            world.publish(raw)
+
+    def on_peers(self, world: WorldNode) -> None:
+        if self.held is not None and not world.missing:
+            log.info("every peer is back: applying motor(%d)", self.held.t)
+            self.on_motor(world, self.held)
+
+    def _watchdog(self, world: WorldNode) -> None:
+        if not world.finished() and world.node.clock() - world.sent_at > self.republish:
+            log.info("no motor(%d) yet: re-publishing raw(%d)", world.core.t, world.core.t)
+            world.publish(world.last_raw)
+
+
+class Realtime:
+    """A step every ``period`` s with the latest command; one older than ``deadman`` steps means stop."""
+
+    def __init__(self, period: float, deadman: int = 3) -> None:
+        self.period, self.deadman = period, deadman
+        self.latest = STOP
+
+    def attach(self, world: WorldNode) -> None:
+        world.node.every(self.period, lambda: self._step(world))
+
+    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
+        if msg.t >= self.latest.t:
+            self.latest = msg
+
+    def on_peers(self, world: WorldNode) -> None:
+        """Real time does not wait for anyone: the deadman covers a missing action node."""
+
+    def _step(self, world: WorldNode) -> None:
+        if world.finished():
+            return
+        cmd = self.latest if self.latest.t >= world.core.t - self.deadman else STOP
+        world.publish(world.core.step(cmd.translational, cmd.rotational, cmd.gripper))
+
+
+def clock_for(mode: str, cfg: RunConfig) -> WorldClock:
+    """The world clock of a ``--mode`` (the one place the mode name is read)."""
+    if mode == "lockstep":
+        return Lockstep()
+    return Realtime(cfg.world.dt * cfg.world.ticks_per_step)
+
+
 class WorldNode:
-    def __init__(self, cfg: RunConfig, bus: ZenohBus, mode: str, steps: int | None,
-                 run_dir: Path | None = None, republish: float = 0.5, deadman: int = 3) -> None:
-        self.cfg, self.bus, self.mode = cfg, bus, mode
-        self.core = build("world", cfg).core
+    """The world core on a bus, driven by a clock; ends the run and checkpoints every step."""
+
+    def __init__(self, core, cfg: RunConfig, bus: Bus, clock: WorldClock, steps: int | None,
+                 run_dir: Path | None = None, wall_clock: Clock = time.monotonic) -> None:
+        self.core, self.cfg, self.bus, self.clock = core, cfg, bus, clock
         self.steps = steps
         self._checkpoint = Checkpoint(run_dir / "world.json") if run_dir is not None else None
-        self.republish, self.deadman = republish, deadman
-        self.node = Node("world", bus)
+        self.node = Node("world", bus, clock=wall_clock)
         self.goal = False
-        self._latest = STOP
-        self._last_raw = self.core.reset()
+        self.last_raw = self.core.reset()
         snap = self._checkpoint.load() if self._checkpoint is not None else None
         if snap is not None:
             self.core.restore(snap)
-            self._last_raw = self.core.sense()
-            log.info("resumed at step %d from %s", self.core.t, self._checkpoint.path)
-        self._sent_at = 0.0
+            self.last_raw = self.core.sense()
+            log.info("resumed at step %d from %s", self.core.t, run_dir)
+        self.sent_at = 0.0
         self._done = False
-        bus.subscribe(m.Motor, self.on_motor)
+        self.peers: tuple[str, ...] = ()
+        self.missing: set[str] = set()
+        """peers the world waited for at the start whose token is gone now."""
+        bus.subscribe(m.Motor, lambda msg: clock.on_motor(self, msg))
         bus.subscribe(m.Percept, self.on_percept)
-        if mode == "lockstep":
-            self.node.every(0.05, self._watchdog)
-        else:
-            self.node.every(cfg.world.dt * cfg.world.ticks_per_step, self._realtime_step)
+        clock.attach(self)
         self.node.every(0.05, self._check_done)
 
     def run(self, wait_for: tuple[str, ...] = (), timeout: float = 30.0) -> int:
         """Start the loop once the ``wait_for`` services are alive (so nothing misses step 0)."""
+        self.start(wait_for, timeout)
+        return self.node.run()
+
+    def start(self, wait_for: tuple[str, ...] = (), timeout: float = 30.0) -> None:
+        """Wait for the peers, then publish the first raw reading."""
         if self._checkpoint is not None:
             self.node.on_exit.append(self._checkpoint.close)
         self._await(wait_for, timeout)
-        self._publish(self._last_raw)
-        return self.node.run()
+        self.peers = wait_for
+        if wait_for:
+            self.bus.watch_alive(self._on_alive)
+        self.publish(self.last_raw)
+
+    def _on_alive(self, service: str, present: bool) -> None:
+        if service not in self.peers:
+            return
+        if present:
+            self.missing.discard(service)
+        else:
+            log.warning("%s is gone: holding the loop until it is back", service)
+            self.missing.add(service)
+        self.clock.on_peers(self)
 
     def _await(self, services: tuple[str, ...], timeout: float) -> None:
+        if not services:
+            return
         deadline = time.monotonic() + timeout
         missing = list(services)
         while missing and time.monotonic() < deadline and not self.node.stop.is_set():
@@ -119,17 +220,17 @@ class WorldNode:
         else:
             time.sleep(0.2)  # their subscriptions travel with their tokens; let them land
 
-    def _publish(self, raw: m.Raw) -> None:
-        fresh = raw is not self._last_raw
-        self._last_raw = raw
-        self._sent_at = time.monotonic()
+    def publish(self, raw: m.Raw) -> None:
+        fresh = raw is not self.last_raw
+        self.last_raw = raw
+        self.sent_at = self.node.clock()
         self.bus.publish(raw)
         if self._checkpoint is not None and fresh:
             # After the publish, while the rest of the loop works on raw(t): a killed world
             # resumes at this very step (its motor(t) has not been applied before this).
             self._checkpoint.save(self.core.snapshot())
 
-    def _finished(self) -> bool:
+    def finished(self) -> bool:
         return (self.steps is not None and self.core.t >= self.steps) or (self.goal and self.cfg.scenario.end_at_goal)
 
     def on_percept(self, msg: m.Percept) -> None:
@@ -137,27 +238,8 @@ class WorldNode:
             log.info("goal reached at step %d", msg.t)
             self.goal = True
 
-    def on_motor(self, msg: m.Motor) -> None:
-        if self.mode == "lockstep":
-            if msg.t == self.core.t and not self._finished():
-                for raw in self.core.on_motor(msg):
-                    self._publish(raw)
-        elif msg.t >= self._latest.t:
-            self._latest = msg
-
-    def _watchdog(self) -> None:
-        if not self._finished() and time.monotonic() - self._sent_at > self.republish:
-            log.info("no motor(%d) yet: re-publishing raw(%d)", self.core.t, self.core.t)
-            self._publish(self._last_raw)
-
-    def _realtime_step(self) -> None:
-        if self._finished():
-            return
-        cmd = self._latest if self._latest.t >= self.core.t - self.deadman else STOP
-        self._publish(self.core.step(cmd.translational, cmd.rotational, cmd.gripper))
-
     def _check_done(self) -> None:
-        if self._finished() and not self._done:
+        if self.finished() and not self._done:
             self._done = True
             log.info("run complete at step %d (goal %s)", self.core.t, self.goal)
             # Let the last step's messages reach everyone before asking them to stop.

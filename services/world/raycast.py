@@ -18,7 +18,7 @@ import numpy as np
 try:
     from services.world import _raykernel
 except ImportError:  # pragma: no cover - exercised only where the kernel is not built
-    _raykernel = None
+    _raykernel = None  # type: ignore[assignment]
 
 
 class RayCaster:

@@ -1,7 +1,7 @@
 """The Pioneer P2-DX's geometry in its own frame (x forward, y left), Stage's numbers.
 
-Body 0.44 x 0.38 m with Stage's origin offset of -0.04 m, the 16 sonar poses of
-``pioneer.inc``, three bumper strips (left, right, front) just outside the body, and a
+Body 0.44 x 0.38 m with Stage's origin offset of -0.04 m (the 16 sonar poses of
+``pioneer.inc`` live in ``shared.layout``, which the recorder reads too), three bumper strips (left, right, front) just outside the body, and a
 gripper in front of the body: two paddles 0.10 m either side of the axis and two break
 beams (inner, outer) across the gap.
 """
@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 BODY_LENGTH, BODY_WIDTH, ORIGIN_X = 0.44, 0.38, -0.04
 FRONT_X = ORIGIN_X + BODY_LENGTH / 2  # 0.18
 REAR_X = ORIGIN_X - BODY_LENGTH / 2  # -0.26
@@ -19,14 +17,6 @@ HALF_W = BODY_WIDTH / 2
 BUMPER_DEPTH = 0.01
 """bumper strips reach this far beyond the body: contact within 1 cm presses them."""
 
-SONAR_POSES = np.array([
-    (0.075, 0.130, 90), (0.115, 0.115, 50), (0.150, 0.080, 30), (0.170, 0.025, 10),
-    (0.170, -0.025, -10), (0.150, -0.080, -30), (0.115, -0.115, -50), (0.075, -0.130, -90),
-    (-0.155, -0.130, -90), (-0.195, -0.115, -130), (-0.230, -0.080, -150), (-0.250, -0.025, -170),
-    (-0.250, 0.025, 170), (-0.230, 0.080, 150), (-0.195, 0.115, 130), (-0.155, 0.130, 90),
-], dtype=float)
-SONAR_XY = SONAR_POSES[:, :2].copy()
-SONAR_ANGLE = np.radians(SONAR_POSES[:, 2])
 
 GRIPPER_TIP_X = FRONT_X + 0.22
 PADDLE_GAP = 0.10

@@ -1,8 +1,8 @@
-"""The in-process runner: every service core of a run on one LocalBus, lock-step.
+"""The in-process runner: every loop core of a run (from the registry) on one LocalBus, lock-step.
 
-The world is bound here rather than through ``wiring.bind`` so the run can end: it
-applies motor(t) only while the step budget lasts and the goal (where the scenario
-ends there) has not been reached.
+The service that drives the loop (the world) is bound here rather than through
+``bind`` so the run can end: it applies motor(t) only while the step budget lasts and
+the goal (where the scenario ends there) has not been reached.
 """
 
 from __future__ import annotations
@@ -11,11 +11,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from curiobot.services import loop_specs, seeds_for
 from shared import messages as m
 from shared.bus import LocalBus
 from shared.config import RunConfig
 from shared.keys import Keys
-from shared.wiring import bind, build, services_for
+from shared.layout import SENSOR_DIM
+from shared.node import Service, bind
 
 
 @dataclass
@@ -49,7 +51,7 @@ class Tally:
         self.regions = msg.region_count
         if msg.split is not None:
             self.splits += 1
-            self.motor_splits += msg.split.dim >= m.SENSOR_DIM
+            self.motor_splits += msg.split.dim >= SENSOR_DIM
 
 
 @dataclass
@@ -58,7 +60,7 @@ class RunResult:
     tally: Tally
     final_pose: tuple[float, float, float]
     wall_seconds: float
-    services: dict = field(default_factory=dict)
+    services: dict[str, Service] = field(default_factory=dict)
 
     def summary(self) -> dict:
         t = self.tally
@@ -89,8 +91,10 @@ def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[Loc
     """Run the loop for ``steps`` world steps (default: the scenario's limit)."""
     budget = cfg.scenario.step_limit if steps is None else steps
     bus = LocalBus(Keys(cfg.robot))
-    services = {name: build(name, cfg) for name in services_for(cfg)}
-    world = services["world"]
+    seeds = seeds_for(cfg)
+    specs = loop_specs(cfg)
+    services = {s.name: s.build(cfg, seeds) for s in specs if s.build is not None}
+    world = next(services[s.name] for s in specs if s.drives_loop)
     tally = Tally()
     bus.subscribe(m.Percept, tally.on_percept)
     bus.subscribe(m.Motor, tally.on_motor)
@@ -98,8 +102,8 @@ def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[Loc
     bus.subscribe(m.TutorReward, tally.on_tutor)
     for observe in observers:
         observe(bus)
-    for name, service in services.items():
-        bind(bus, service, skip=(m.Motor,) if name == "world" else ())
+    for service in services.values():
+        bind(bus, service, skip=tuple(service.inputs) if service is world else ())
     ends_at_goal = cfg.scenario.end_at_goal
 
     def drive_world(msg: m.Motor) -> None:

@@ -5,15 +5,20 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import time
+
+from curiobot import services
+from curiobot.flags import add_config_flag, add_zenoh_flags, open_bus
+from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
+from services.tutor.screen import TutorScreen
+from shared.config import load_run_config
 
 
 def _common(suppress: bool) -> argparse.ArgumentParser:
     """Flags accepted before or after ``send``/``auto`` (the inner copy must not clobber the outer)."""
-    from shared.serve import add_zenoh_flags
-
     common = argparse.ArgumentParser(add_help=False, argument_default=argparse.SUPPRESS if suppress else None)
     add_zenoh_flags(common)
-    common.add_argument("--config", help="run configuration TOML (for the reward bound)")
+    add_config_flag(common)
     common.add_argument("--sender", help="your name in the hub's log (default: user@pid)")
     return common
 
@@ -32,10 +37,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_tutor(args: argparse.Namespace) -> int:
-    from services.tutor.client import TutorClient, TutorInputError, parse_entry
-    from shared.config import load_run_config
-    from shared.serve import open_bus
-
     cfg = load_run_config(args.config, seed=getattr(args, "seed", None))
     bound = cfg.rewards.tutor_bound
     if args.action == "send":
@@ -47,21 +48,16 @@ def cmd_tutor(args: argparse.Namespace) -> int:
     with open_bus(args, args.robot or cfg.robot) as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
-            from services.tutor.node import scripted_tutor_node
-
-            return scripted_tutor_node(cfg, bus).run()
+            spec = services.spec("tutor")
+            return spec.node(services.build("tutor", cfg), services.NodeContext(cfg, bus)).run()
         client = TutorClient(bus, args.sender)
         if args.action == "send":
             return _send(client, entry, args.timeout)
-        from services.tutor.screen import TutorScreen
-
         TutorScreen(client, bound).run()
     return 0
 
 
-def _send(client, entry, timeout: float) -> int:
-    import time
-
+def _send(client: TutorClient, entry: Entry, timeout: float) -> int:
     time.sleep(0.3)  # let the session's subscriptions reach the router before we publish
     rid = client.send(entry)
     ack = client.wait_ack(rid, timeout)

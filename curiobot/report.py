@@ -7,6 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from services.recorder import plots
+from services.recorder.reader import RecordingError, load, summarise
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="summarise a recording (.rrd) offline and plot it")
@@ -17,9 +20,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from services.recorder import plots
-    from services.recorder.reader import RecordingError, load, summarise
-
     try:
         rec = load(args.rrd)
     except RecordingError as exc:

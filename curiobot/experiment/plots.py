@@ -4,19 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from services.experiment.matrix import Trace
-from services.experiment.stats import steps_to_goal
-from services.recorder.plots import save_figure
-from services.world.arena import load_arena
+from curiobot.experiment.matrix import Trace
+from curiobot.experiment.stats import steps_to_goal
+from services.recorder.plots import pyplot, save_figure
+from shared.worlds import load_arena
 
 
 def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[str], out: Path) -> Path:
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(scenarios), figsize=(4.5 * len(scenarios), 4), squeeze=False)
     for ax, scen in zip(axes[0], scenarios):
         data, labels = [], []
@@ -39,6 +36,7 @@ def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[
 
 def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: int = 4) -> Path:
     """Fig. 2: LP of the busiest regions over time, and how often the gripper is closed."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
     busiest = sorted(trace.lp, key=lambda r: -len(trace.lp[r]))[:top]
     for rid in busiest:
@@ -67,6 +65,7 @@ def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: i
 
 def plot_path(trace: Trace, world: str, goal: tuple[float, float], out: Path, title: str) -> Path:
     """Fig. 4: one path through the arena."""
+    plt = pyplot()
     arena = load_arena(world)
     fig, ax = plt.subplots(figsize=(8, 5))
     for box in arena.boxes:

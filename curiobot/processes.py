@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -20,23 +21,25 @@ import time
 import xmlrpc.client
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
-from shared.config import load_run_config
+from supervisor.xmlrpc import SupervisorTransport
+
+from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, positive_int
+from curiobot.services import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from services.recorder.node import finalise
+from shared import messages as m
+from shared.config import RunConfig, load_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "runs"
-# (name, priority): supervisord starts low priorities first and stops them last.
-ORDER = (("router", 1), ("recorder", 5), ("motivation", 10), ("rewards", 10), ("fusion", 10),
-         ("action", 12), ("tutor", 15), ("world", 20))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from shared.cli import add_run_flags, positive_int
-
     p = sub.add_parser("up", help="start the process set under supervision (Ctrl-C stops it)")
     add_run_flags(p, steps_help="end the run after this many steps (default: run until stopped)")
     p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
-    p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime", help="world clock")
+    p.add_argument("--mode", choices=tuple(CLOCKS), default="realtime", help="world clock")
     p.add_argument("--port", type=positive_int, default=7447, help="router port on 127.0.0.1")
     p.add_argument("--tutor", choices=("person", "auto"), default=None,
                    help="interactive condition: a person with `curiobot tutor` (realtime default) "
@@ -44,8 +47,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
-    from shared.serve import add_zenoh_flags
-
     add_zenoh_flags(p)
     p.add_argument("--port", type=positive_int, default=None, help="router port on 127.0.0.1 (default 7447)")
     p.add_argument("--window", type=float, default=2.0, help="seconds to measure steps/s over")
@@ -62,7 +63,13 @@ def _socket_for(run_dir: Path) -> str:
     return f"/tmp/curiobot-{digest}.sock"
 
 
-def supervisor_conf(run_dir: Path, names: list[str], service_args: list[str], port: int) -> str:
+def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
+    """The services of a set in start order (by priority; registry order among equals)."""
+    chosen = [s for s in SPECS if s.wanted(cfg) and not (person_tutors and s.person_may_replace)]
+    return sorted(chosen, key=lambda s: s.priority)
+
+
+def supervisor_conf(run_dir: Path, specs: list[ServiceSpec], service_args: list[str], port: int) -> str:
     sock = _socket_for(run_dir)
     endpoint = f"tcp/127.0.0.1:{port}"
     py = sys.executable
@@ -73,32 +80,30 @@ def supervisor_conf(run_dir: Path, names: list[str], service_args: list[str], po
         "[rpcinterface:supervisor]", "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface", "",
         "[supervisorctl]", f"serverurl=unix://{sock}", "",
     ]
-    for name, priority in ORDER:
-        if name not in names:
-            continue
-        if name == "router":
-            cmd = f"{py} -m shared.cli service router --listen {endpoint}"
+    for spec in specs:
+        if spec.needs_bus:
+            cmd = (f"{py} -m curiobot service {spec.name} --connect {endpoint} --run-dir {run_dir} "
+                   f"{' '.join(service_args)}")
         else:
-            cmd = f"{py} -m shared.cli service {name} --connect {endpoint} --run-dir {run_dir} {' '.join(service_args)}"
-        if name == "world":
-            cmd += "".join(f" --wait-for {other}" for other in names if other not in ("world", "router"))
-        if name == "recorder":
-            # The recorder is off the loop's critical path; on 2 cores it must not steal the
-            # loop's CPU. It catches up from its inbox and drains it before it stops.
+            cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint}"
+        if spec.waits_for_peers:
+            cmd += "".join(f" --wait-for {other.name}" for other in specs
+                           if other is not spec and other.holds_token)
+        if spec.nice:
+            # Off the loop's critical path; on 2 cores it must not steal the loop's CPU. It
+            # catches up from its inbox and drains it before it stops.
             cmd = f"nice -n 10 {cmd}"
         lines += [
-            f"[program:{name}]", f"command={cmd}", f"directory={ROOT}", f"priority={priority}",
+            f"[program:{spec.name}]", f"command={cmd}", f"directory={ROOT}", f"priority={spec.priority}",
             "autostart=true", "autorestart=unexpected", "exitcodes=0", "startsecs=0", "startretries=10",
             "stopsignal=TERM", "stopwaitsecs=5", "stopasgroup=true", "killasgroup=true",
-            f"stdout_logfile={run_dir / 'logs' / (name + '.log')}", "redirect_stderr=true",
+            f"stdout_logfile={run_dir / 'logs' / (spec.name + '.log')}", "redirect_stderr=true",
             "environment=PYTHONUNBUFFERED=\"1\"", "",
         ]
     return "\n".join(lines)
 
 
-def rpc(run_dir: Path):
-    from supervisor.xmlrpc import SupervisorTransport
-
+def rpc(run_dir: Path) -> xmlrpc.client.ServerProxy:
     transport = SupervisorTransport(None, None, f"unix://{_socket_for(run_dir)}")
     return xmlrpc.client.ServerProxy("http://127.0.0.1", transport=transport)
 
@@ -108,7 +113,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition or "interactive",
                           seed=args.seed)
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
-    names = [n for n, _ in ORDER if n != "tutor" or (cfg.condition == "interactive" and tutor == "auto")]
+    specs = process_set(cfg, person_tutors=tutor == "person")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
     run_dir = run_dir.resolve()
@@ -117,10 +122,10 @@ def cmd_up(args: argparse.Namespace) -> int:
                     "--seed", str(cfg.seed)]
     if args.steps:
         service_args += ["--steps", str(args.steps)]
-    if args.config:
-        service_args += ["--config", str(Path(args.config).resolve())]
+    for overlay in args.config or ():
+        service_args += ["--config", str(Path(overlay).resolve())]
     conf = run_dir / "supervisord.conf"
-    conf.write_text(supervisor_conf(run_dir, names, service_args, args.port))
+    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port))
     _point_current(run_dir)
     print(f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
           + (f", {args.steps} steps" if args.steps else ""))
@@ -131,7 +136,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(f"  tutor          .venv/bin/curiobot tutor --connect tcp/127.0.0.1:{args.port}")
     print("  stop           Ctrl-C or `make down`", flush=True)
     sup = subprocess.Popen([sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT)
-    return _watch(sup, run_dir)
+    return _watch(sup, run_dir, specs)
 
 
 def _point_current(run_dir: Path) -> None:
@@ -142,7 +147,7 @@ def _point_current(run_dir: Path) -> None:
     link.symlink_to(run_dir)
 
 
-def _watch(sup: subprocess.Popen, run_dir: Path) -> int:
+def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec]) -> int:
     stopping = {"asked": False}
 
     def ask_stop(*_: object) -> None:
@@ -157,30 +162,29 @@ def _watch(sup: subprocess.Popen, run_dir: Path) -> int:
             info = _processes(server)
             if not info:
                 continue
-            world = info.get("world")
-            if world and world["statename"] == "EXITED" and world["exitstatus"] == 0:
-                _wait_exited(server, [n for n in info if n != "router"], timeout=20)
+            clock = next((info[s.name] for s in specs if s.drives_loop and s.name in info), None)
+            if clock and clock["statename"] == "EXITED" and clock["exitstatus"] == 0:
+                _wait_exited(server, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
                 print("curiobot up: run complete", flush=True)
                 break
     finally:
         print("curiobot up: stopping services", flush=True)
         _shutdown(sup, server)
-        from services.recorder.node import finalise
-
         recording = finalise(run_dir)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
     return 0
 
 
-def _processes(server) -> dict:
+def _processes(server: xmlrpc.client.ServerProxy) -> dict[str, Any]:
     try:
-        return {p["name"]: p for p in server.supervisor.getAllProcessInfo()}
+        info: list[dict[str, Any]] = server.supervisor.getAllProcessInfo()  # type: ignore[assignment]
+        return {p["name"]: p for p in info}
     except Exception:  # supervisord not up yet or already gone (socket, HTTP or RPC errors)
         return {}
 
 
-def _wait_exited(server, names: list[str], timeout: float) -> None:
+def _wait_exited(server: xmlrpc.client.ServerProxy, names: list[str], timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         info = _processes(server)
@@ -189,7 +193,7 @@ def _wait_exited(server, names: list[str], timeout: float) -> None:
         time.sleep(0.2)
 
 
-def _shutdown(sup: subprocess.Popen, server) -> None:
+def _shutdown(sup: subprocess.Popen, server: xmlrpc.client.ServerProxy) -> None:
     try:
         server.supervisor.stopAllProcesses()
         server.supervisor.shutdown()
@@ -225,12 +229,6 @@ def cmd_down(args: argparse.Namespace) -> int:
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    import json
-
-    from shared import messages as m
-    from shared.keys import SERVICES
-    from shared.serve import open_bus
-
     if args.port and not args.connect:
         args.connect = [f"tcp/127.0.0.1:{args.port}"]
     seen: list[tuple[float, int]] = []
@@ -243,13 +241,14 @@ def cmd_status(args: argparse.Namespace) -> int:
     rate = None
     if len(seen) >= 2 and seen[-1][0] > seen[0][0]:
         rate = round((seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0]), 1)
-    status = {"alive": alive, "missing": [s for s in SERVICES if s not in alive],
+    missing = [s for s in ALWAYS_ALIVE if s not in alive]
+    status = {"alive": alive, "missing": missing,
               "step": seen[-1][1] if seen else None, "steps_per_second": rate}
     if args.json:
         print(json.dumps(status))
     else:
         print(f"alive    {', '.join(alive) or '(none)'}")
-        print(f"missing  {', '.join(status['missing']) or '(none)'}")
+        print(f"missing  {', '.join(missing) or '(none)'}")
         print(f"step     {status['step'] if seen else '(no world/raw seen)'}")
         print(f"steps/s  {rate if rate is not None else '-'}")
     return 0

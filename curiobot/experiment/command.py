@@ -7,6 +7,9 @@ import csv
 import json
 from pathlib import Path
 
+from curiobot.experiment import plots, tables
+from curiobot.experiment.matrix import RESULT_FIELDS, Job, run_matrix
+from curiobot.flags import add_config_flag, positive_int, seed_int
 from shared.config import CONDITIONS, load_run_config, scenario_names
 
 
@@ -22,8 +25,6 @@ def _names(allowed: list[str] | tuple[str, ...], what: str):
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from shared.cli import positive_int, seed_int
-
     p = sub.add_parser("experiment", help="run the paper's experiment matrix in parallel; table + plots")
     p.add_argument("--scenarios", type=_names(scenario_names(), "scenario"), default=["reach_goal", "full"],
                    help="comma-separated (default reach_goal,full)")
@@ -34,15 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
     p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--record", action="store_true", help="also write an .rrd per run under OUT/recordings")
-    p.add_argument("--config", default=None, help="run configuration TOML (default deploy/curiobot.toml)")
+    add_config_flag(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_experiment)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from services.experiment import plots, report
-    from services.experiment.matrix import RESULT_FIELDS, Job, run_matrix
-
     load_run_config(args.config)  # a bad config file fails here, once, with one line
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -51,7 +49,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     # the plots follow the first seed of one condition: intrinsic, as in the paper's figures, if it runs
     shown = "intrinsic" if "intrinsic" in args.conditions else args.conditions[0]
     traced = {(s, shown) for s in args.scenarios}
-    jobs = [Job(s, c, seed, trace=(s, c) in traced and seed == args.first_seed, record_dir=record, config=args.config)
+    jobs = [Job(s, c, seed, trace=(s, c) in traced and seed == args.first_seed, record_dir=record,
+                config=tuple(args.config or ()))
             for s in args.scenarios for c in args.conditions for seed in seeds]
     results = run_matrix(jobs, args.jobs, progress=not args.quiet)
     rows = [row for row, _ in results]
@@ -59,7 +58,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         writer = csv.DictWriter(f, fieldnames=RESULT_FIELDS)
         writer.writeheader()
         writer.writerows(rows)
-    summary = report.markdown(rows, args.scenarios, args.conditions, command=_command(args))
+    summary = tables.markdown(rows, args.scenarios, args.conditions, command=_command(args))
     (out / "summary.md").write_text(summary)
     made = [plots.plot_steps_to_goal(rows, args.scenarios, args.conditions, out)]
     for job, (_, trace) in zip(jobs, results):
@@ -71,7 +70,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if job.scenario == "full":
             scen = load_run_config(scenario="full").scenario
             made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
-    (out / "cells.json").write_text(json.dumps(report.cells(rows, args.scenarios, args.conditions), indent=1))
+    (out / "cells.json").write_text(json.dumps(tables.cells(rows, args.scenarios, args.conditions), indent=1))
     print(summary)
     for p in made:
         print(f"plot: {p}")
@@ -80,6 +79,6 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _command(args: argparse.Namespace) -> str:
-    config = f" --config {args.config}" if args.config else ""
+    config = "".join(f" --config {c}" for c in args.config or ())
     return (f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
             f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}")

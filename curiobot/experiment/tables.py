@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.experiment.stats import cell, median_difference, success_difference
+from curiobot.experiment.stats import cell, median_difference, success_difference
 
 PAPER = {
     "reach_goal": {"intrinsic": "~100", "extrinsic": "~40", "interactive": "~20"},

@@ -1,6 +1,6 @@
 """Running a matrix of (scenario, condition, seed) runs in parallel, deterministically.
 
-Each run is the in-process loop of ``shared.runner`` with the scenario's step limit;
+Each run is the in-process loop of ``curiobot.runner`` with the scenario's step limit;
 runs are independent, so a pool of worker processes (one per core by default) takes
 them in any order and the results are sorted afterwards: the same command gives the
 same results file whatever the scheduling. A run may also record a trace for the
@@ -16,9 +16,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from curiobot.runner import run
+from services.recorder.recorder import Recorder
 from shared import messages as m
 from shared.config import load_run_config
-from shared.runner import run
 
 RESULT_FIELDS = ("scenario", "condition", "seed", "goal_reached", "goal_step", "steps", "step_limit", "collisions",
                  "grips", "regions", "splits", "motor_splits", "greedy_fraction", "wall_seconds")
@@ -31,7 +32,8 @@ class Job:
     seed: int
     trace: bool = False
     record_dir: str | None = None
-    config: str | None = None
+    config: tuple[str, ...] = ()
+    """overlays stacked on deploy/curiobot.toml."""
 
 
 @dataclass
@@ -47,7 +49,11 @@ class Trace:
         bus.subscribe(m.Learning, self._on_learning)
         bus.subscribe(m.Motor, self._on_motor)
         bus.subscribe(m.Raw, lambda raw: self.path.append(raw.pose[:2]))
-        bus.subscribe(m.Percept, lambda p: p.grip and self.grips.append(p.t))
+        bus.subscribe(m.Percept, self._on_percept)
+
+    def _on_percept(self, p: m.Percept) -> None:
+        if p.grip:
+            self.grips.append(p.t)
 
     def _on_learning(self, msg: m.Learning) -> None:
         if msg.region >= 0:
@@ -64,8 +70,6 @@ def run_job(job: Job) -> tuple[dict, Trace | None]:
     observers = [trace.attach] if trace else []
     recorder = None
     if job.record_dir:
-        from services.recorder.recorder import Recorder
-
         recorder = Recorder(cfg, Path(job.record_dir) / f"{job.scenario}-{job.condition}-s{job.seed}.rrd")
         observers.append(recorder.attach)
     result = run(cfg, observers=tuple(observers))

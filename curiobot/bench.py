@@ -1,0 +1,186 @@
+"""Benchmarks: commands that print figures (``curiobot bench NAME``, ``make bench``).
+
+One table, ``BENCHES``: the world with fusion, the learner, action selection, the whole
+loop in one process, and the process set over zenoh. Each returns a flat dict of
+figures; ``print_report`` shows it as a table. On a noisy machine compare ratios
+measured in one run, not absolute numbers across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import queue
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from curiobot.flags import positive_int
+from curiobot.runner import run
+from services.action.bench import bench_action
+from services.fusion.core import FusionConfig, FusionCore
+from services.motivation.bench import bench_learner
+from services.world.core import WorldCore
+from services.world.node import Checkpoint
+from shared.bus import zenoh_config
+from shared.config import DEPLOY, load_run_config
+
+
+def bench_world(args: argparse.Namespace) -> dict:
+    """World + fusion under uniformly random motor commands (full scenario).
+
+    The headline is steps of one 0.1 s tick (Stage's step, what the simulator costs);
+    the second figure is learning steps at the configured control period
+    (``ticks_per_step`` ticks held, sensors read once at the end).
+    """
+    steps = args.steps or 20_000
+    cfg = load_run_config(scenario="full")
+    one_tick = _world_rate(dataclasses.replace(cfg.world, ticks_per_step=1), cfg.scenario, steps)
+    held = _world_rate(cfg.world, cfg.scenario, max(1, steps // cfg.world.ticks_per_step))
+    return {
+        "steps": steps,
+        "steps_per_second": round(one_tick["rate"], 1),
+        "us_per_step": round(1e6 / one_tick["rate"], 1),
+        "stalled_fraction": one_tick["stalled"],
+        f"learning_steps_per_second_at_{cfg.world.ticks_per_step}_ticks": round(held["rate"], 1),
+        "native_kernel": one_tick["native"],
+    }
+
+
+def _world_rate(world_cfg, scenario, steps: int) -> dict:
+    world = WorldCore(world_cfg, scenario, 0)
+    fusion = FusionCore(FusionConfig(world_cfg, scenario.goal_event))
+    rng = np.random.default_rng(0)
+    vmax, wmax = world_cfg.max_translational, world_cfg.max_rotational
+    commands = [(float(v), float(w), g) for v, w, g in zip(
+        rng.uniform(-vmax, vmax, steps), rng.uniform(-wmax, wmax, steps), rng.choice(["open", "none", "close"], steps))]
+    fusion.fuse(world.reset())
+    stalls = 0
+    start = time.perf_counter()
+    for v, w, g in commands:
+        raw = world.step(v, w, g)
+        fusion.fuse(raw)
+        stalls += raw.stall
+    elapsed = time.perf_counter() - start
+    return {"rate": steps / elapsed, "stalled": round(stalls / steps, 3), "native": world._sonar_caster.native}
+
+
+def bench_loop(args: argparse.Namespace) -> dict:
+    """World, fusion, motivation, rewards and action in one process on the full scenario."""
+    steps = args.steps or 10_000
+    cfg = load_run_config(scenario="full", condition="extrinsic", seed=0)
+    # keep going past the goal so every run measures the same number of steps
+    cfg = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, end_at_goal=False))
+    result = run(cfg, steps)
+    s = result.summary()
+    return {"steps": s["steps"], "seconds": s["wall_seconds"], "steps_per_second": s["steps_per_second"],
+            "regions": s["regions"], "seconds_per_3000_steps": round(3000 * s["wall_seconds"] / s["steps"], 3)}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def zenoh_round_trip(port: int, pings: int = 500) -> float:
+    """Median ms of a message there and back between two client sessions via a router."""
+    router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5",
+                                     listen=[f"tcp/127.0.0.1:{port}"]))
+    a = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
+    b = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
+    try:
+        back: queue.Queue = queue.Queue()
+        pong = b.declare_publisher("bench/pong", congestion_control=zenoh.CongestionControl.BLOCK)
+        forward: queue.Queue = queue.Queue()
+        b.declare_subscriber("bench/ping", lambda s: forward.put(s.payload.to_bytes()))
+        a.declare_subscriber("bench/pong", lambda s: back.put(time.perf_counter()))
+        ping = a.declare_publisher("bench/ping", congestion_control=zenoh.CongestionControl.BLOCK)
+        time.sleep(0.5)
+        rtts = []
+        for _ in range(pings):
+            start = time.perf_counter()
+            ping.put(b"x" * 200)
+            pong.put(forward.get(timeout=5))
+            rtts.append(back.get(timeout=5) - start)
+        return 1e3 * statistics.median(rtts)
+    finally:
+        for s in (a, b, router):
+            s.close()
+
+
+def bench_zenoh(args: argparse.Namespace) -> dict:
+    """Lock-step steps/s of the real process set, and the zenoh round trip measured in the same run.
+
+    Each step crosses five sequential hops (raw, percept, learning, rewards, motor), each
+    a client -> router -> client leg, i.e. half a measured round trip: the floor is
+    1 / (5 · rtt / 2) steps/s before any computation.
+    """
+    steps = args.steps or 3000
+    port = _free_port()
+    rtt = zenoh_round_trip(_free_port())
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "run"
+        proc = subprocess.Popen([sys.executable, "-m", "curiobot", "up", "--mode", "lockstep", "--steps", str(steps),
+                                 "--port", str(port), "--run-dir", str(run_dir), "--scenario", "full",
+                                 "--condition", "intrinsic"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        checkpoint, marks = Checkpoint(run_dir / "world.json"), []
+        while proc.poll() is None:
+            snap = checkpoint.load()
+            if snap is not None:
+                marks.append((time.perf_counter(), snap["t"]))
+            time.sleep(0.05)
+        proc.wait()
+    # steady state: from step 10% to the first sight of the last step (start-up and the
+    # shutdown after the last step excluded)
+    marks = [m for m in marks if m[1] >= steps // 10]
+    if marks:
+        last = marks[-1][1]
+        marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
+    rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
+    hops = 5  # raw -> percept -> learning -> rewards -> motor, each through the router
+    return {"steps": steps, "lockstep_steps_per_second": round(rate, 1), "zenoh_rtt_ms": round(rtt, 3),
+            "ceiling_steps_per_second": round(1e3 / (hops * rtt / 2), 1) if rtt else None,
+            "hops_per_step": hops}
+
+
+BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
+    "world": bench_world, "learner": bench_learner, "action": bench_action, "loop": bench_loop, "zenoh": bench_zenoh,
+}
+
+
+def print_report(name: str, figures: dict) -> None:
+    print(f"bench {name}")
+    width = max(map(len, figures))
+    for key, value in figures.items():
+        print(f"  {key:<{width}}  {value}")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="benchmarks: print figures (steps/s, costs)")
+    p.add_argument("name", choices=[*BENCHES, "all"], help="what to measure")
+    p.add_argument("--steps", type=positive_int, default=None, help="steps to measure over (bench-specific default)")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    names = list(BENCHES) if args.name == "all" else [args.name]
+    results = {}
+    for name in names:
+        results[name] = BENCHES[name](args)
+        if not args.json:
+            print_report(name, results[name])
+    if args.json:
+        print(json.dumps(results if args.name == "all" else results[args.name]))
+    return 0

@@ -1,0 +1,60 @@
+"""The ``curiobot`` command: one entry point, a sub-command per job.
+
+Every bad argument ends in one line on stderr (``curiobot <cmd>: error: ...``) and
+exit status 2; ``--help`` on any sub-command explains its flags.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from curiobot import bench, processes, report, service, tutor
+from curiobot.experiment import command as experiment
+from curiobot.flags import Parser, add_run_flags
+from curiobot.runner import run
+from shared.config import ConfigError, load_run_config
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
+    summary = run(cfg, args.steps).summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        width = max(map(len, summary))
+        for key, value in summary.items():
+            print(f"{key:<{width}}  {value}")
+    return 0
+
+
+def build_parser() -> Parser:
+    parser = Parser(prog="curiobot", description="Curiosity-driven robot learning over zenoh.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    p = sub.add_parser("run", help="one in-process run of the whole loop; prints a summary")
+    add_run_flags(p)
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=cmd_run)
+    for module in (bench, service, processes, report, tutor, experiment):
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as exc:
+        print(f"curiobot {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # e.g. `curiobot report … | head`: the reader left, not an error
+        sys.stdout = None  # no flush at exit into the closed pipe
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""Argument helpers every ``curiobot`` sub-command shares: the parser, numbers, run and zenoh flags.
+
+Every bad argument ends in one line on stderr (``curiobot <cmd>: error: ...``) and
+exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from shared.bus import ZenohBus, open_zenoh_bus
+from shared.config import CONDITIONS, scenario_names
+
+CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
+
+
+def add_config_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", action="append", metavar="FILE", help=CONFIG_HELP)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but an error is one line, not the usage block."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _whole_number(text: str, minimum: int, complaint: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(complaint.format(value))
+    return value
+
+
+def positive_int(text: str) -> int:
+    return _whole_number(text, 1, "{} must be at least 1")
+
+
+def seed_int(text: str) -> int:
+    return _whole_number(text, 0, "seed {} must be 0 or more")
+
+
+def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (default: the scenario's limit)") -> None:
+    p.add_argument("--scenario", choices=scenario_names(), default=None, help="scenario file in deploy/scenarios")
+    p.add_argument("--condition", choices=CONDITIONS, default=None, help="reward setting or baseline")
+    p.add_argument("--steps", type=positive_int, default=None, help=steps_help)
+    p.add_argument("--seed", type=seed_int, default=None, help="run seed (every random draw derives from it)")
+    add_config_flag(p)
+
+
+def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--zenoh", default=None, help="zenoh JSON5 config (default: deploy/zenoh/local.json5)")
+    p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
+                   help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)")
+    p.add_argument("--robot", default=None, help="robot id: the key segment after curiobot/")
+
+
+def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0) -> ZenohBus:
+    """A client session from the zenoh flags (see ``shared.bus.open_zenoh_bus``)."""
+    return open_zenoh_bus(robot, args.zenoh, args.connect, wait=wait)

@@ -1,0 +1,42 @@
+"""``curiobot service NAME``: run one service of the registry as its own process over zenoh.
+
+NAME is any service of ``curiobot.services`` (router, world, fusion, motivation,
+rewards, action, tutor, recorder). The router is a plain zenoh session in router mode
+(there is no zenohd on PyPI) that the others connect to; see deploy/zenoh/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from curiobot import services
+from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus
+from shared.config import load_run_config
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("service", help="run one service as a process over zenoh")
+    p.add_argument("name", choices=services.NAMES)
+    add_run_flags(p, steps_help="world: end the run after this many steps")
+    add_zenoh_flags(p)
+    p.add_argument("--mode", choices=tuple(services.CLOCKS), default="lockstep", help="world clock")
+    p.add_argument("--run-dir", default=None, help="run directory (recording, checkpoints)")
+    p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="router: listen endpoint")
+    p.add_argument("--wait-for", action="append", default=None, metavar="SERVICE",
+                   help="world: start the loop only once this service is alive (repeatable)")
+    p.set_defaults(func=cmd_service)
+
+
+def cmd_service(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {args.name} %(levelname)s %(message)s",
+                        stream=sys.stdout)
+    spec = services.spec(args.name)
+    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
+    bus = open_bus(args, args.robot or cfg.robot, wait=20.0) if spec.needs_bus else None
+    service = spec.build(cfg, services.seeds_for(cfg)) if spec.build is not None else None
+    ctx = services.NodeContext(cfg, bus, Path(args.run_dir) if args.run_dir else None, args.mode, args.steps,
+                               tuple(args.wait_for or ()), args.zenoh, tuple(args.listen) if args.listen else None)
+    return spec.node(service, ctx).run()

@@ -1,0 +1,209 @@
+"""THE service registry: one spec per service, in loop order.
+
+Everything that needs to know which services exist reads ``SPECS``: ``curiobot
+service NAME`` (which node to run), ``up``/``down``/``status`` (the process set, its
+start order, who waits for whom), the in-process runner (which cores to bind),
+seeding (each seeded service draws the next child of ``SeedSequence(seed).spawn``,
+in this order — keep it, or every documented result changes) and the contract tests.
+No other file lists the services or branches on a service's name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from services.action.conditions import condition
+from services.action.core import ActionCore
+from services.action.node import action_node
+from services.fusion.core import FusionConfig, FusionCore
+from services.motivation.core import MotivationCore
+from services.motivation.node import motivation_node
+from services.recorder.node import recorder_node
+from services.rewards.core import RewardsCore
+from services.tutor.scripted import ScriptedTutor
+from services.world.core import WorldCore
+from services.world.node import Lockstep, Realtime, WorldClock, WorldNode
+from shared import messages as m
+from shared.bus import Bus
+from shared.config import ConfigError, RunConfig
+from shared.node import Node, Service
+from shared.router import run_router
+from shared.seeding import service_seeds
+
+Seeds = dict[str, np.random.SeedSequence]
+
+
+class Runnable(Protocol):
+    def run(self) -> int: ...
+
+
+@dataclass(frozen=True)
+class NodeContext:
+    """What a service's node may need beyond its core (from the command line)."""
+
+    cfg: RunConfig
+    bus: Bus | None
+    run_dir: Path | None = None
+    mode: str = "lockstep"
+    steps: int | None = None
+    wait_for: tuple[str, ...] = ()
+    zenoh_file: str | None = None
+    listen: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    """One service: how to build its core, how to run it as a process, its part in a set."""
+
+    name: str
+    node: Callable[[Service | None, NodeContext], Runnable]
+    """the service as a process: the generic node or the service's own (``services/NAME/node.py``)."""
+    build: Callable[[RunConfig, Seeds], Service] | None = None
+    """the core and its inputs/answers; None for the router and the recorder (no loop core)."""
+    priority: int = 10
+    """supervisord start order (low first); stopped in the reverse order."""
+    seeded: bool = False
+    """draws a child seed sequence, in registry order."""
+    in_loop: bool = False
+    """bound in the in-process runner (the recorder joins it as an observer instead)."""
+    drives_loop: bool = False
+    """the clock of the loop: the runner applies its inputs itself, so the run can end."""
+    waits_for_peers: bool = False
+    """in a process set, starts the loop only once every other service is alive."""
+    nice: bool = False
+    """off the loop's critical path: runs at a lower CPU priority in a process set."""
+    holds_token: bool = True
+    """declares the liveliness token alive/<name> (``curiobot status``)."""
+    when: Callable[[RunConfig], bool] | None = None
+    """part of a run only when this holds (None: always)."""
+    person_may_replace: bool = False
+    """``up --tutor person`` leaves it out: a person at ``curiobot tutor`` takes its place."""
+    needs_bus: bool = True
+    """opens a client session of the router (the router itself does not)."""
+
+    def wanted(self, cfg: RunConfig) -> bool:
+        return self.when is None or self.when(cfg)
+
+
+def _world(cfg: RunConfig, seeds: Seeds) -> Service:
+    core = WorldCore(cfg.world, cfg.scenario, seeds["world"])
+    return Service("world", core, {m.Motor: core.on_motor})
+
+
+def _fusion(cfg: RunConfig, seeds: Seeds) -> Service:
+    core = FusionCore(FusionConfig(cfg.world, cfg.scenario.goal_event))
+    return Service("fusion", core, {m.Raw: core.on_raw})
+
+
+def _motivation(cfg: RunConfig, seeds: Seeds) -> Service:
+    # The learner is seeded with the run seed itself (its slot in the spawn order is kept).
+    core = MotivationCore(cfg.motivation, cfg.world, cfg.seed)
+    return Service("motivation", core, {m.Percept: core.on_percept, m.Motor: core.on_motor},
+                   answers={m.RegionTable: core.region_table})
+
+
+def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
+    core = RewardsCore(cfg.rewards)
+    return Service("rewards", core, {m.Percept: core.on_percept, m.Learning: core.on_learning,
+                                     m.TutorReward: core.on_tutor})
+
+
+def _action(cfg: RunConfig, seeds: Seeds) -> Service:
+    core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition(cfg.condition, cfg.rewards), seeds["action"])
+    return Service("action", core, {m.Percept: core.on_percept, m.Learning: core.on_learning,
+                                    m.Rewards: core.on_rewards, m.RegionTable: core.on_regions})
+
+
+def _tutor(cfg: RunConfig, seeds: Seeds) -> Service:
+    core = ScriptedTutor(cfg.tutor, seeds["tutor"])
+    return Service("tutor", core, {m.Raw: core.on_raw})
+
+
+CLOCKS: dict[str, Callable[[RunConfig], WorldClock]] = {
+    "lockstep": lambda cfg: Lockstep(),
+    "realtime": lambda cfg: Realtime(cfg.world.dt * cfg.world.ticks_per_step),
+}
+"""the world's two clocks, by ``--mode`` (chosen here, at the entry point)."""
+
+
+def _bus(ctx: NodeContext) -> Bus:
+    assert ctx.bus is not None, "this service needs a bus"
+    return ctx.bus
+
+
+def _core(service: Service | None) -> Service:
+    assert service is not None, "this service has a core"
+    return service
+
+
+def _generic(service: Service | None, ctx: NodeContext) -> Runnable:
+    return Node(_core(service).name, _bus(ctx), service)
+
+
+def _world_node(service: Service | None, ctx: NodeContext) -> Runnable:
+    assert service is not None
+    world = WorldNode(service.core, ctx.cfg, _bus(ctx), CLOCKS[ctx.mode](ctx.cfg), ctx.steps, ctx.run_dir)
+    wait_for = ctx.wait_for
+
+    class Started:
+        def run(self) -> int:
+            return world.run(wait_for=wait_for)
+
+    return Started()
+
+
+def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
+    class Router:
+        def run(self) -> int:
+            return run_router(ctx.zenoh_file, list(ctx.listen) if ctx.listen else None)
+
+    return Router()
+
+
+SPECS: tuple[ServiceSpec, ...] = (
+    ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False),
+    ServiceSpec("world", _world_node, _world, priority=20, seeded=True, in_loop=True, drives_loop=True,
+                waits_for_peers=True),
+    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True),
+    ServiceSpec("motivation", lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir), _motivation,
+                seeded=True, in_loop=True),
+    ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True),
+    ServiceSpec("action", lambda s, ctx: action_node(_core(s), _bus(ctx)), _action, priority=12, seeded=True,
+                in_loop=True),
+    ServiceSpec("tutor", _generic, _tutor, priority=15, seeded=True, in_loop=True,
+                when=lambda cfg: cfg.condition == "interactive", person_may_replace=True),
+    ServiceSpec("recorder", lambda s, ctx: recorder_node(ctx.cfg, _bus(ctx), ctx.run_dir), priority=5, nice=True),
+)
+BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
+NAMES: tuple[str, ...] = tuple(BY_NAME)
+SEEDED: tuple[str, ...] = tuple(s.name for s in SPECS if s.seeded)
+ALWAYS_ALIVE: tuple[str, ...] = tuple(s.name for s in SPECS if s.holds_token and s.when is None)
+"""the services every running set has, each holding its liveliness token."""
+
+
+def spec(name: str) -> ServiceSpec:
+    if name not in BY_NAME:
+        raise ConfigError(f"unknown service {name!r} (choose from {', '.join(NAMES)})")
+    return BY_NAME[name]
+
+
+def seeds_for(cfg: RunConfig) -> Seeds:
+    return service_seeds(cfg.seed, SEEDED)
+
+
+def build(name: str, cfg: RunConfig) -> Service:
+    """The core of one service, wired, seeded for this run."""
+    s = spec(name)
+    if s.build is None:
+        raise ConfigError(f"service {name!r} has no loop core")
+    return s.build(cfg, seeds_for(cfg))
+
+
+def loop_specs(cfg: RunConfig) -> tuple[ServiceSpec, ...]:
+    """The services of the in-process loop for this run, in data-flow order."""
+    return tuple(s for s in SPECS if s.in_loop and s.wanted(cfg))

@@ -1,0 +1,47 @@
+"""Configuration: overlays stack on deploy/curiobot.toml; bad files are one-line errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from shared.config import ConfigError, load_run_config
+
+
+def test_an_overlay_changes_only_what_it_names(tmp_path):
+    base = load_run_config()
+    overlay = tmp_path / "k5.toml"
+    overlay.write_text("[motivation]\nk = 5\n")
+    got = load_run_config(overlay)
+    assert got.motivation.k == 5
+    assert got.world == base.world and got.rewards == base.rewards  # ticks_per_step = 5 kept from the default file
+    assert got.motivation.theta == base.motivation.theta
+
+
+def test_overlays_stack_in_order_the_later_wins(tmp_path):
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text("[action]\nepsilon = 0.1\n[rewards]\nphi = 0.9\n")
+    b.write_text("[action]\nepsilon = 0.2\n")
+    got = load_run_config([a, b])
+    assert got.action.epsilon == 0.2 and got.rewards.phi == 0.9
+
+
+def test_the_shipped_ablation_overlay_is_the_default_plus_one_setting():
+    base = load_run_config()
+    got = load_run_config("deploy/overlays/split-on-change.toml")
+    assert got.motivation.split_on_change and not base.motivation.split_on_change
+    assert got.motivation.__class__(**{**vars(got.motivation), "split_on_change": False}) == base.motivation
+
+
+@pytest.mark.parametrize("text, complaint", [
+    ("[wrold]\ndt = 0.1\n", "unknown section [wrold]"),
+    ("[world]\ndtt = 0.1\n", "unknown setting 'dtt'"),
+    ("[run]\nsede = 1\n", "unknown setting 'sede'"),
+    ("[world]\ndt = 'fast'\n", "expected float"),
+    ("[world\n", "toml"),
+])
+def test_bad_files_are_one_line_errors(tmp_path, text, complaint):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_run_config(bad)
+    assert complaint.lower() in str(err.value).lower() and "\n" not in str(err.value)

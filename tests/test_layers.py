@@ -1,0 +1,139 @@
+"""The house: three floors (curiobot -> services -> shared), no cycles, imports at the top.
+
+Walks every module's ``import`` statements with ``ast`` (no module is executed), so a
+violation is found even in code no test runs.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+from curiobot import services as registry
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("curiobot", "shared", "services")
+HEAVY = {"matplotlib", "matplotlib.pyplot", "scipy.spatial", "rerun.chunk"}
+"""heavy optional dependencies that may be imported inside a function (each with a reason)."""
+
+
+def modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for path in (ROOT / pkg).rglob("*.py"):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            out[name] = path
+    return out
+
+
+def imports_of(path: Path) -> list[tuple[str, ast.AST, bool]]:
+    """(imported module, node, inside a function) for every import in the file."""
+    tree = ast.parse(path.read_text())
+    found = []
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
+            if isinstance(child, ast.Import):
+                found.extend((a.name, child, in_function) for a in child.names)
+            elif isinstance(child, ast.ImportFrom) and child.level == 0 and child.module:
+                found.append((child.module, child, in_function))
+                found.extend((f"{child.module}.{a.name}", child, in_function) for a in child.names)
+            visit(child, inner)
+
+    visit(tree, False)
+    return found
+
+
+def internal_graph() -> dict[str, set[str]]:
+    mods = modules()
+    graph: dict[str, set[str]] = defaultdict(set)
+    for name, path in mods.items():
+        for target, _, _ in imports_of(path):
+            if target in mods and target != name:
+                graph[name].add(target)
+    return graph
+
+
+def test_shared_imports_no_service_and_not_the_program():
+    offenders = [(name, target) for name, targets in internal_graph().items() if name.startswith("shared")
+                 for target in targets if target.split(".")[0] in ("services", "curiobot")]
+    assert offenders == []
+
+
+def test_no_service_imports_another_service_or_the_program():
+    offenders = []
+    for name, targets in internal_graph().items():
+        if not name.startswith("services."):
+            continue
+        own = name.split(".")[1]
+        for target in targets:
+            top = target.split(".")
+            if top[0] == "curiobot":
+                offenders.append((name, target))
+            elif top[0] == "services" and len(top) > 1 and top[1] != own:
+                offenders.append((name, target))
+    assert offenders == []
+
+
+def test_the_import_graph_has_no_cycle():
+    graph = internal_graph()
+    state: dict[str, int] = {}
+    cycle: list[str] = []
+
+    def visit(node: str, stack: list[str]) -> bool:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle.extend(stack[stack.index(nxt):] + [nxt])
+                return True
+            if nxt not in state and visit(nxt, stack + [nxt]):
+                return True
+        state[node] = 2
+        return False
+
+    for node in sorted(modules()):
+        if node not in state and visit(node, [node]):
+            break
+    assert cycle == []
+
+
+def test_no_function_level_import_but_heavy_optional_ones_with_a_reason():
+    offenders = []
+    for name, path in modules().items():
+        lines = path.read_text().splitlines()
+        for target, node, in_function in imports_of(path):
+            if not in_function:
+                continue
+            if target not in HEAVY and target.rsplit(".", 1)[0] not in HEAVY:
+                offenders.append(f"{name}:{node.lineno} imports {target}")
+            elif "#" not in lines[node.lineno - 1]:
+                offenders.append(f"{name}:{node.lineno} imports {target} without a one-line reason")
+    assert offenders == []
+
+
+def test_only_the_registry_lists_the_services():
+    """No other module spells the list of services or branches on a service's name."""
+    names = [s.name for s in registry.SPECS]
+    offenders = []
+    for name, path in modules().items():
+        if name == "curiobot.services":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+                strings = {e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)}
+                if len(strings & set(names)) >= 3:
+                    offenders.append(f"{name}:{node.lineno} lists services")
+            if isinstance(node, ast.Compare) and any(isinstance(c, ast.Constant) and c.value in names
+                                                     for c in node.comparators):
+                if isinstance(node.left, ast.Name) and node.left.id in ("name", "service"):
+                    offenders.append(f"{name}:{node.lineno} branches on a service name")
+    assert offenders == []
+
+
+def test_the_registry_keeps_the_seed_spawn_order():
+    # results.csv of every documented experiment depends on which child each service draws
+    assert registry.SEEDED == ("world", "fusion", "motivation", "rewards", "action", "tutor")
