@@ -61,8 +61,14 @@ def _world_rate(world_cfg, scenario, steps: int) -> dict:
     fusion = FusionCore(FusionConfig(world_cfg, scenario.goal_event))
     rng = np.random.default_rng(0)
     vmax, wmax = world_cfg.max_translational, world_cfg.max_rotational
-    commands = [(float(v), float(w), g) for v, w, g in zip(
-        rng.uniform(-vmax, vmax, steps), rng.uniform(-wmax, wmax, steps), rng.choice(["open", "none", "close"], steps))]
+    commands = [
+        (float(v), float(w), g)
+        for v, w, g in zip(
+            rng.uniform(-vmax, vmax, steps),
+            rng.uniform(-wmax, wmax, steps),
+            rng.choice(["open", "none", "close"], steps),
+        )
+    ]
     fusion.fuse(world.reset())
     stalls = 0
     start = time.perf_counter()
@@ -82,8 +88,13 @@ def bench_loop(args: argparse.Namespace) -> dict:
     cfg = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, end_at_goal=False))
     result = run(cfg, steps)
     s = result.summary()
-    return {"steps": s["steps"], "seconds": s["wall_seconds"], "steps_per_second": s["steps_per_second"],
-            "regions": s["regions"], "seconds_per_3000_steps": round(3000 * s["wall_seconds"] / s["steps"], 3)}
+    return {
+        "steps": s["steps"],
+        "seconds": s["wall_seconds"],
+        "steps_per_second": s["steps_per_second"],
+        "regions": s["regions"],
+        "seconds_per_3000_steps": round(3000 * s["wall_seconds"] / s["steps"], 3),
+    }
 
 
 def _free_port() -> int:
@@ -94,8 +105,7 @@ def _free_port() -> int:
 
 def zenoh_round_trip(port: int, pings: int = 500) -> float:
     """Median ms of a message there and back between two client sessions via a router."""
-    router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5",
-                                     listen=[f"tcp/127.0.0.1:{port}"]))
+    router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5", listen=[f"tcp/127.0.0.1:{port}"]))
     a = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
     b = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
     try:
@@ -130,10 +140,28 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     rtt = zenoh_round_trip(_free_port())
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
-        proc = subprocess.Popen([sys.executable, "-m", "curiobot", "up", "--mode", "lockstep", "--steps", str(steps),
-                                 "--port", str(port), "--run-dir", str(run_dir), "--scenario", "full",
-                                 "--condition", "intrinsic"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "curiobot",
+                "up",
+                "--mode",
+                "lockstep",
+                "--steps",
+                str(steps),
+                "--port",
+                str(port),
+                "--run-dir",
+                str(run_dir),
+                "--scenario",
+                "full",
+                "--condition",
+                "intrinsic",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.STDOUT,
+        )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
         while proc.poll() is None:
             snap = checkpoint.load()
@@ -149,13 +177,21 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
     rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
     hops = 5  # raw -> percept -> learning -> rewards -> motor, each through the router
-    return {"steps": steps, "lockstep_steps_per_second": round(rate, 1), "zenoh_rtt_ms": round(rtt, 3),
-            "ceiling_steps_per_second": round(1e3 / (hops * rtt / 2), 1) if rtt else None,
-            "hops_per_step": hops}
+    return {
+        "steps": steps,
+        "lockstep_steps_per_second": round(rate, 1),
+        "zenoh_rtt_ms": round(rtt, 3),
+        "ceiling_steps_per_second": round(1e3 / (hops * rtt / 2), 1) if rtt else None,
+        "hops_per_step": hops,
+    }
 
 
 BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
-    "world": bench_world, "learner": bench_learner, "action": bench_action, "loop": bench_loop, "zenoh": bench_zenoh,
+    "world": bench_world,
+    "learner": bench_learner,
+    "action": bench_action,
+    "loop": bench_loop,
+    "zenoh": bench_zenoh,
 }
 
 

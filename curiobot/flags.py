@@ -53,8 +53,13 @@ def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (de
 
 def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zenoh", default=None, help="zenoh JSON5 config (default: deploy/zenoh/local.json5)")
-    p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
-                   help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)")
+    p.add_argument(
+        "--connect",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)",
+    )
     p.add_argument("--robot", default=None, help="robot id: the key segment after curiobot/")
 
 

@@ -41,9 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
     p.add_argument("--mode", choices=tuple(CLOCKS), default="realtime", help="world clock")
     p.add_argument("--port", type=positive_int, default=7447, help="router port on 127.0.0.1")
-    p.add_argument("--tutor", choices=("person", "auto"), default=None,
-                   help="interactive condition: a person with `curiobot tutor` (realtime default) "
-                        "or the scripted tutor (lockstep default)")
+    p.add_argument(
+        "--tutor",
+        choices=("person", "auto"),
+        default=None,
+        help="interactive condition: a person with `curiobot tutor` (realtime default) "
+        "or the scripted tutor (lockstep default)",
+    )
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
@@ -74,31 +78,55 @@ def supervisor_conf(run_dir: Path, specs: list[ServiceSpec], service_args: list[
     endpoint = f"tcp/127.0.0.1:{port}"
     py = sys.executable
     lines = [
-        "[unix_http_server]", f"file={sock}", "",
-        "[supervisord]", f"logfile={run_dir / 'logs' / 'supervisord.log'}", f"pidfile={run_dir / 'supervisord.pid'}",
-        "nodaemon=true", "silent=true", f"childlogdir={run_dir / 'logs'}", "",
-        "[rpcinterface:supervisor]", "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface", "",
-        "[supervisorctl]", f"serverurl=unix://{sock}", "",
+        "[unix_http_server]",
+        f"file={sock}",
+        "",
+        "[supervisord]",
+        f"logfile={run_dir / 'logs' / 'supervisord.log'}",
+        f"pidfile={run_dir / 'supervisord.pid'}",
+        "nodaemon=true",
+        "silent=true",
+        f"childlogdir={run_dir / 'logs'}",
+        "",
+        "[rpcinterface:supervisor]",
+        "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface",
+        "",
+        "[supervisorctl]",
+        f"serverurl=unix://{sock}",
+        "",
     ]
     for spec in specs:
         if spec.needs_bus:
-            cmd = (f"{py} -m curiobot service {spec.name} --connect {endpoint} --run-dir {run_dir} "
-                   f"{' '.join(service_args)}")
+            cmd = (
+                f"{py} -m curiobot service {spec.name} --connect {endpoint} --run-dir {run_dir} "
+                f"{' '.join(service_args)}"
+            )
         else:
             cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint}"
         if spec.waits_for_peers:
-            cmd += "".join(f" --wait-for {other.name}" for other in specs
-                           if other is not spec and other.holds_token)
+            cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
         if spec.nice:
             # Off the loop's critical path; on 2 cores it must not steal the loop's CPU. It
             # catches up from its inbox and drains it before it stops.
             cmd = f"nice -n 10 {cmd}"
         lines += [
-            f"[program:{spec.name}]", f"command={cmd}", f"directory={ROOT}", f"priority={spec.priority}",
-            "autostart=true", "autorestart=unexpected", "exitcodes=0", "startsecs=0", "startretries=10",
-            "stopsignal=TERM", "stopwaitsecs=5", "stopasgroup=true", "killasgroup=true",
-            f"stdout_logfile={run_dir / 'logs' / (spec.name + '.log')}", "redirect_stderr=true",
-            "environment=PYTHONUNBUFFERED=\"1\"", "",
+            f"[program:{spec.name}]",
+            f"command={cmd}",
+            f"directory={ROOT}",
+            f"priority={spec.priority}",
+            "autostart=true",
+            "autorestart=unexpected",
+            "exitcodes=0",
+            "startsecs=0",
+            "startretries=10",
+            "stopsignal=TERM",
+            "stopwaitsecs=5",
+            "stopasgroup=true",
+            "killasgroup=true",
+            f"stdout_logfile={run_dir / 'logs' / (spec.name + '.log')}",
+            "redirect_stderr=true",
+            'environment=PYTHONUNBUFFERED="1"',
+            "",
         ]
     return "\n".join(lines)
 
@@ -110,16 +138,25 @@ def rpc(run_dir: Path) -> xmlrpc.client.ServerProxy:
 
 def cmd_up(args: argparse.Namespace) -> int:
     # The default process set is the one a person can tutor: the interactive condition.
-    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition or "interactive",
-                          seed=args.seed)
+    cfg = load_run_config(
+        args.config, scenario=args.scenario, condition=args.condition or "interactive", seed=args.seed
+    )
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
     specs = process_set(cfg, person_tutors=tutor == "person")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
     run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir(parents=True, exist_ok=True)
-    service_args = ["--mode", args.mode, "--scenario", cfg.scenario.name, "--condition", cfg.condition,
-                    "--seed", str(cfg.seed)]
+    service_args = [
+        "--mode",
+        args.mode,
+        "--scenario",
+        cfg.scenario.name,
+        "--condition",
+        cfg.condition,
+        "--seed",
+        str(cfg.seed),
+    ]
     if args.steps:
         service_args += ["--steps", str(args.steps)]
     for overlay in args.config or ():
@@ -127,8 +164,10 @@ def cmd_up(args: argparse.Namespace) -> int:
     conf = run_dir / "supervisord.conf"
     conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port))
     _point_current(run_dir)
-    print(f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
-          + (f", {args.steps} steps" if args.steps else ""))
+    print(
+        f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
+        + (f", {args.steps} steps" if args.steps else "")
+    )
     print(f"  run directory  {run_dir}")
     print(f"  recording      {run_dir / 'recording.rrd'}  (view: rerun {run_dir / 'recording.rrd'})")
     print(f"  service logs   {run_dir / 'logs'}/")
@@ -242,8 +281,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     if len(seen) >= 2 and seen[-1][0] > seen[0][0]:
         rate = round((seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0]), 1)
     missing = [s for s in ALWAYS_ALIVE if s not in alive]
-    status = {"alive": alive, "missing": missing,
-              "step": seen[-1][1] if seen else None, "steps_per_second": rate}
+    status = {"alive": alive, "missing": missing, "step": seen[-1][1] if seen else None, "steps_per_second": rate}
     if args.json:
         print(json.dumps(status))
     else:

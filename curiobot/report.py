@@ -27,7 +27,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 2
     summary = summarise(rec)
     out = Path(args.out) if args.out else Path(args.rrd).resolve().parent / "report"
-    summary["plots"] = [str(p) for p in (plots.plot_lp(rec, out), plots.plot_rewards(rec, out), plots.plot_path(rec, out))]
+    summary["plots"] = [
+        str(p) for p in (plots.plot_lp(rec, out), plots.plot_rewards(rec, out), plots.plot_path(rec, out))
+    ]
     if args.json:
         print(json.dumps(summary))
         return 0

@@ -25,18 +25,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=tuple(services.CLOCKS), default="lockstep", help="world clock")
     p.add_argument("--run-dir", default=None, help="run directory (recording, checkpoints)")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="router: listen endpoint")
-    p.add_argument("--wait-for", action="append", default=None, metavar="SERVICE",
-                   help="world: start the loop only once this service is alive (repeatable)")
+    p.add_argument(
+        "--wait-for",
+        action="append",
+        default=None,
+        metavar="SERVICE",
+        help="world: start the loop only once this service is alive (repeatable)",
+    )
     p.set_defaults(func=cmd_service)
 
 
 def cmd_service(args: argparse.Namespace) -> int:
-    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s {args.name} %(levelname)s %(message)s",
-                        stream=sys.stdout)
+    logging.basicConfig(
+        level=logging.INFO, format=f"%(asctime)s {args.name} %(levelname)s %(message)s", stream=sys.stdout
+    )
     spec = services.spec(args.name)
     cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
     bus = open_bus(args, args.robot or cfg.robot, wait=20.0) if spec.needs_bus else None
     service = spec.build(cfg, services.seeds_for(cfg)) if spec.build is not None else None
-    ctx = services.NodeContext(cfg, bus, Path(args.run_dir) if args.run_dir else None, args.mode, args.steps,
-                               tuple(args.wait_for or ()), args.zenoh, tuple(args.listen) if args.listen else None)
+    ctx = services.NodeContext(
+        cfg,
+        bus,
+        Path(args.run_dir) if args.run_dir else None,
+        args.mode,
+        args.steps,
+        tuple(args.wait_for or ()),
+        args.zenoh,
+        tuple(args.listen) if args.listen else None,
+    )
     return spec.node(service, ctx).run()

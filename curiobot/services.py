@@ -103,20 +103,33 @@ def _fusion(cfg: RunConfig, seeds: Seeds) -> Service:
 def _motivation(cfg: RunConfig, seeds: Seeds) -> Service:
     # The learner is seeded with the run seed itself (its slot in the spawn order is kept).
     core = MotivationCore(cfg.motivation, cfg.world, cfg.seed)
-    return Service("motivation", core, {m.Percept: core.on_percept, m.Motor: core.on_motor},
-                   answers={m.RegionTable: core.region_table})
+    return Service(
+        "motivation",
+        core,
+        {m.Percept: core.on_percept, m.Motor: core.on_motor},
+        answers={m.RegionTable: core.region_table},
+    )
 
 
 def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
     core = RewardsCore(cfg.rewards)
-    return Service("rewards", core, {m.Percept: core.on_percept, m.Learning: core.on_learning,
-                                     m.TutorReward: core.on_tutor})
+    return Service(
+        "rewards", core, {m.Percept: core.on_percept, m.Learning: core.on_learning, m.TutorReward: core.on_tutor}
+    )
 
 
 def _action(cfg: RunConfig, seeds: Seeds) -> Service:
     core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition(cfg.condition, cfg.rewards), seeds["action"])
-    return Service("action", core, {m.Percept: core.on_percept, m.Learning: core.on_learning,
-                                    m.Rewards: core.on_rewards, m.RegionTable: core.on_regions})
+    return Service(
+        "action",
+        core,
+        {
+            m.Percept: core.on_percept,
+            m.Learning: core.on_learning,
+            m.Rewards: core.on_rewards,
+            m.RegionTable: core.on_regions,
+        },
+    )
 
 
 def _tutor(cfg: RunConfig, seeds: Seeds) -> Service:
@@ -167,16 +180,31 @@ def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
 
 SPECS: tuple[ServiceSpec, ...] = (
     ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False),
-    ServiceSpec("world", _world_node, _world, priority=20, seeded=True, in_loop=True, drives_loop=True,
-                waits_for_peers=True),
+    ServiceSpec(
+        "world", _world_node, _world, priority=20, seeded=True, in_loop=True, drives_loop=True, waits_for_peers=True
+    ),
     ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True),
-    ServiceSpec("motivation", lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir), _motivation,
-                seeded=True, in_loop=True),
+    ServiceSpec(
+        "motivation",
+        lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir),
+        _motivation,
+        seeded=True,
+        in_loop=True,
+    ),
     ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True),
-    ServiceSpec("action", lambda s, ctx: action_node(_core(s), _bus(ctx)), _action, priority=12, seeded=True,
-                in_loop=True),
-    ServiceSpec("tutor", _generic, _tutor, priority=15, seeded=True, in_loop=True,
-                when=lambda cfg: cfg.condition == "interactive", person_may_replace=True),
+    ServiceSpec(
+        "action", lambda s, ctx: action_node(_core(s), _bus(ctx)), _action, priority=12, seeded=True, in_loop=True
+    ),
+    ServiceSpec(
+        "tutor",
+        _generic,
+        _tutor,
+        priority=15,
+        seeded=True,
+        in_loop=True,
+        when=lambda cfg: cfg.condition == "interactive",
+        person_may_replace=True,
+    ),
     ServiceSpec("recorder", lambda s, ctx: recorder_node(ctx.cfg, _bus(ctx), ctx.run_dir), priority=5, nice=True),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}

@@ -24,8 +24,9 @@ def _common(suppress: bool) -> argparse.ArgumentParser:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("tutor", parents=[_common(False)],
-                       help="reward the robot: interactive screen, `send VALUE`, or `auto`")
+    p = sub.add_parser(
+        "tutor", parents=[_common(False)], help="reward the robot: interactive screen, `send VALUE`, or `auto`"
+    )
     tsub = p.add_subparsers(dest="action", parser_class=type(p))
     s = tsub.add_parser("send", parents=[_common(True)], help="send one reward and wait for the hub's answer")
     s.add_argument("value", help="the reward, a number within the configured bound")
@@ -62,8 +63,11 @@ def _send(client: TutorClient, entry: Entry, timeout: float) -> int:
     rid = client.send(entry)
     ack = client.wait_ack(rid, timeout)
     if ack is None:
-        print(f"curiobot tutor send: error: no reward hub answered within {timeout:g} s "
-              "(is the process set up? see --connect)", file=sys.stderr)
+        print(
+            f"curiobot tutor send: error: no reward hub answered within {timeout:g} s "
+            "(is the process set up? see --connect)",
+            file=sys.stderr,
+        )
         return 3
     if not ack.accepted:
         print(f"curiobot tutor send: refused by the hub: {ack.reason}", file=sys.stderr)

@@ -135,8 +135,13 @@ class LocalBus:
         self._alive.clear()
 
 
-def zenoh_config(path: Path | str | None = None, *, mode: str | None = None, listen: list[str] | None = None,
-                 connect: list[str] | None = None) -> zenoh.Config:
+def zenoh_config(
+    path: Path | str | None = None,
+    *,
+    mode: str | None = None,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+) -> zenoh.Config:
     """A zenoh Config from a JSON5 file in deploy/ with optional endpoint overrides."""
     path = Path(path or DEFAULT_ZENOH_CONFIG)
     if not path.exists():
@@ -183,6 +188,7 @@ class ZenohBus:
     def subscribe(self, cls: type, handler: Handler) -> None:
         if cls not in self._handlers:
             self._handlers[cls] = []
+
             def on_sample(sample: Any, c: type = cls) -> None:
                 self._enqueue(c, sample)
 
@@ -309,9 +315,13 @@ class ZenohBus:
         self.close()
 
 
-
-def open_zenoh_bus(robot: str, zenoh_file: Path | str | None = None, connect: list[str] | None = None,
-                   wait: float = 0.0, inbox: int = 200_000) -> ZenohBus:
+def open_zenoh_bus(
+    robot: str,
+    zenoh_file: Path | str | None = None,
+    connect: list[str] | None = None,
+    wait: float = 0.0,
+    inbox: int = 200_000,
+) -> ZenohBus:
     """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
     may start before its router); an unreachable router is then a one-line ConfigError."""
     deadline = time.monotonic() + wait

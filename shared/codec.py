@@ -46,7 +46,9 @@ def _fields_of(cls: Any) -> tuple[tuple[str, int], ...]:
     for f in dataclasses.fields(cls):
         hint = hints[f.name]
         args = [a for a in typing.get_args(hint) if a is not type(None)]
-        if dataclasses.is_dataclass(hint) or (args and dataclasses.is_dataclass(args[0]) and typing.get_origin(hint) is not tuple):
+        if dataclasses.is_dataclass(hint) or (
+            args and dataclasses.is_dataclass(args[0]) and typing.get_origin(hint) is not tuple
+        ):
             out.append((f.name, 1))
         elif typing.get_origin(hint) is tuple and args and dataclasses.is_dataclass(args[0]):
             out.append((f.name, 2))

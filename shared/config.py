@@ -248,8 +248,10 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 ConfigPaths = Path | str | Sequence[Path | str] | None
 SECTIONS: tuple[str, ...] = tuple(
-    name for name, hint in typing.get_type_hints(RunConfig).items()
-    if dataclasses.is_dataclass(hint) and hint is not Scenario)
+    name
+    for name, hint in typing.get_type_hints(RunConfig).items()
+    if dataclasses.is_dataclass(hint) and hint is not Scenario
+)
 """the TOML sections: one per config dataclass of RunConfig (a scenario has its own files)."""
 
 

@@ -56,28 +56,45 @@ LEVELS: tuple[float, ...] = (0.0, 0.5, 1.0)
 """the gripper's three levels, each a third of that dimension's measure."""
 
 
-def normalise_motor(translational: float, rotational: float, gripper: str,
-                    max_translational: float, max_rotational: float) -> tuple[float, float, float]:
+def normalise_motor(
+    translational: float, rotational: float, gripper: str, max_translational: float, max_rotational: float
+) -> tuple[float, float, float]:
     """M(t) in [0,1]³: v and w from their symmetric bounds, gripper open 0 / none 0.5 / close 1."""
     v = (translational / max_translational + 1.0) / 2.0
     w = (rotational / max_rotational + 1.0) / 2.0
     return (min(1.0, max(0.0, v)), min(1.0, max(0.0, w)), GRIPPER_LEVEL[gripper])
 
 
-def denormalise_motor(action: np.ndarray | tuple[float, float, float], max_translational: float,
-                      max_rotational: float) -> tuple[float, float, str]:
+def denormalise_motor(
+    action: np.ndarray | tuple[float, float, float], max_translational: float, max_rotational: float
+) -> tuple[float, float, str]:
     """The inverse of ``normalise_motor``: (v m/s, w rad/s, gripper command)."""
     v = (2.0 * float(action[0]) - 1.0) * max_translational
     w = (2.0 * float(action[1]) - 1.0) * max_rotational
     return v, w, GRIPPER_OF_LEVEL[float(action[2])]
 
 
-SONAR_POSES = np.array([
-    (0.075, 0.130, 90), (0.115, 0.115, 50), (0.150, 0.080, 30), (0.170, 0.025, 10),
-    (0.170, -0.025, -10), (0.150, -0.080, -30), (0.115, -0.115, -50), (0.075, -0.130, -90),
-    (-0.155, -0.130, -90), (-0.195, -0.115, -130), (-0.230, -0.080, -150), (-0.250, -0.025, -170),
-    (-0.250, 0.025, 170), (-0.230, 0.080, 150), (-0.195, 0.115, 130), (-0.155, 0.130, 90),
-], dtype=float)
+SONAR_POSES = np.array(
+    [
+        (0.075, 0.130, 90),
+        (0.115, 0.115, 50),
+        (0.150, 0.080, 30),
+        (0.170, 0.025, 10),
+        (0.170, -0.025, -10),
+        (0.150, -0.080, -30),
+        (0.115, -0.115, -50),
+        (0.075, -0.130, -90),
+        (-0.155, -0.130, -90),
+        (-0.195, -0.115, -130),
+        (-0.230, -0.080, -150),
+        (-0.250, -0.025, -170),
+        (-0.250, 0.025, 170),
+        (-0.230, 0.080, 150),
+        (-0.195, 0.115, 130),
+        (-0.155, 0.130, 90),
+    ],
+    dtype=float,
+)
 """the 16 sonar poses (x m, y m, heading °) in the robot frame, Stage's ``pioneer.inc``."""
 SONAR_XY = SONAR_POSES[:, :2].copy()
 SONAR_ANGLE = np.radians(SONAR_POSES[:, 2])

@@ -18,8 +18,15 @@ ROOT = Path(__file__).resolve().parent.parent
 CURIOBOT = [sys.executable, "-m", "curiobot"]
 
 
-def world_with(walls=(), obstacles=(), robot=(0.0, 0.0, 0.0), goal=(50.0, 50.0), cfg: WorldConfig | None = None,
-               goal_radius=0.04, **scenario) -> WorldCore:
+def world_with(
+    walls=(),
+    obstacles=(),
+    robot=(0.0, 0.0, 0.0),
+    goal=(50.0, 50.0),
+    cfg: WorldConfig | None = None,
+    goal_radius=0.04,
+    **scenario,
+) -> WorldCore:
     """A world of literal geometry: walls as (x1, y1, x2, y2) centre lines 0.1 m thick."""
     data = {
         "name": "test",

@@ -18,8 +18,13 @@ class ProcessSet:
         self.port = free_port()
         self.run_dir = tmp / "run"
         self.log = open(tmp / "up.out", "w")
-        self.proc = subprocess.Popen([*CURIOBOT, "up", "--port", str(self.port), "--run-dir", str(self.run_dir), *args],
-                                     cwd=ROOT, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [*CURIOBOT, "up", "--port", str(self.port), "--run-dir", str(self.run_dir), *args],
+            cwd=ROOT,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     @property
     def endpoint(self) -> str:

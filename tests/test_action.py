@@ -33,8 +33,17 @@ def mirror_with_splits() -> RegionMirror:
     """Leaves: 1 (v < .5), 3 (v >= .5, s0 < .3), 5 (v >= .5, s0 >= .3, gripper < .75), 6 (... >= .75)."""
     mirror = RegionMirror()
     for t, (parent, dim, value, low, high) in enumerate([(0, 25, 0.5, 1, 2), (2, 0, 0.3, 3, 4), (4, 27, 0.75, 5, 6)]):
-        mirror.on_learning(Learning(t=t, region=parent, error=0, mean_error=0, lp=0, region_count=0,
-                                    split=Split(parent=parent, dim=dim, value=value, low=low, high=high)))
+        mirror.on_learning(
+            Learning(
+                t=t,
+                region=parent,
+                error=0,
+                mean_error=0,
+                lp=0,
+                region_count=0,
+                split=Split(parent=parent, dim=dim, value=value, low=low, high=high),
+            )
+        )
     return mirror
 
 
@@ -52,8 +61,15 @@ def test_mirror_flags_what_it_cannot_place_and_a_table_clears_it():
     from shared.messages import RegionInfo, RegionTable
 
     mirror = mirror_with_splits()
-    again = Learning(t=9, region=-1, error=0, mean_error=0, lp=0, region_count=0,
-                     split=Split(parent=4, dim=27, value=0.75, low=5, high=6))
+    again = Learning(
+        t=9,
+        region=-1,
+        error=0,
+        mean_error=0,
+        lp=0,
+        region_count=0,
+        split=Split(parent=4, dim=27, value=0.75, low=5, high=6),
+    )
     mirror.on_learning(again)  # a repeated split: harmless
     assert not mirror.stale
     mirror.on_learning(Learning(t=10, region=42, error=0, mean_error=0, lp=0, region_count=0))

@@ -31,8 +31,19 @@ def test_local_bus_delivers_in_fifo_order_including_what_handlers_publish():
     bus.subscribe(m.Motor, lambda msg: seen.append(("second", msg.t)))
     bus.publish(m.Motor(t=0, translational=0.0, rotational=0.0))
     assert bus.process() == 7
-    assert seen == [("motor", 0), ("second", 0), ("control", 0), ("motor", 1), ("second", 1), ("control", 1),
-                    ("motor", 2), ("second", 2), ("control", 2), ("motor", 3), ("second", 3)]
+    assert seen == [
+        ("motor", 0),
+        ("second", 0),
+        ("control", 0),
+        ("motor", 1),
+        ("second", 1),
+        ("control", 1),
+        ("motor", 2),
+        ("second", 2),
+        ("control", 2),
+        ("motor", 3),
+        ("second", 3),
+    ]
 
 
 def test_local_bus_through_codec_round_trips_every_message():
@@ -64,8 +75,10 @@ def _collect(bus, expected: int, timeout: float = 10.0) -> None:
 def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     keys = Keys("t1")
-    with ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx, \
-            ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx:
+    with (
+        ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
         got = []
         for cls in {type(e) for e in EXAMPLES}:
             rx.subscribe(cls, got.append)
@@ -79,8 +92,10 @@ def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
 @pytest.mark.integration
 def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
     endpoint = f"tcp/127.0.0.1:{port}"
-    with ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx, \
-            ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx:
+    with (
+        ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
         got = []
         rx.subscribe(m.Motor, got.append)
         time.sleep(0.5)
@@ -114,11 +129,16 @@ def test_the_motivation_node_drops_counts_and_logs_garbage_and_keeps_learning(tm
     from tests.conftest import CURIOBOT, client_bus
 
     endpoint = f"tcp/127.0.0.1:{port}"
-    router = subprocess.Popen([*CURIOBOT, "service", "router", "--listen", endpoint], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    router = subprocess.Popen(
+        [*CURIOBOT, "service", "router", "--listen", endpoint],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     log = open(tmp_path / "motivation.log", "w")
-    node = subprocess.Popen([*CURIOBOT, "service", "motivation", "--connect", endpoint], cwd=ROOT,
-                            stdout=log, stderr=subprocess.STDOUT)
+    node = subprocess.Popen(
+        [*CURIOBOT, "service", "motivation", "--connect", endpoint], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT
+    )
     try:
         with client_bus(endpoint) as bus:
             learned = []

@@ -32,13 +32,16 @@ def test_the_shipped_ablation_overlay_is_the_default_plus_one_setting():
     assert got.motivation.__class__(**{**vars(got.motivation), "split_on_change": False}) == base.motivation
 
 
-@pytest.mark.parametrize("text, complaint", [
-    ("[wrold]\ndt = 0.1\n", "unknown section [wrold]"),
-    ("[world]\ndtt = 0.1\n", "unknown setting 'dtt'"),
-    ("[run]\nsede = 1\n", "unknown setting 'sede'"),
-    ("[world]\ndt = 'fast'\n", "expected float"),
-    ("[world\n", "toml"),
-])
+@pytest.mark.parametrize(
+    "text, complaint",
+    [
+        ("[wrold]\ndt = 0.1\n", "unknown section [wrold]"),
+        ("[world]\ndtt = 0.1\n", "unknown setting 'dtt'"),
+        ("[run]\nsede = 1\n", "unknown setting 'sede'"),
+        ("[world]\ndt = 'fast'\n", "expected float"),
+        ("[world\n", "toml"),
+    ],
+)
 def test_bad_files_are_one_line_errors(tmp_path, text, complaint):
     bad = tmp_path / "bad.toml"
     bad.write_text(text)

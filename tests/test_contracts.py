@@ -50,7 +50,9 @@ def test_every_subscribed_key_is_matched_by_a_published_key():
 def test_no_key_string_is_spelled_outside_keys_py():
     pattern = re.compile(r"[\"']curiobot/")
     offenders = [
-        str(p.relative_to(ROOT)) for folder in ("shared", "services") for p in (ROOT / folder).rglob("*.py")
+        str(p.relative_to(ROOT))
+        for folder in ("shared", "services")
+        for p in (ROOT / folder).rglob("*.py")
         if p.name != "keys.py" and pattern.search(p.read_text())
     ]
     assert offenders == []

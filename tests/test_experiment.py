@@ -26,8 +26,22 @@ def small_matrix(tmp_path_factory):
     outs = []
     for name in ("a", "b"):
         out = tmp_path_factory.mktemp(name)
-        done = run_cli("experiment", "--scenarios", "reach_goal,gripping", "--conditions", "intrinsic,extrinsic",
-                       "--seeds", "2", "--first-seed", "3", "--out", str(out), "--jobs", "2", timeout=600)
+        done = run_cli(
+            "experiment",
+            "--scenarios",
+            "reach_goal,gripping",
+            "--conditions",
+            "intrinsic,extrinsic",
+            "--seeds",
+            "2",
+            "--first-seed",
+            "3",
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+            timeout=600,
+        )
         assert done.returncode == 0, done.stderr
         outs.append((out, done))
     return outs
@@ -39,7 +53,8 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
     assert len(rows) == 2 * 2 * 2
     assert list(rows[0]) == list(RESULT_FIELDS)
     assert {(r["scenario"], r["condition"], r["seed"]) for r in rows} == {
-        (s, c, str(seed)) for s in ("reach_goal", "gripping") for c in ("intrinsic", "extrinsic") for seed in (3, 4)}
+        (s, c, str(seed)) for s in ("reach_goal", "gripping") for c in ("intrinsic", "extrinsic") for seed in (3, 4)
+    }
     for r in rows:
         assert r["goal_reached"] in ("True", "False")
         assert int(r["steps"]) <= int(r["step_limit"])
@@ -68,8 +83,10 @@ def test_bad_experiment_flags_are_one_line_errors(tmp_path):
 
 
 def test_runs_that_miss_the_goal_count_at_their_limit():
-    rows = [{"goal_reached": True, "goal_step": 30, "step_limit": 600},
-            {"goal_reached": False, "goal_step": None, "step_limit": 600}]
+    rows = [
+        {"goal_reached": True, "goal_step": 30, "step_limit": 600},
+        {"goal_reached": False, "goal_step": None, "step_limit": 600},
+    ]
     assert steps_to_goal(rows).tolist() == [30.0, 600.0]
     k = cell(rows)
     assert k["success"] == 0.5 and k["median"] == 315.0
@@ -108,8 +125,22 @@ def test_record_writes_a_verified_rrd_per_run(tmp_path):
     import sys
     from pathlib import Path
 
-    done = run_cli("experiment", "--scenarios", "reach_goal", "--conditions", "extrinsic", "--seeds", "2",
-                   "--out", str(tmp_path), "--record", "--quiet", "--jobs", "1", timeout=300)
+    done = run_cli(
+        "experiment",
+        "--scenarios",
+        "reach_goal",
+        "--conditions",
+        "extrinsic",
+        "--seeds",
+        "2",
+        "--out",
+        str(tmp_path),
+        "--record",
+        "--quiet",
+        "--jobs",
+        "1",
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     rrds = sorted((tmp_path / "recordings").glob("*.rrd"))
     assert [p.name for p in rrds] == ["reach_goal-extrinsic-s0.rrd", "reach_goal-extrinsic-s1.rrd"]

@@ -13,8 +13,16 @@ from shared.messages import Blob, Fiducial, Raw
 
 
 def raw(**kw) -> Raw:
-    base = dict(t=1, sim_time=0.1, sonar=(5.0,) * 16, bumpers=(False,) * 3, beams=(False, False), gripper=0.0,
-                pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0))
+    base = dict(
+        t=1,
+        sim_time=0.1,
+        sonar=(5.0,) * 16,
+        bumpers=(False,) * 3,
+        beams=(False, False),
+        gripper=0.0,
+        pose=(0.0, 0.0, 0.0),
+        goal=(1.0, 0.0),
+    )
     return Raw(**{**base, **kw})
 
 

@@ -58,8 +58,13 @@ def internal_graph() -> dict[str, set[str]]:
 
 
 def test_shared_imports_no_service_and_not_the_program():
-    offenders = [(name, target) for name, targets in internal_graph().items() if name.startswith("shared")
-                 for target in targets if target.split(".")[0] in ("services", "curiobot")]
+    offenders = [
+        (name, target)
+        for name, targets in internal_graph().items()
+        if name.startswith("shared")
+        for target in targets
+        if target.split(".")[0] in ("services", "curiobot")
+    ]
     assert offenders == []
 
 
@@ -87,7 +92,7 @@ def test_the_import_graph_has_no_cycle():
         state[node] = 1
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                cycle.extend(stack[stack.index(nxt):] + [nxt])
+                cycle.extend(stack[stack.index(nxt) :] + [nxt])
                 return True
             if nxt not in state and visit(nxt, stack + [nxt]):
                 return True
@@ -127,8 +132,9 @@ def test_only_the_registry_lists_the_services():
                 strings = {e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)}
                 if len(strings & set(names)) >= 3:
                     offenders.append(f"{name}:{node.lineno} lists services")
-            if isinstance(node, ast.Compare) and any(isinstance(c, ast.Constant) and c.value in names
-                                                     for c in node.comparators):
+            if isinstance(node, ast.Compare) and any(
+                isinstance(c, ast.Constant) and c.value in names for c in node.comparators
+            ):
                 if isinstance(node.left, ast.Name) and node.left.id in ("name", "service"):
                     offenders.append(f"{name}:{node.lineno} branches on a service name")
     assert offenders == []

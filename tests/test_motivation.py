@@ -191,6 +191,7 @@ def test_corrupt_or_foreign_files_give_a_clear_error(tmp_path):
     learner.save(good)
     data = dict(np.load(good))
     import json
+
     header = json.loads(bytes(data["header"]).decode())
     header["version"] = 99
     data["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)

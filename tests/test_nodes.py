@@ -176,8 +176,7 @@ def test_action_loads_the_region_table_on_start_and_again_when_it_meets_an_unkno
     for _ in range(600):
         learner.observe(rng.uniform(0, 1, SM_DIM), rng.uniform(0, 1, SENSOR_DIM) ** 4)
     newest = max(r.id for r in learner.regions())
-    bus.publish(m.Learning(t=1, region=newest, error=0.1, mean_error=0.1, lp=0.0,
-                           region_count=learner.region_count))
+    bus.publish(m.Learning(t=1, region=newest, error=0.1, mean_error=0.1, lp=0.0, region_count=learner.region_count))
     bus.process()
     assert not action.core.mirror.stale
     assert newest in action.core.mirror.lp

@@ -20,13 +20,25 @@ def rerun_verify(path) -> subprocess.CompletedProcess:
     import sys
     from pathlib import Path
 
-    return subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(path)],
-                          capture_output=True, text=True)
+    return subprocess.run(
+        [str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(path)], capture_output=True, text=True
+    )
 
 
 def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "300", "--seed", "5", "--scenario", "full",
-                    "--condition", "intrinsic")
+    ps = ProcessSet(
+        tmp_path,
+        "--mode",
+        "lockstep",
+        "--steps",
+        "300",
+        "--seed",
+        "5",
+        "--scenario",
+        "full",
+        "--condition",
+        "intrinsic",
+    )
     try:
         assert ps.wait(120) == 0, ps.output()
     finally:
@@ -41,8 +53,11 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     for name in ("world", "fusion", "motivation", "rewards", "action", "recorder", "router"):
         assert (ps.run_dir / "logs" / f"{name}.log").exists()
     # the same seed in one process: the same trajectory, step for step at the end
-    inproc = json.loads(run_cli("run", "--steps", "300", "--seed", "5", "--scenario", "full", "--condition", "intrinsic",
-                                "--json").stdout)
+    inproc = json.loads(
+        run_cli(
+            "run", "--steps", "300", "--seed", "5", "--scenario", "full", "--condition", "intrinsic", "--json"
+        ).stdout
+    )
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == 300
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
@@ -88,8 +103,9 @@ def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
 
 
 def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "100000", "--condition", "interactive",
-                    "--tutor", "person")
+    ps = ProcessSet(
+        tmp_path, "--mode", "lockstep", "--steps", "100000", "--condition", "interactive", "--tutor", "person"
+    )
     try:
         ps.wait_step(50)
         with client_bus(ps.endpoint) as bus:

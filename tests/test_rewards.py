@@ -33,7 +33,7 @@ def test_history_of_15_discounted_by_phi_and_the_16th_evicts_the_oldest():
     assert h.value(20) == pytest.approx(sum(0.99 ** (20 - t) for t in range(15)))
     h.add(15, 2.0)
     assert len(h.events) == 15 and h.events[0] == (1, 1.0)
-    assert h.value(20) == pytest.approx(sum(0.99 ** (20 - t) for t in range(1, 15)) + 2.0 * 0.99 ** 5)
+    assert h.value(20) == pytest.approx(sum(0.99 ** (20 - t) for t in range(1, 15)) + 2.0 * 0.99**5)
 
 
 def test_collision_penalty_goes_to_the_region_of_sm_t_minus_1():
@@ -42,7 +42,7 @@ def test_collision_penalty_goes_to_the_region_of_sm_t_minus_1():
     assert out.region == 3 and [(e.kind, e.value) for e in out.events] == [("collision", -1.0)]
     assert [(x.region, x.kind, x.value) for x in out.terms] == [(3, "collision", -1.0)]
     later = step(core, 9, region=4, collision=True, collided_with="obstacle")
-    assert core.term(3, "collision", 9) == pytest.approx(-(0.99 ** 4))
+    assert core.term(3, "collision", 9) == pytest.approx(-(0.99**4))
     assert core.term(4, "collision", 9) == pytest.approx(-1.0)
     assert later.terms[0].region == 4
 
@@ -89,9 +89,14 @@ def test_tutor_rewards_are_stamped_with_the_step_they_arrive_in():
     assert core.term(5, "tutor", 11) == 3.0 and core.term(2, "tutor", 11) == 0.0
 
 
-@pytest.mark.parametrize("value,words", [
-    (math.nan, "not a finite number"), (math.inf, "not a finite number"), (11.0, "outside [-10, 10]"),
-])
+@pytest.mark.parametrize(
+    "value,words",
+    [
+        (math.nan, "not a finite number"),
+        (math.inf, "not a finite number"),
+        (11.0, "outside [-10, 10]"),
+    ],
+)
 def test_invalid_tutor_input_is_refused_and_changes_nothing(value, words):
     core = RewardsCore(RewardsConfig(tutor_bound=10.0))
     step(core, 1, region=0)

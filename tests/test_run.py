@@ -35,13 +35,16 @@ def test_same_seed_same_summary_and_another_seed_differs():
     assert untimed(a)["final_pose"] != untimed(c)["final_pose"]
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--steps", "0"], "must be at least 1"),
-    (["--steps", "many"], "is not a whole number"),
-    (["--seed", "-3"], "must be 0 or more"),
-    (["--scenario", "moon"], "invalid choice"),
-    (["--condition", "bored"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--steps", "0"], "must be at least 1"),
+        (["--steps", "many"], "is not a whole number"),
+        (["--seed", "-3"], "must be 0 or more"),
+        (["--scenario", "moon"], "invalid choice"),
+        (["--condition", "bored"], "invalid choice"),
+    ],
+)
 def test_bad_flags_get_one_line_and_a_nonzero_exit(args, words):
     out = run_cli("run", *args)
     assert out.returncode == 2

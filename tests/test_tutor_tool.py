@@ -27,8 +27,9 @@ class Terminal:
         master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
         env = {**os.environ, "TERM": "xterm", "COLUMNS": "100", "LINES": "30"}
-        self.proc = subprocess.Popen(argv, stdin=slave, stdout=slave, stderr=slave, cwd=ROOT, env=env,
-                                     start_new_session=True)
+        self.proc = subprocess.Popen(
+            argv, stdin=slave, stdout=slave, stderr=slave, cwd=ROOT, env=env, start_new_session=True
+        )
         os.close(slave)
         self.fd = master
         self.text = ""
@@ -83,14 +84,22 @@ def test_parse_entry_refuses(text):
 def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     # the deployment's shape: a router process, the hub and the tool as its clients, the test a client too
-    router = subprocess.Popen([*CURIOBOT, "service", "router", "--listen", endpoint], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    router = subprocess.Popen(
+        [*CURIOBOT, "service", "router", "--listen", endpoint],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     with client_bus(endpoint) as bus:
         rewards, acks = [], []
         bus.subscribe(m.TutorReward, rewards.append)
         bus.subscribe(m.TutorAck, acks.append)
-        hub = subprocess.Popen([*CURIOBOT, "service", "rewards", "--connect", endpoint], cwd=ROOT,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        hub = subprocess.Popen(
+            [*CURIOBOT, "service", "rewards", "--connect", endpoint],
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         term = Terminal(*CURIOBOT, "tutor", "--connect", endpoint, "--sender", "pat")
         pump = lambda: bus.process(timeout=0.02)
         try:

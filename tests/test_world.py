@@ -41,11 +41,14 @@ def test_sonar_sees_the_goal_object():
     assert world.reset().sonar[3] == pytest.approx(1.0 - 0.04, abs=1e-6)
 
 
-@pytest.mark.parametrize("side,wall,index", [
-    ("left", (-2.0, 0.245, 2.0, 0.245), 0),
-    ("right", (-2.0, -0.245, 2.0, -0.245), 1),
-    ("front", (0.235, -2.0, 0.235, 2.0), 2),
-])
+@pytest.mark.parametrize(
+    "side,wall,index",
+    [
+        ("left", (-2.0, 0.245, 2.0, 0.245), 0),
+        ("right", (-2.0, -0.245, 2.0, -0.245), 1),
+        ("front", (0.235, -2.0, 0.235, 2.0), 2),
+    ],
+)
 def test_a_bumper_fires_on_contact_on_its_side(side, wall, index):
     # Walls whose faces are 5 mm from the body's side (half width 0.19; front edge 0.18).
     raw = world_with(walls=[wall]).step(0.0, 0.0)
@@ -79,8 +82,13 @@ def test_full_speed_into_a_thin_wall_does_not_tunnel():
 
     cfg = WorldConfig(dt=0.5)  # 0.25 m per step against a wall 1 cm thick
     data_world = world_with(cfg=cfg)
-    thin = arena_from_dict({"wall_thickness": 0.01, "walls": [{"from": [1.0, -2.0], "to": [1.0, 2.0]}],
-                            "goal": {"radius": 0.04, "height": 0.2, "colour": "red", "fiducial_id": 1}})
+    thin = arena_from_dict(
+        {
+            "wall_thickness": 0.01,
+            "walls": [{"from": [1.0, -2.0], "to": [1.0, 2.0]}],
+            "goal": {"radius": 0.04, "height": 0.2, "colour": "red", "fiducial_id": 1},
+        }
+    )
     world = WorldCore(cfg, data_world.scenario, 0, arena=thin)
     for _ in range(40):
         raw = world.step(0.5, 0.0)
@@ -136,8 +144,10 @@ def test_fiducial_not_reported_behind_an_obstacle():
 
 
 def test_blobs_appear_for_coloured_objects_in_view():
-    boxes = [{"name": "a", "center": [2.0, 0.3], "size": [0.4, 0.4], "colour": "green"},
-             {"name": "b", "center": [-2.0, 0.0], "size": [0.4, 0.4], "colour": "blue"}]  # behind
+    boxes = [
+        {"name": "a", "center": [2.0, 0.3], "size": [0.4, 0.4], "colour": "green"},
+        {"name": "b", "center": [-2.0, 0.0], "size": [0.4, 0.4], "colour": "blue"},
+    ]  # behind
     raw = world_with(goal=(1.0, -0.2), obstacles=boxes).reset()
     colours = {b.colour for b in raw.blobs}
     assert colours == {"green", "red"}

@@ -18,7 +18,9 @@ def _names(allowed: list[str] | tuple[str, ...], what: str):
         names = [n.strip() for n in text.split(",") if n.strip()]
         bad = [n for n in names if n not in allowed]
         if not names or bad:
-            raise argparse.ArgumentTypeError(f"unknown {what} {', '.join(bad) or '(none)'} (choose from {', '.join(allowed)})")
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(bad) or '(none)'} (choose from {', '.join(allowed)})"
+            )
         return names
 
     return parse
@@ -26,10 +28,18 @@ def _names(allowed: list[str] | tuple[str, ...], what: str):
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="run the paper's experiment matrix in parallel; table + plots")
-    p.add_argument("--scenarios", type=_names(scenario_names(), "scenario"), default=["reach_goal", "full"],
-                   help="comma-separated (default reach_goal,full)")
-    p.add_argument("--conditions", type=_names(CONDITIONS, "condition"),
-                   default=["intrinsic", "extrinsic", "interactive"], help="comma-separated")
+    p.add_argument(
+        "--scenarios",
+        type=_names(scenario_names(), "scenario"),
+        default=["reach_goal", "full"],
+        help="comma-separated (default reach_goal,full)",
+    )
+    p.add_argument(
+        "--conditions",
+        type=_names(CONDITIONS, "condition"),
+        default=["intrinsic", "extrinsic", "interactive"],
+        help="comma-separated",
+    )
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per cell (default 20)")
     p.add_argument("--first-seed", type=seed_int, default=0, help="first seed (default 0)")
     p.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
@@ -49,9 +59,19 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     # the plots follow the first seed of one condition: intrinsic, as in the paper's figures, if it runs
     shown = "intrinsic" if "intrinsic" in args.conditions else args.conditions[0]
     traced = {(s, shown) for s in args.scenarios}
-    jobs = [Job(s, c, seed, trace=(s, c) in traced and seed == args.first_seed, record_dir=record,
-                config=tuple(args.config or ()))
-            for s in args.scenarios for c in args.conditions for seed in seeds]
+    jobs = [
+        Job(
+            s,
+            c,
+            seed,
+            trace=(s, c) in traced and seed == args.first_seed,
+            record_dir=record,
+            config=tuple(args.config or ()),
+        )
+        for s in args.scenarios
+        for c in args.conditions
+        for seed in seeds
+    ]
     results = run_matrix(jobs, args.jobs, progress=not args.quiet)
     rows = [row for row, _ in results]
     with open(out / "results.csv", "w", newline="") as f:
@@ -80,5 +100,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 def _command(args: argparse.Namespace) -> str:
     config = "".join(f" --config {c}" for c in args.config or ())
-    return (f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
-            f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}")
+    return (
+        f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
+        f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}"
+    )

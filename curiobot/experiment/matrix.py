@@ -21,8 +21,22 @@ from services.recorder.recorder import Recorder
 from shared import messages as m
 from shared.config import load_run_config
 
-RESULT_FIELDS = ("scenario", "condition", "seed", "goal_reached", "goal_step", "steps", "step_limit", "collisions",
-                 "grips", "regions", "splits", "motor_splits", "greedy_fraction", "wall_seconds")
+RESULT_FIELDS = (
+    "scenario",
+    "condition",
+    "seed",
+    "goal_reached",
+    "goal_step",
+    "steps",
+    "step_limit",
+    "collisions",
+    "grips",
+    "regions",
+    "splits",
+    "motor_splits",
+    "greedy_fraction",
+    "wall_seconds",
+)
 
 
 @dataclass(frozen=True)
@@ -117,7 +131,9 @@ class Progress:
         eta = elapsed / self.done * (self.total - self.done)
         width = 30
         filled = int(width * self.done / self.total)
-        line = f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs  {elapsed:.0f} s  eta {eta:.0f} s"
+        line = (
+            f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs  {elapsed:.0f} s  eta {eta:.0f} s"
+        )
         if self.tty:
             print("\r" + line, end="" if self.done < self.total else "\n", file=sys.stderr, flush=True)
         elif (decile := 10 * self.done // self.total) != self._last_decile:

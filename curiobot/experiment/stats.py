@@ -31,9 +31,16 @@ def cell(rows: list[dict]) -> dict:
     x = steps_to_goal(rows)
     lo, hi = bootstrap_ci(x)
     q1, q3 = np.quantile(x, [0.25, 0.75])
-    return {"runs": len(rows), "success": float(np.mean([r["goal_reached"] for r in rows])),
-            "mean": float(x.mean()), "median": float(np.median(x)), "q1": float(q1), "q3": float(q3),
-            "ci_low": lo, "ci_high": hi}
+    return {
+        "runs": len(rows),
+        "success": float(np.mean([r["goal_reached"] for r in rows])),
+        "mean": float(x.mean()),
+        "median": float(np.median(x)),
+        "q1": float(q1),
+        "q3": float(q3),
+        "ci_low": lo,
+        "ci_high": hi,
+    }
 
 
 def median_difference(a: list[dict], b: list[dict], seed: int = 0) -> tuple[float, float, float]:

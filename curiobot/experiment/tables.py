@@ -22,12 +22,19 @@ def cells(rows: list[dict], scenarios: list[str], conditions: list[str]) -> dict
 
 
 def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], command: str) -> str:
-    lines = [f"Command: `{command}`", "",
-             "Steps to goal (a run that does not reach the goal counts at its step limit).", ""]
+    lines = [
+        f"Command: `{command}`",
+        "",
+        "Steps to goal (a run that does not reach the goal counts at its step limit).",
+        "",
+    ]
     for s in scenarios:
-        lines += [f"### {s}", "",
-                  "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run | paper |",
-                  "|---|---:|---:|---:|---:|---:|---:|---|"]
+        lines += [
+            f"### {s}",
+            "",
+            "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run | paper |",
+            "|---|---:|---:|---:|---:|---:|---:|---|",
+        ]
         for c in conditions:
             sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
             if not sel:
@@ -35,9 +42,11 @@ def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], comm
             k = cell(sel)
             splits = sum(int(r["splits"]) for r in sel) / len(sel)
             motor = sum(int(r["motor_splits"]) for r in sel) / len(sel)
-            lines.append(f"| {c} | {k['runs']} | {k['success']:.0%} | {k['mean']:.0f} | "
-                         f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
-                         f"{splits:.1f} ({motor:.1f}) | {PAPER.get(s, {}).get(c, '')} |")
+            lines.append(
+                f"| {c} | {k['runs']} | {k['success']:.0%} | {k['mean']:.0f} | "
+                f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
+                f"{splits:.1f} ({motor:.1f}) | {PAPER.get(s, {}).get(c, '')} |"
+            )
         lines += [""] + _answers(rows, s, conditions) + [""]
     return "\n".join(lines)
 

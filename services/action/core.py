@@ -20,8 +20,14 @@ from shared.messages import Learning, Motor, Percept, RegionTable, Rewards
 
 
 class ActionCore:
-    def __init__(self, cfg: ActionConfig, world: WorldConfig, scenario: Scenario, valuation: Any,
-                 seed: int | np.random.SeedSequence = 0) -> None:
+    def __init__(
+        self,
+        cfg: ActionConfig,
+        world: WorldConfig,
+        scenario: Scenario,
+        valuation: Any,
+        seed: int | np.random.SeedSequence = 0,
+    ) -> None:
         self.cfg, self.world, self.valuation = cfg, world, valuation
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
@@ -72,6 +78,12 @@ class ActionCore:
         w = self.world
         v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
         v = safe_translational(v, s, self.cfg, w)
-        return Motor(t=t, translational=float(v), rotational=float(rot), gripper=gripper,
-                     region=int(region), greedy=greedy, expected=float(expected))
-
+        return Motor(
+            t=t,
+            translational=float(v),
+            rotational=float(rot),
+            gripper=gripper,
+            region=int(region),
+            greedy=greedy,
+            expected=float(expected),
+        )

@@ -55,7 +55,7 @@ class RegionMirror:
         hi_lower[dim] = value
         lower = np.vstack([np.delete(self.lower, i, 0), self.lower[i], hi_lower])
         upper = np.vstack([np.delete(self.upper, i, 0), lo_upper, self.upper[i]])
-        self._set(self.ids[:i] + self.ids[i + 1:] + [low, high], lower, upper)
+        self._set(self.ids[:i] + self.ids[i + 1 :] + [low, high], lower, upper)
         for child in (low, high):
             self.lp[child] = self.lp.get(parent, 0.0)
             self.mean_error[child] = self.mean_error.get(parent, 0.0)

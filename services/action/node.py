@@ -22,6 +22,7 @@ def action_node(service: Service, bus: Bus, clock: Clock = time.monotonic) -> No
     node = Node(service.name, bus, service, clock=clock)
     core: ActionCore = service.core
     load_regions(core, bus)
+
     def reload_if_stale(msg: m.Learning) -> None:
         # after a motivation restart its region ids may not match the mirror's
         if core.mirror.stale:

@@ -82,8 +82,9 @@ class Choice:
     value: float
 
 
-def select_exact(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace,
-                 rng: np.random.Generator) -> Choice | None:
+def select_exact(
+    mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace, rng: np.random.Generator
+) -> Choice | None:
     """The exact fast form of eq. 3 (None if no region admits an allowed action)."""
     ns = len(s)
     best: list[tuple[int, float]] = []
@@ -109,8 +110,15 @@ def select_exact(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, mo
     return Choice(mirror.ids[i], action, float(best_value))
 
 
-def select_sampled(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace,
-                   rng: np.random.Generator, candidates: int = 100_000) -> Choice | None:
+def select_sampled(
+    mirror: RegionMirror,
+    s: np.ndarray,
+    t: int,
+    valuation: Any,
+    motor: MotorSpace,
+    rng: np.random.Generator,
+    candidates: int = 100_000,
+) -> Choice | None:
     """The literal form: sample candidate actions, value each by its region, take the argmax.
 
     The sensor part of every candidate SM is S(t), so each leaf's sensor-side test is

@@ -70,6 +70,13 @@ class FusionCore:
         else:
             reached = raw.gripped
         return Percept(
-            t=raw.t, s=tuple(s), collision=collision, collided_with=with_what, grip=raw.gripped,
-            fiducial_seen=seen, fiducial_x=fx, fiducial_y=fy, goal_reached=reached,
+            t=raw.t,
+            s=tuple(s),
+            collision=collision,
+            collided_with=with_what,
+            grip=raw.gripped,
+            fiducial_seen=seen,
+            fiducial_x=fx,
+            fiducial_y=fy,
+            goal_reached=reached,
         )

@@ -29,8 +29,9 @@ class MotivationCore:
 
     def on_motor(self, msg: Motor) -> list[Learning]:
         w = self.world
-        self._motors[msg.t] = normalise_motor(msg.translational, msg.rotational, msg.gripper,
-                                              w.max_translational, w.max_rotational)
+        self._motors[msg.t] = normalise_motor(
+            msg.translational, msg.rotational, msg.gripper, w.max_translational, w.max_rotational
+        )
         pending = self._pending
         if pending is not None and pending.t == msg.t + 1:
             self._pending = None
@@ -59,11 +60,19 @@ class MotivationCore:
         if self._prev_s is not None and self._prev_t == msg.t - 1 and motor is not None:
             sm = np.array(self._prev_s + motor)
             obs = self.learner.observe(sm, msg.s)
-            out = Learning(t=msg.t, region=obs.region, error=obs.error, mean_error=obs.mean_error, lp=obs.lp,
-                           region_count=self.learner.region_count, split=obs.split)
+            out = Learning(
+                t=msg.t,
+                region=obs.region,
+                error=obs.error,
+                mean_error=obs.mean_error,
+                lp=obs.lp,
+                region_count=self.learner.region_count,
+                split=obs.split,
+            )
         else:
-            out = Learning(t=msg.t, region=-1, error=0.0, mean_error=0.0, lp=0.0,
-                           region_count=self.learner.region_count)
+            out = Learning(
+                t=msg.t, region=-1, error=0.0, mean_error=0.0, lp=0.0, region_count=self.learner.region_count
+            )
         self._prev_s, self._prev_t = msg.s, msg.t
         self._last = out
         return [out]
@@ -71,4 +80,3 @@ class MotivationCore:
     def region_table(self) -> RegionTable:
         t = self._last.t if self._last is not None else -1
         return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()))
-

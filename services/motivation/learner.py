@@ -130,8 +130,12 @@ class Learner:
         """Leaf regions in id order: box, exemplar count, mean error, LP."""
         return [
             RegionInfo(
-                id=r.id, lower=tuple(r.lower.tolist()), upper=tuple(r.upper.tolist()), count=r.mem.n,
-                mean_error=stats[0], lp=stats[1],
+                id=r.id,
+                lower=tuple(r.lower.tolist()),
+                upper=tuple(r.upper.tolist()),
+                count=r.mem.n,
+                mean_error=stats[0],
+                lp=stats[1],
             )
             for r, stats in ((r, r.history.stats()) for r in sorted(self.leaves(), key=lambda r: r.id))
         ]
@@ -157,18 +161,32 @@ class Learner:
         stack = [self.root]
         while stack:
             r = stack.pop()
-            node = {"id": r.id, "dim": r.dim, "value": r.value, "errors": list(r.history.errors),
-                    "uncuttable_at": r.uncuttable_at,
-                    "low": r.low.id if r.low else -1, "high": r.high.id if r.high else -1}
+            node = {
+                "id": r.id,
+                "dim": r.dim,
+                "value": r.value,
+                "errors": list(r.history.errors),
+                "uncuttable_at": r.uncuttable_at,
+                "low": r.low.id if r.low else -1,
+                "high": r.high.id if r.high else -1,
+            }
             arrays[f"lower_{r.id}"], arrays[f"upper_{r.id}"] = r.lower, r.upper
             if r.memory is not None:
                 arrays[f"x_{r.id}"], arrays[f"y_{r.id}"] = r.memory.x[: r.memory.n], r.memory.y[: r.memory.n]
             nodes.append(node)
             if not r.is_leaf:
                 stack.extend(r.children())
-        header = {"format": FORMAT, "version": VERSION, "sm_dim": self.sm_dim, "s_dim": self.s_dim,
-                  "seed": self.seed, "steps": self.steps, "next_id": self._next_id,
-                  "config": asdict(self.cfg), "nodes": nodes}
+        header = {
+            "format": FORMAT,
+            "version": VERSION,
+            "sm_dim": self.sm_dim,
+            "s_dim": self.s_dim,
+            "seed": self.seed,
+            "steps": self.steps,
+            "next_id": self._next_id,
+            "config": asdict(self.cfg),
+            "nodes": nodes,
+        }
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy stubs type **kwds as bool
@@ -200,9 +218,15 @@ class Learner:
         regions: dict[int, Region] = {}
         for node in header["nodes"]:
             rid = node["id"]
-            r = Region(rid, arrays[f"lower_{rid}"].copy(), arrays[f"upper_{rid}"].copy(),
-                       ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"]),
-                       dim=node["dim"], value=node["value"], uncuttable_at=node["uncuttable_at"])
+            r = Region(
+                rid,
+                arrays[f"lower_{rid}"].copy(),
+                arrays[f"upper_{rid}"].copy(),
+                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"]),
+                dim=node["dim"],
+                value=node["value"],
+                uncuttable_at=node["uncuttable_at"],
+            )
             if f"x_{rid}" in arrays:
                 r.memory = Memory.from_arrays(arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit)
             regions[rid] = r

@@ -19,8 +19,9 @@ from shared.node import Clock, Node, Service
 log = logging.getLogger("curiobot.motivation")
 
 
-def motivation_node(service: Service, bus: Bus, run_dir: Path | None, every: float = 2.0,
-                    clock: Clock = time.monotonic) -> Node:
+def motivation_node(
+    service: Service, bus: Bus, run_dir: Path | None, every: float = 2.0, clock: Clock = time.monotonic
+) -> Node:
     node = Node(service.name, bus, service, clock=clock)
     if run_dir is not None:
         resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", every)

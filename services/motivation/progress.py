@@ -37,5 +37,5 @@ class ErrorHistory:
         mean = sum(now) / len(now)
         if n <= self.tau:
             return mean, 0.0
-        past = errs[max(0, n - self.tau - w): n - self.tau]
+        past = errs[max(0, n - self.tau - w) : n - self.tau]
         return mean, sum(past) / len(past) - mean

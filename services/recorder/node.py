@@ -36,8 +36,9 @@ def finalise(run_dir: Path) -> Path | None:
     out = run_dir / "recording.rrd"
     rerun = Path(sys.executable).parent / "rerun"
     tmp = run_dir / "recording.merging.rrd"
-    done = subprocess.run([str(rerun), "rrd", "merge", *map(str, parts), "-o", str(tmp)],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [str(rerun), "rrd", "merge", *map(str, parts), "-o", str(tmp)], capture_output=True, text=True
+    )
     if done.returncode != 0:
         raise RuntimeError(f"rerun rrd merge failed: {done.stderr.strip()[-500:]}")
     tmp.replace(out)

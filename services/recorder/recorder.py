@@ -59,7 +59,9 @@ class ColumnBuffer:
                 arr = np.array(payloads)
                 cols = rr.Arrows2D.columns(origins=arr[:, 0], vectors=arr[:, 1]).partition([1] * n)
             else:  # strips: each payload an (k, 2, 2) array of segments
-                cols = rr.LineStrips2D.columns(strips=list(np.concatenate(payloads))).partition([len(p) for p in payloads])
+                cols = rr.LineStrips2D.columns(strips=list(np.concatenate(payloads))).partition(
+                    [len(p) for p in payloads]
+                )
             rec.send_columns(entity, indexes=indexes, columns=cols)
         self.rows.clear()
 
@@ -103,15 +105,29 @@ class Recorder:
         walls = [list(b.corners) + [b.corners[0]] for b in arena.boxes if b.kind != OBSTACLE]
         self.rec.log(E.WALLS, rr.LineStrips2D(walls, colors=[90, 90, 90]), static=True)
         obstacles = [b for b in arena.boxes if b.kind == OBSTACLE]
-        self.rec.log(E.OBSTACLES, rr.LineStrips2D([list(b.corners) + [b.corners[0]] for b in obstacles],
-                                                  labels=[b.name for b in obstacles], colors=[40, 160, 60]), static=True)
+        self.rec.log(
+            E.OBSTACLES,
+            rr.LineStrips2D(
+                [list(b.corners) + [b.corners[0]] for b in obstacles],
+                labels=[b.name for b in obstacles],
+                colors=[40, 160, 60],
+            ),
+            static=True,
+        )
         c = self.cfg
-        self.rec.log(E.RUN, rr.TextDocument(f"scenario {c.scenario.name}, condition {c.condition}, seed {c.seed}"),
-                     static=True)
+        self.rec.log(
+            E.RUN, rr.TextDocument(f"scenario {c.scenario.name}, condition {c.condition}, seed {c.seed}"), static=True
+        )
 
     def attach(self, bus) -> None:
-        for cls, fn in ((m.Raw, self.on_raw), (m.Percept, self.on_percept), (m.Learning, self.on_learning),
-                        (m.Rewards, self.on_rewards), (m.Motor, self.on_motor), (m.TutorReward, self.on_tutor)):
+        for cls, fn in (
+            (m.Raw, self.on_raw),
+            (m.Percept, self.on_percept),
+            (m.Learning, self.on_learning),
+            (m.Rewards, self.on_rewards),
+            (m.Motor, self.on_motor),
+            (m.TutorReward, self.on_tutor),
+        ):
             bus.subscribe(cls, fn)
 
     def _at(self, t: int) -> None:
@@ -173,9 +189,13 @@ class Recorder:
         if msg.split is not None:
             sp = msg.split
             self._at(msg.t)
-            self.rec.log(E.LOG, rr.TextLog(
-                f"{E.SPLIT_PREFIX} region {sp.parent} on {_dim_name(sp.dim)} at {sp.value:.3f} -> {sp.low}, {sp.high}",
-                level="INFO"))
+            self.rec.log(
+                E.LOG,
+                rr.TextLog(
+                    f"{E.SPLIT_PREFIX} region {sp.parent} on {_dim_name(sp.dim)} at {sp.value:.3f} -> {sp.low}, {sp.high}",
+                    level="INFO",
+                ),
+            )
 
     def on_rewards(self, msg: m.Rewards) -> None:
         for ev in msg.events:

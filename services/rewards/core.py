@@ -45,8 +45,17 @@ class RewardsCore:
         reason = self.refusal(msg.value)
         if reason is None:
             self._tutor.append(msg.value)
-        return [TutorAck(t=self.t, sender=msg.sender, id=msg.id, accepted=reason is None,
-                         reason=reason or "", value=msg.value, region=self.region)]
+        return [
+            TutorAck(
+                t=self.t,
+                sender=msg.sender,
+                id=msg.id,
+                accepted=reason is None,
+                reason=reason or "",
+                value=msg.value,
+                region=self.region,
+            )
+        ]
 
     def refusal(self, value: float) -> str | None:
         if not math.isfinite(value):

@@ -93,8 +93,9 @@ class TutorClient:
 
     def send(self, entry: Entry) -> int:
         self.sent += 1
-        self.bus.publish(m.TutorReward(t=self.step, value=entry.value, note=entry.note, sender=self.sender,
-                                       id=self.sent))
+        self.bus.publish(
+            m.TutorReward(t=self.step, value=entry.value, note=entry.note, sender=self.sender, id=self.sent)
+        )
         return self.sent
 
     def wait_ack(self, rid: int, timeout: float) -> m.TutorAck | None:

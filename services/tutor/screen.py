@@ -44,24 +44,30 @@ class TutorScreen:
         def _quit(event) -> None:
             event.app.exit()
 
-        body = HSplit([
-            Window(FormattedTextControl(self._status), height=8),
-            Window(height=1, char="─"),
-            Window(FormattedTextControl(self._log_text)),
-            Window(height=1, char="─"),
-            Window(FormattedTextControl("reward> "), height=1, dont_extend_width=True),
-            Window(BufferControl(self.input), height=1),
-        ])
-        self.app: Application[None] = Application(layout=Layout(body, focused_element=self.input), key_bindings=keys, full_screen=True)
+        body = HSplit(
+            [
+                Window(FormattedTextControl(self._status), height=8),
+                Window(height=1, char="─"),
+                Window(FormattedTextControl(self._log_text)),
+                Window(height=1, char="─"),
+                Window(FormattedTextControl("reward> "), height=1, dont_extend_width=True),
+                Window(BufferControl(self.input), height=1),
+            ]
+        )
+        self.app: Application[None] = Application(
+            layout=Layout(body, focused_element=self.input), key_bindings=keys, full_screen=True
+        )
 
     def _status(self) -> str:
         c = self.client
         state = "connected" if c.connected else "waiting for the robot..."
         recent = "\n".join("  " + r for r in c.recent[-3:]) or "  (none yet)"
-        return (f" curiobot tutor — {state}\n"
-                f" step {c.step}   region {c.region}   learning progress {c.lp:+.5f}   regions {c.region_count}\n"
-                f" recent rewards:\n{recent}\n"
-                f" keys: g good (+1)  b bad (-1)  or type a number [note] + Enter   q quit")
+        return (
+            f" curiobot tutor — {state}\n"
+            f" step {c.step}   region {c.region}   learning progress {c.lp:+.5f}   regions {c.region_count}\n"
+            f" recent rewards:\n{recent}\n"
+            f" keys: g good (+1)  b bad (-1)  or type a number [note] + Enter   q quit"
+        )
 
     def _log_text(self) -> str:
         return "\n".join(self.log[-12:])

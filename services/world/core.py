@@ -28,8 +28,9 @@ _BLOB_VFOV = math.radians(45.0)
 class WorldCore:
     """State of the simulated robot and arena; ``on_motor`` advances one dt."""
 
-    def __init__(self, cfg: WorldConfig, scenario: Scenario, seed: int | np.random.SeedSequence = 0,
-                 arena: Arena | None = None) -> None:
+    def __init__(
+        self, cfg: WorldConfig, scenario: Scenario, seed: int | np.random.SeedSequence = 0, arena: Arena | None = None
+    ) -> None:
         """``arena`` replaces the scenario's world file (tests use small literal worlds)."""
         self.cfg = cfg
         self.scenario = scenario
@@ -69,9 +70,15 @@ class WorldCore:
 
     def snapshot(self) -> dict[str, Any]:
         """Everything needed to resume exactly (JSON-able): the world node checkpoints it."""
-        return {"t": self.t, "pose": [self.x, self.y, self.heading], "closure": self.closure,
-                "holding": self.holding, "held_offset": list(self._held_offset), "goal": list(self._goal_xy),
-                "rng": self.rng.bit_generator.state}
+        return {
+            "t": self.t,
+            "pose": [self.x, self.y, self.heading],
+            "closure": self.closure,
+            "holding": self.holding,
+            "held_offset": list(self._held_offset),
+            "goal": list(self._goal_xy),
+            "rng": self.rng.bit_generator.state,
+        }
 
     def restore(self, snap: dict[str, Any]) -> None:
         self.t = int(snap["t"])
@@ -212,15 +219,26 @@ class WorldCore:
         seen = [h == lm[0] for h, lm in zip(hit.tolist(), self._landmarks)]
         fiducials, blobs = self._finders(seen, los_r, targets)
         return Raw(
-            t=self.t, sim_time=self.t * cfg.dt * cfg.ticks_per_step, sonar=sonar, bumpers=bumpers,
-            beams=self._beams(), gripper=self.closure,
-            gripper_closed=self.holding or self.closure >= 1.0 - 1e-9, holding=self.holding,
-            gripped=gripped, stall=stall, contacts=contacts, fiducials=fiducials, blobs=blobs,
-            pose=(x, y, self.heading), goal=(gx, gy),
+            t=self.t,
+            sim_time=self.t * cfg.dt * cfg.ticks_per_step,
+            sonar=sonar,
+            bumpers=bumpers,
+            beams=self._beams(),
+            gripper=self.closure,
+            gripper_closed=self.holding or self.closure >= 1.0 - 1e-9,
+            holding=self.holding,
+            gripped=gripped,
+            stall=stall,
+            contacts=contacts,
+            fiducials=fiducials,
+            blobs=blobs,
+            pose=(x, y, self.heading),
+            goal=(gx, gy),
         )
 
-    def _finders(self, seen: list[bool], dist: list[float],
-                 targets: list[tuple[float, float]]) -> tuple[tuple[Fiducial, ...], tuple[Blob, ...]]:
+    def _finders(
+        self, seen: list[bool], dist: list[float], targets: list[tuple[float, float]]
+    ) -> tuple[tuple[Fiducial, ...], tuple[Blob, ...]]:
         """Fiducial (goal only) and blob detections of the landmarks in line of sight."""
         cfg = self.cfg
         fiducials: tuple[Fiducial, ...] = ()
@@ -231,7 +249,11 @@ class WorldCore:
                 continue
             rx, ry = rb.to_robot_frame(self.x, self.y, self.heading, *targets[k])
             r, bearing = dist[k], math.atan2(ry, rx)
-            if lid == self._goal_id and r <= cfg.fiducial_range and abs(bearing) <= math.radians(cfg.fiducial_fov_deg) / 2:
+            if (
+                lid == self._goal_id
+                and r <= cfg.fiducial_range
+                and abs(bearing) <= math.radians(cfg.fiducial_fov_deg) / 2
+            ):
                 fiducials = (Fiducial(self.arena.goal.fiducial_id, rx, ry),)
             if r <= cfg.blob_range and abs(bearing) <= half_fov and r > 1e-6:
                 width = min(cfg.blob_image_width, cfg.blob_image_width * 2 * math.atan(half / r) / (2 * half_fov))

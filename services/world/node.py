@@ -157,8 +157,16 @@ def clock_for(mode: str, cfg: RunConfig) -> WorldClock:
 class WorldNode:
     """The world core on a bus, driven by a clock; ends the run and checkpoints every step."""
 
-    def __init__(self, core, cfg: RunConfig, bus: Bus, clock: WorldClock, steps: int | None,
-                 run_dir: Path | None = None, wall_clock: Clock = time.monotonic) -> None:
+    def __init__(
+        self,
+        core,
+        cfg: RunConfig,
+        bus: Bus,
+        clock: WorldClock,
+        steps: int | None,
+        run_dir: Path | None = None,
+        wall_clock: Clock = time.monotonic,
+    ) -> None:
         self.core, self.cfg, self.bus, self.clock = core, cfg, bus, clock
         self.steps = steps
         self._checkpoint = Checkpoint(run_dir / "world.json") if run_dir is not None else None
