@@ -7,6 +7,7 @@ the goal (where the scenario ends there) has not been reached.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from shared.config import RunConfig
 from shared.keys import Keys
 from shared.layout import SENSOR_DIM
 from shared.node import Service, bind
+from shared.worlds import Room
 
 
 @dataclass
@@ -34,6 +36,21 @@ class Tally:
     splits: int = 0
     motor_splits: int = 0
     """splits that cut a motor dimension: only those give action selection a choice."""
+    stalled: int = 0
+    """steps in which the robot pushed against something and could not move as commanded."""
+    min_goal_distance: float = math.inf
+    """the smallest distance from the robot's centre to the goal object's, m."""
+    goal_room_step: int | None = None
+    """the first step with the robot in the room the goal object stands in."""
+    goal_room: Room | None = None
+
+    def on_raw(self, raw: m.Raw) -> None:
+        self.stalled += raw.stall
+        x, y, _ = raw.pose
+        d = math.hypot(raw.goal[0] - x, raw.goal[1] - y)
+        self.min_goal_distance = min(self.min_goal_distance, d)
+        if self.goal_room_step is None and self.goal_room is not None and self.goal_room.contains(x, y):
+            self.goal_room_step = raw.t
 
     def on_percept(self, p: m.Percept) -> None:
         self.collisions += p.collision
@@ -76,6 +93,9 @@ class RunResult:
             "regions": t.regions,
             "splits": t.splits,
             "motor_splits": t.motor_splits,
+            "stalled_steps": t.stalled,
+            "min_goal_distance": round(t.min_goal_distance, 4) if math.isfinite(t.min_goal_distance) else None,
+            "goal_room_step": t.goal_room_step,
             "tutor_rewards": t.tutor_rewards,
             "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
             "final_pose": [round(v, 6) for v in self.final_pose],
@@ -95,7 +115,9 @@ def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[Loc
     specs = loop_specs(cfg)
     services = {s.name: s.build(cfg, seeds) for s in specs if s.build is not None}
     world = next(services[s.name] for s in specs if s.drives_loop)
-    tally = Tally()
+    arena = world.core.arena
+    tally = Tally(goal_room=arena.room_of(*cfg.scenario.goal))
+    bus.subscribe(m.Raw, tally.on_raw)
     bus.subscribe(m.Percept, tally.on_percept)
     bus.subscribe(m.Motor, tally.on_motor)
     bus.subscribe(m.Learning, tally.on_learning)

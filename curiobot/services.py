@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -29,6 +29,7 @@ from services.tutor.scripted import ScriptedTutor
 from services.world.core import WorldCore
 from services.world.node import Lockstep, Realtime, WorldClock, WorldNode
 from shared import messages as m
+from shared.bins import motor_bins
 from shared.bus import Bus
 from shared.config import ConfigError, RunConfig
 from shared.node import Node, Service
@@ -112,14 +113,19 @@ def _motivation(cfg: RunConfig, seeds: Seeds) -> Service:
 
 
 def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
-    core = RewardsCore(cfg.rewards)
-    return Service(
-        "rewards", core, {m.Percept: core.on_percept, m.Learning: core.on_learning, m.TutorReward: core.on_tutor}
-    )
+    core = RewardsCore(cfg.rewards, cfg.world)
+    inputs: dict[type, Callable[[Any], list[Any]]] = {
+        m.Percept: core.on_percept,
+        m.Learning: core.on_learning,
+        m.Motor: core.on_motor,
+        m.TutorReward: core.on_tutor,
+    }
+    return Service("rewards", core, inputs)
 
 
 def _action(cfg: RunConfig, seeds: Seeds) -> Service:
-    core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition(cfg.condition, cfg.rewards), seeds["action"])
+    valuation = condition(cfg.condition, cfg.rewards)
+    core = ActionCore(cfg.action, cfg.world, cfg.scenario, valuation, seeds["action"], motor_bins(cfg.motivation))
     return Service(
         "action",
         core,

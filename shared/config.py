@@ -84,6 +84,12 @@ class MotivationConfig:
     """LP = <e(t - tau)> - <e(t)>."""
     min_child_fraction: float = 0.2
     """C2: each child keeps at least this fraction of the parent's exemplars."""
+    bins_translational: int = 2
+    """motor bins (shared/bins.py): equal-width bins of normalised v; 2 = sign of v."""
+    bins_rotational: int = 2
+    """motor bins: equal-width bins of normalised w; 2 = sign of w."""
+    bins_gripper: bool = True
+    """motor bins: one per gripper level. 1, 1, false is IAC as published (one value per region)."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
@@ -113,6 +119,18 @@ class RewardsConfig:
     alpha_fiducial: float = 1.0
     """eq. 1 weight of the fiducial-progress term r^f."""
     alpha_tutor: float = 1.0
+    fiducial_reward: str = "distance"
+    """r^f: 'distance' (decrease of sqrt(x² + y²) between sightings) or 'xy' (decrease of
+    |x| plus decrease of |y|, which pulls a rotating robot to the edge of the view)."""
+    tutor_window: int = 50
+    """a tutor reward may be about a step at most this many steps before the hub's."""
+    tutor_lead: int = 2
+    """... or at most this many after it (the screen may see raw(t) before the hub is at t)."""
+
+    def __post_init__(self) -> None:
+        if self.fiducial_reward not in ("distance", "xy"):
+            raise ConfigError(f"[rewards] fiducial_reward must be 'distance' or 'xy', not {self.fiducial_reward!r}")
+
     """eq. 1 weight of the tutor term r^int."""
 
 
@@ -144,6 +162,16 @@ class TutorConfig:
     """value sent for progress toward the goal (its negative for moving away)."""
     min_progress: float = 0.01
     """m of approach (or retreat) in one step that the tutor notices (0.1 m/s)."""
+    credit_step: bool = True
+    """name the step judged in each reward (``about``), so the hub credits that step's
+    region and bin; false: the hub credits wherever the robot is when it arrives."""
+    rich: bool = False
+    """the rich tutor: also rewards grips, closing on the object and turning toward it
+    (services/tutor/scripted.py); false: approach/retreat only."""
+    turn_reward: float = 0.25
+    """rich tutor: value for turning toward the object (its negative for away)."""
+    min_turn_deg: float = 2.0
+    """rich tutor: change of bearing to the object, degrees in one step, that it notices."""
 
 
 @dataclass(frozen=True)

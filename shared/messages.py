@@ -115,10 +115,13 @@ class Learning:
     """leaf region of SM(t-1) when the exemplar arrived."""
     error: float
     mean_error: float
+    """mean error of that (region, bin) after this error."""
     lp: float
-    """signed learning progress of that region after this error."""
+    """learning progress of that (region, bin) after this error."""
     region_count: int
     split: Split | None = None
+    bin: int = 0
+    """motor bin of M(t-1) (shared/bins.py)."""
 
 
 @dataclass(frozen=True)
@@ -131,10 +134,16 @@ class RegionInfo:
     count: int = 0
     mean_error: float = 0.0
     lp: float = 0.0
+    bin_mean_error: tuple[float, ...] = vec(max_length=4096)
+    """mean error per motor bin."""
+    bin_lp: tuple[float, ...] = vec(max_length=4096)
+    """learning progress per motor bin."""
 
     def check(self) -> None:
         if len(self.lower) != len(self.upper):
             raise ValueError("region lower and upper bounds differ in length")
+        if len(self.bin_lp) != len(self.bin_mean_error):
+            raise ValueError("region bin_lp and bin_mean_error differ in length")
 
 
 @dataclass(frozen=True)
@@ -144,10 +153,14 @@ class RegionTable:
     t: int
     sm_dim: int
     regions: tuple[RegionInfo, ...] = vec()
+    bins: int = 1
+    """motor bins per region; every region lists that many bin values."""
 
     def check(self) -> None:
         if any(len(r.lower) != self.sm_dim for r in self.regions):
             raise ValueError("region box length differs from sm_dim")
+        if any(len(r.bin_lp) != self.bins for r in self.regions):
+            raise ValueError("region bin values differ from the table's bin count")
 
 
 @dataclass(frozen=True)
@@ -160,21 +173,23 @@ class RewardEvent:
 
 @dataclass(frozen=True)
 class RewardTerm:
-    """Eq. 2's r_n^i of one region and kind, valued at the message's step t."""
+    """Eq. 2's r_n^i of one (region, motor bin) and kind, valued at the message's step t."""
 
     region: int
     kind: str = choice(*REWARD_KINDS)
     value: float = 0.0
+    bin: int = 0
 
 
 @dataclass(frozen=True)
 class Rewards:
-    """``rewards``: events of step t, the region they went to, and changed terms."""
+    """``rewards``: events of step t, the (region, bin) they went to, and changed terms."""
 
     t: int
     region: int
     events: tuple[RewardEvent, ...] = vec(max_length=64)
     terms: tuple[RewardTerm, ...] = vec()
+    bin: int = 0
 
 
 @dataclass(frozen=True)
@@ -190,6 +205,8 @@ class Motor:
     region: int = -1
     greedy: bool = False
     expected: float = 0.0
+    bin: int = -1
+    """the motor bin of the chosen (region, bin) (-1: not chosen by eq. 3)."""
 
 
 @dataclass(frozen=True)
@@ -204,6 +221,9 @@ class TutorReward:
     note: str = ""
     sender: str = "tutor"
     id: int = 0
+    about: int = -1
+    """the step the tutor judged (its reward goes to that step's region and bin); -1: the
+    step the hub is at when the reward arrives."""
 
 
 @dataclass(frozen=True)
@@ -217,6 +237,11 @@ class TutorAck:
     reason: str = ""
     value: float = field(default=0.0, metadata={"nonfinite": True})
     region: int = -1
+    """the region the reward was credited to."""
+    about: int = -1
+    """the step it was credited for."""
+    bin: int = -1
+    """the motor bin it was credited to."""
 
 
 @dataclass(frozen=True)

@@ -47,10 +47,26 @@ class GoalObject:
 
 
 @dataclass(frozen=True)
+class Room:
+    """A named box of the floor (min and max corners), for telling where the robot is."""
+
+    name: str
+    min: tuple[float, float]
+    max: tuple[float, float]
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.min[0] <= x <= self.max[0] and self.min[1] <= y <= self.max[1]
+
+
+@dataclass(frozen=True)
 class Arena:
     name: str
     boxes: tuple[Box, ...]
     goal: GoalObject
+    rooms: tuple[Room, ...] = ()
+
+    def room_of(self, x: float, y: float) -> Room | None:
+        return next((r for r in self.rooms if r.contains(x, y)), None)
 
     def obstacles(self) -> tuple[Box, ...]:
         return tuple(b for b in self.boxes if b.kind == OBSTACLE)
@@ -79,7 +95,11 @@ def arena_from_dict(data: dict[str, Any]) -> Arena:
         boxes.append(Box(o["name"], OBSTACLE, corners, o.get("colour", ""), float(o.get("height", 0.5))))
     g = data["goal"]
     goal = GoalObject(float(g["radius"]), float(g["height"]), str(g["colour"]), int(g["fiducial_id"]))
-    return Arena(str(data.get("name", "world")), tuple(boxes), goal)
+    rooms = tuple(
+        Room(str(r["name"]), (float(r["min"][0]), float(r["min"][1])), (float(r["max"][0]), float(r["max"][1])))
+        for r in data.get("rooms", [])
+    )
+    return Arena(str(data.get("name", "world")), tuple(boxes), goal, rooms)
 
 
 def _wall(i: int, a: list[float], b: list[float], thick: float) -> Box:

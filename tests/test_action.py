@@ -12,6 +12,7 @@ from services.action.core import ActionCore
 from services.action.mirror import RegionMirror
 from services.action.safety import safe_translational, speed_bound
 from services.action.select import MotorSpace, select_exact, select_sampled
+from shared.bins import MotorBins
 from shared.config import ActionConfig, WorldConfig, load_run_config
 from shared.layout import FRONT_SONARS as FRONT
 from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
@@ -23,15 +24,17 @@ class Fixed:
     """A valuation with literal values per region."""
 
     values: dict
+    """region -> value, or (region, bin) -> value."""
     greedy: bool = True
+    name: str = "fixed"
 
-    def value(self, mirror, rid, t):
-        return self.values.get(rid, 0.0)
+    def value(self, mirror, rid, b, t):
+        return self.values.get((rid, b), self.values.get(rid, 0.0))
 
 
-def mirror_with_splits() -> RegionMirror:
+def mirror_with_splits(bins: MotorBins | None = None) -> RegionMirror:
     """Leaves: 1 (v < .5), 3 (v >= .5, s0 < .3), 5 (v >= .5, s0 >= .3, gripper < .75), 6 (... >= .75)."""
-    mirror = RegionMirror()
+    mirror = RegionMirror(bins=bins)
     for t, (parent, dim, value, low, high) in enumerate([(0, 25, 0.5, 1, 2), (2, 0, 0.3, 3, 4), (4, 27, 0.75, 5, 6)]):
         mirror.on_learning(
             Learning(
@@ -74,8 +77,9 @@ def test_mirror_flags_what_it_cannot_place_and_a_table_clears_it():
     assert not mirror.stale
     mirror.on_learning(Learning(t=10, region=42, error=0, mean_error=0, lp=0, region_count=0))
     assert mirror.stale  # region 42 is unknown here
-    mirror.load(RegionTable(t=10, sm_dim=28, regions=(RegionInfo(42, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2),)))
-    assert not mirror.stale and mirror.ids == [42] and mirror.lp[42] == 0.2
+    info = RegionInfo(42, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2, bin_mean_error=(0.1,), bin_lp=(0.2,))
+    mirror.load(RegionTable(t=10, sm_dim=28, regions=(info,)))
+    assert not mirror.stale and mirror.ids == [42] and mirror.lp[(42, 0)] == 0.2
     conflicting = Split(parent=7, dim=1, value=0.5, low=42, high=43)  # parent unknown, child exists
     mirror.on_learning(Learning(t=11, region=-1, error=0, mean_error=0, lp=0, region_count=0, split=conflicting))
     assert mirror.stale
@@ -107,6 +111,46 @@ def test_exact_selector_matches_oracle_frequencies_when_values_tie():
         fe, fo = exact.count(rid) / trials, oracle.count(rid) / trials
         assert abs(fe - p) < 4 * sigma and abs(fo - p) < 4 * sigma
         assert abs(fe - fo) < 4 * np.sqrt(2) * sigma
+
+
+BINS = MotorBins(offset=25)  # sign v x sign w x gripper level: 12 bins
+
+
+def test_exact_selector_matches_the_oracle_over_leaf_and_bin_cells():
+    mirror = mirror_with_splits(BINS)
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        values = {(rid, b): float(v) for rid in (1, 3, 5, 6) for b, v in enumerate(rng.normal(size=12))}
+        val = Fixed(values)
+        exact = select_exact(mirror, S, 0, val, MotorSpace(), rng)
+        oracle = select_sampled(mirror, S, 0, val, MotorSpace(), rng, candidates=100_000)
+        assert (exact.region, exact.bin, exact.value) == (oracle.region, oracle.bin, oracle.value)
+        sm = np.concatenate([S, exact.action])
+        assert mirror.cell_of(sm) == (exact.region, exact.bin)  # the action lies in the chosen cell
+
+
+def test_exact_selector_shares_ties_between_cells_in_proportion_to_volume_like_the_oracle():
+    mirror = mirror_with_splits(BINS)
+    # ties between region 1's cells with v- (volume 0.5·0.5·1/3 each) and region 6's v+ cells
+    val = Fixed({(1, b): 1.0 for b in range(12)} | {(6, b): 1.0 for b in range(6, 12)})
+    rng = np.random.default_rng(6)
+    trials = 1200
+    exact = [select_exact(mirror, S, 0, val, MotorSpace(), rng) for _ in range(trials)]
+    oracle = [select_sampled(mirror, S, 0, val, MotorSpace(), rng, candidates=400) for _ in range(trials)]
+    # region 1 (v < .5): measure 0.5; region 6 (v >= .5, gripper close): 0.5 · 1/3
+    p1 = 0.5 / (0.5 + 0.5 / 3)
+    sigma = np.sqrt(p1 * (1 - p1) / trials)
+    for picks in (exact, oracle):
+        assert abs(sum(c.region == 1 for c in picks) / trials - p1) < 4 * sigma
+        assert all(c.bin < 6 for c in picks if c.region == 1)  # v- bins only inside v < .5
+        assert all(c.bin % 3 == 2 for c in picks if c.region == 6)  # gripper close
+
+
+def test_one_bin_is_iac_as_published():
+    mirror = mirror_with_splits()
+    assert mirror.bins.count == 1
+    choice = select_exact(mirror, S, 0, Fixed({5: 2.0}), MotorSpace(), np.random.default_rng(0))
+    assert (choice.region, choice.bin) == (5, 0)
 
 
 def test_motor_restrictions_exclude_regions_and_pin_dimensions():
@@ -186,10 +230,10 @@ def test_the_extrinsic_condition_values_reward_terms_and_intrinsic_ignores_them(
     cfg = load_run_config()
     mirror = RegionMirror()
     mirror.on_rewards(Rewards(t=10, region=0, terms=(RewardTerm(0, "fiducial", 2.0), RewardTerm(0, "tutor", 1.0))))
-    mirror.lp[0] = 0.25
-    assert condition("intrinsic", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25)
-    assert condition("extrinsic", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25 + 2.0 * 0.99**2)
-    assert condition("interactive", cfg.rewards).value(mirror, 0, 12) == pytest.approx(0.25 + 3.0 * 0.99**2)
-    mirror.mean_error[0] = 0.7
-    assert condition("max_error", cfg.rewards).value(mirror, 0, 12) == 0.7
+    mirror.lp[(0, 0)] = 0.25
+    assert condition("intrinsic", cfg.rewards).value(mirror, 0, 0, 12) == pytest.approx(0.25)
+    assert condition("extrinsic", cfg.rewards).value(mirror, 0, 0, 12) == pytest.approx(0.25 + 2.0 * 0.99**2)
+    assert condition("interactive", cfg.rewards).value(mirror, 0, 0, 12) == pytest.approx(0.25 + 3.0 * 0.99**2)
+    mirror.mean_error[(0, 0)] = 0.7
+    assert condition("max_error", cfg.rewards).value(mirror, 0, 0, 12) == 0.7
     assert not condition("random", cfg.rewards).greedy

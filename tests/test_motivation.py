@@ -9,6 +9,7 @@ from services.motivation import Learner, LearnerFileError
 from services.motivation.core import MotivationCore
 from services.motivation.expert import Memory, predict
 from services.motivation.progress import ErrorHistory
+from shared.bins import MotorBins
 from shared.config import MotivationConfig, WorldConfig
 from shared.messages import Motor, Percept
 
@@ -178,6 +179,57 @@ def test_save_load_continue_equals_never_stopping(tmp_path):
     assert got == expected[700:]
     assert resumed.regions() == straight.regions()
     assert resumed.seed == 9 and resumed.cfg == cfg
+
+
+def test_save_load_continue_equals_never_stopping_with_motor_bins(tmp_path):
+    rng = np.random.default_rng(3)
+    data = [(x, x[:2] * 0.5 + 0.25 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (900, 5))]
+    cfg, bins = MotivationConfig(split_threshold=60), MotorBins(offset=2)
+    straight = Learner(5, 2, cfg, seed=1, bins=bins)
+    expected = [straight.observe(x, y) for x, y in data]
+    first = Learner(5, 2, cfg, seed=1, bins=bins)
+    for x, y in data[:500]:
+        first.observe(x, y)
+    first.save(tmp_path / "state.npz")
+    resumed = Learner.load(tmp_path / "state.npz")
+    assert resumed.bins == bins
+    assert [resumed.observe(x, y) for x, y in data[500:]] == expected[500:]
+    assert resumed.regions() == straight.regions()
+
+
+def test_lp_is_kept_per_motor_bin_and_children_inherit_every_bin():
+    bins = MotorBins(offset=1)  # sm = [s, v, w, gripper]
+    learner = Learner(4, 1, MotivationConfig(split_threshold=40, theta=3, tau=2), bins=bins)
+    forward, backward = [0.5, 0.9, 0.5, 0.5], [0.5, 0.1, 0.5, 0.5]
+    obs = [learner.observe(forward if i % 2 else backward, [0.2 if i % 2 else 0.8 * (i % 4 == 0)]) for i in range(30)]
+    assert {o.bin for o in obs} == {bins.of(forward), bins.of(backward)}
+    [leaf] = learner.leaves()
+    fwd, bwd = leaf.bins[bins.of(forward)], leaf.bins[bins.of(backward)]
+    assert list(fwd.errors) != list(bwd.errors)  # each bin has its own errors
+    assert obs[-1].lp == fwd.stats()[1] if obs[-1].bin == bins.of(forward) else bwd.stats()[1]
+    info = learner.regions()[0]
+    assert len(info.bin_lp) == bins.count == 12
+    rng = np.random.default_rng(0)
+    while learner.region_count == 1:
+        learner.observe([rng.uniform(), *forward[1:]], [0.5])
+    for child in learner.leaves():
+        assert list(child.bins[bins.of(backward)].errors) == list(bwd.errors)  # inherited, unchanged since
+
+
+def test_a_version_1_learner_file_is_refused_naming_both_versions(tmp_path):
+    import json
+
+    learner = Learner(2, 1)
+    learner.observe([0.1, 0.2], [0.3])
+    learner.save(tmp_path / "new.npz")
+    data = dict(np.load(tmp_path / "new.npz"))
+    header = json.loads(bytes(data["header"]).decode())
+    header["version"] = 1
+    data["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", **data)
+    with pytest.raises(LearnerFileError, match=r"version 1 .*reads 2") as err:
+        Learner.load(tmp_path / "old.npz")
+    assert "no motor bins" in str(err.value)
 
 
 def test_corrupt_or_foreign_files_give_a_clear_error(tmp_path):

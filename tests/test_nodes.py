@@ -171,7 +171,7 @@ def test_action_loads_the_region_table_on_start_and_again_when_it_meets_an_unkno
         learner.observe(rng.uniform(0, 1, SM_DIM), rng.uniform(0, 1, SENSOR_DIM) ** 4)
     assert learner.region_count > 1
     action_node(action, bus)
-    assert set(action.core.mirror.lp) >= {r.id for r in motivation.core.region_table().regions}
+    assert {rid for rid, _ in action.core.mirror.lp} >= {r.id for r in motivation.core.region_table().regions}
     # a learning message about a region the mirror cannot place makes it reload the table
     for _ in range(600):
         learner.observe(rng.uniform(0, 1, SM_DIM), rng.uniform(0, 1, SENSOR_DIM) ** 4)
@@ -179,7 +179,7 @@ def test_action_loads_the_region_table_on_start_and_again_when_it_meets_an_unkno
     bus.publish(m.Learning(t=1, region=newest, error=0.1, mean_error=0.1, lp=0.0, region_count=learner.region_count))
     bus.process()
     assert not action.core.mirror.stale
-    assert newest in action.core.mirror.lp
+    assert newest in action.core.mirror.ids
 
 
 def test_lockstep_world_holds_the_loop_while_a_peer_is_gone_and_goes_on_when_it_is_back():

@@ -16,13 +16,14 @@ def percept(t, **kw) -> Percept:
     return Percept(t=t, s=(0.5,) * 25, **kw)
 
 
-def learning(t, region, split=None) -> Learning:
-    return Learning(t=t, region=region, error=0.1, mean_error=0.1, lp=0.0, region_count=1, split=split)
+def learning(t, region, split=None, b=0) -> Learning:
+    return Learning(t=t, region=region, error=0.1, mean_error=0.1, lp=0.0, region_count=1, split=split, bin=b)
 
 
-def step(core, t, region, split=None, **kw):
+def step(core, t, region, split=None, b=0, **kw):
     assert core.on_percept(percept(t, **kw)) == []  # waits for learning(t)
-    [out] = core.on_learning(learning(t, region, split))
+    out, *acks = core.on_learning(learning(t, region, split, b))
+    core.acks = acks
     return out
 
 
@@ -59,8 +60,8 @@ def test_grip_reward():
     assert core.term(7, "grip", 1) == 2.5 and out.events[0].kind == "grip"
 
 
-def test_fiducial_progress_on_a_known_approach():
-    core = RewardsCore(RewardsConfig())
+def test_fiducial_progress_xy_reading_on_a_known_approach():
+    core = RewardsCore(RewardsConfig(fiducial_reward="xy"))
     sightings = [(3.0, 1.0), (2.5, 0.8), (2.6, -0.5), (2.0, 0.0)]
     events = []
     for t, (x, y) in enumerate(sightings):
@@ -111,3 +112,94 @@ def test_a_republished_step_repeats_the_answer():
     first = step(core, 1, region=0, grip=True)
     assert core.on_percept(percept(1, grip=True)) == [first]
     assert core.term(0, "grip", 1) == 1.0  # counted once
+
+
+def test_fiducial_progress_is_the_decrease_of_the_distance_and_zero_for_a_pure_rotation():
+    core = RewardsCore(RewardsConfig())  # the default reading
+    r = 2.0
+    events = []
+    for t, bearing in enumerate((0.0, 0.4, 0.9, -0.3)):  # rotating on the spot: constant distance
+        out = step(
+            core, t, region=1, fiducial_seen=True, fiducial_x=r * math.cos(bearing), fiducial_y=r * math.sin(bearing)
+        )
+        events += [e.value for e in out.events]
+    assert events == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    out = step(core, 4, region=1, fiducial_seen=True, fiducial_x=1.2, fiducial_y=-1.6)  # distance 2.0 -> 2.0
+    assert out.events[0].value == pytest.approx(0.0, abs=1e-12)
+    out = step(core, 5, region=1, fiducial_seen=True, fiducial_x=0.6, fiducial_y=0.8)  # 2.0 -> 1.0
+    assert out.events[0].value == pytest.approx(1.0)
+
+
+def test_histories_are_kept_per_motor_bin_and_inherited_bin_by_bin_on_a_split():
+    core = RewardsCore(RewardsConfig())
+    step(core, 1, region=0, b=3, grip=True)
+    step(core, 2, region=0, b=5, collision=True, collided_with="wall")
+    assert core.term(0, "grip", 2, b=3) == pytest.approx(0.99) and core.term(0, "grip", 2, b=5) == 0.0
+    assert core.term(0, "collision", 2, b=5) == -1.0 and core.term(0, "collision", 2, b=3) == 0.0
+    out = step(core, 3, region=0, b=3, split=Split(parent=0, dim=2, value=0.5, low=1, high=2))
+    assert {(x.region, x.bin, x.kind) for x in out.terms} == {
+        (1, 3, "grip"),
+        (2, 3, "grip"),
+        (1, 5, "collision"),
+        (2, 5, "collision"),
+    }
+    assert core.term(1, "grip", 3, b=3) == core.term(2, "grip", 3, b=3) == pytest.approx(0.99**2)
+
+
+def steps_with_motor(core, steps, region=0, b=0):
+    """Steps 1..steps with S(t-1) and M(t-1) known, so the hub can follow later splits."""
+    from shared.messages import Motor
+
+    step(core, 0, region=-1)
+    for t in range(1, steps + 1):
+        core.on_motor(Motor(t=t - 1, translational=0.2 * (t % 3 - 1), rotational=0.0))
+        step(core, t, region=region, b=b)
+
+
+def test_a_tutor_reward_about_step_k_lands_in_the_region_and_bin_of_step_k():
+    core = RewardsCore(RewardsConfig())
+    steps_with_motor(core, 5, region=4, b=2)
+    step(core, 6, region=7, b=9)
+    [ack] = core.on_tutor(TutorReward(t=6, value=1.5, sender="ana", id=1, about=4))
+    assert ack.accepted and (ack.region, ack.bin, ack.about) == (4, 2, 4)
+    out = step(core, 7, region=7, b=9)
+    assert [(x.region, x.bin, x.kind) for x in out.terms] == [(4, 2, "tutor")]
+    assert core.term(4, "tutor", 7, b=2) == pytest.approx(1.5 * 0.99**3)  # stamped with the step judged
+    assert core.term(7, "tutor", 7, b=9) == 0.0
+
+
+def test_a_tutor_reward_about_a_step_whose_region_split_since_goes_to_the_child_holding_the_exemplar():
+    from shared.messages import Motor
+
+    core = RewardsCore(RewardsConfig())
+    fast, slow = Motor(t=0, translational=0.4, rotational=0.0), Motor(t=1, translational=-0.4, rotational=0.0)
+    step(core, 0, region=-1)  # S(0)
+    core.on_motor(fast)
+    step(core, 1, region=0)  # exemplar SM(0): v normalised 0.9
+    core.on_motor(slow)
+    step(core, 2, region=0)  # exemplar SM(1): v normalised 0.1
+    step(core, 3, region=0, split=Split(parent=0, dim=25, value=0.5, low=1, high=2))  # cut on v
+    [to_high] = core.on_tutor(TutorReward(t=3, value=1.0, id=1, about=1))
+    [to_low] = core.on_tutor(TutorReward(t=3, value=-1.0, id=2, about=2))
+    assert (to_high.region, to_low.region) == (2, 1)
+    step(core, 4, region=1)
+    assert core.term(2, "tutor", 4) == pytest.approx(0.99**3) and core.term(1, "tutor", 4) == pytest.approx(-(0.99**2))
+
+
+@pytest.mark.parametrize("about, words", [(70, "in the future"), (5, "too old")])
+def test_a_tutor_reward_about_a_future_or_stale_step_is_refused_and_changes_nothing(about, words):
+    core = RewardsCore(RewardsConfig(tutor_window=50, tutor_lead=2))
+    steps_with_motor(core, 60)
+    [ack] = core.on_tutor(TutorReward(t=60, value=1.0, id=3, about=about))
+    assert not ack.accepted and words in ack.reason
+    out = step(core, 61, region=0)
+    assert out.terms == () and core.term(0, "tutor", 61) == 0.0 and "tutor" not in core.totals
+
+
+def test_a_tutor_reward_about_a_step_the_hub_has_not_reached_waits_for_it():
+    core = RewardsCore(RewardsConfig())
+    steps_with_motor(core, 5, region=3, b=1)
+    assert core.on_tutor(TutorReward(t=6, value=0.5, id=4, about=6)) == []  # the screen is one step ahead
+    step(core, 6, region=8, b=2)
+    [ack] = core.acks
+    assert ack.accepted and (ack.region, ack.bin, ack.about) == (8, 2, 6)

@@ -46,6 +46,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--record", action="store_true", help="also write an .rrd per run under OUT/recordings")
     add_config_flag(p)
+    p.add_argument(
+        "--plot-condition",
+        choices=CONDITIONS,
+        default=None,
+        help="the condition the gripping and path plots follow (default: intrinsic, as the paper's figures)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_experiment)
 
@@ -56,15 +62,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     record = str(out / "recordings") if args.record else None
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    # the plots follow the first seed of one condition: intrinsic, as in the paper's figures, if it runs
-    shown = "intrinsic" if "intrinsic" in args.conditions else args.conditions[0]
+    # the plots follow one condition: intrinsic, as in the paper's figures, if it runs; the
+    # gripping plots trace every seed of it (closing frequency across runs), the others the first
+    shown = args.plot_condition or ("intrinsic" if "intrinsic" in args.conditions else args.conditions[0])
     traced = {(s, shown) for s in args.scenarios}
     jobs = [
         Job(
             s,
             c,
             seed,
-            trace=(s, c) in traced and seed == args.first_seed,
+            trace=(s, c) in traced and (seed == args.first_seed or s == "gripping"),
             record_dir=record,
             config=tuple(args.config or ()),
         )
@@ -81,8 +88,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     summary = tables.markdown(rows, args.scenarios, args.conditions, command=_command(args))
     (out / "summary.md").write_text(summary)
     made = [plots.plot_steps_to_goal(rows, args.scenarios, args.conditions, out)]
+    gripping = [trace for job, (_, trace) in zip(jobs, results) if trace is not None and job.scenario == "gripping"]
+    if gripping:
+        made.append(
+            plots.plot_closing(
+                gripping, out, f"Closing the gripper over the run (gripping, {shown}, {len(gripping)} seeds)"
+            )
+        )
     for job, (_, trace) in zip(jobs, results):
-        if trace is None:
+        if trace is None or job.seed != args.first_seed:
             continue
         title = f"{job.scenario}, {job.condition}, seed {job.seed}"
         if job.scenario == "gripping":

@@ -35,6 +35,9 @@ RESULT_FIELDS = (
     "splits",
     "motor_splits",
     "greedy_fraction",
+    "stalled_steps",
+    "min_goal_distance",
+    "goal_room_step",
     "wall_seconds",
 )
 
@@ -54,7 +57,8 @@ class Job:
 class Trace:
     """What the plots need from one run."""
 
-    lp: dict[int, list[tuple[int, float]]] = field(default_factory=dict)
+    lp: dict[tuple[int, int], list[tuple[int, float]]] = field(default_factory=dict)
+    """(region, motor bin) -> (step, LP) whenever that cell learnt."""
     closes: list[int] = field(default_factory=list)
     grips: list[int] = field(default_factory=list)
     path: list[tuple[float, float]] = field(default_factory=list)
@@ -71,7 +75,7 @@ class Trace:
 
     def _on_learning(self, msg: m.Learning) -> None:
         if msg.region >= 0:
-            self.lp.setdefault(msg.region, []).append((msg.t, msg.lp))
+            self.lp.setdefault((msg.region, msg.bin), []).append((msg.t, msg.lp))
 
     def _on_motor(self, msg: m.Motor) -> None:
         if msg.gripper == "close":

@@ -35,13 +35,13 @@ def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[
 
 
 def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: int = 4) -> Path:
-    """Fig. 2: LP of the busiest regions over time, and how often the gripper is closed."""
+    """Fig. 2: LP of the busiest (region, motor bin) cells over time, and how often the gripper is closed."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
     busiest = sorted(trace.lp, key=lambda r: -len(trace.lp[r]))[:top]
-    for rid in busiest:
-        t, v = zip(*trace.lp[rid])
-        ax.plot(t, v, lw=0.9, label=f"LP region {rid}")
+    for cell in busiest:
+        t, v = zip(*trace.lp[cell])
+        ax.plot(t, v, lw=0.9, label=f"LP region {cell[0]}, bin {cell[1]}")
     values = [v for rid in busiest for _, v in trace.lp[rid]]
     if values:  # the first few errors of a fresh region swing LP wildly: scale to the bulk
         lo, hi = np.quantile(values, [0.01, 0.99])
@@ -61,6 +61,34 @@ def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: i
     lines2 = ax2.get_legend_handles_labels()
     ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=7, loc="upper left")
     return save_figure(fig, out / "gripping_lp.png")
+
+
+def plot_closing(traces: list[Trace], out: Path, title: str, window: int = 100) -> Path:
+    """The paper's Fig. 2 question across runs: the share of closing commands in a moving
+    window, mean over runs with a 10-90% band, and where the grips fall."""
+    plt = pyplot()
+    steps = max((max(t.closes, default=0) for t in traces), default=0) + 1
+    kernel = np.ones(window) / window
+    rows = []
+    for trace in traces:
+        closes = np.zeros(steps)
+        closes[trace.closes] = 1.0
+        rows.append(np.convolve(closes, kernel, mode="valid"))
+    freq = np.array(rows)
+    x = np.arange(freq.shape[1]) + window // 2
+    fig, ax = plt.subplots(figsize=(9, 4))
+    lo, hi = np.quantile(freq, [0.1, 0.9], axis=0)
+    ax.fill_between(x, lo, hi, color="tab:blue", alpha=0.2, lw=0, label="10-90% of runs")
+    ax.plot(
+        x, freq.mean(axis=0), color="tab:blue", lw=1.5, label=f"mean share of closing commands ({window}-step window)"
+    )
+    ax.axhline(1 / 3, color="0.5", lw=0.8, ls="--", label="a uniform choice (1/3)")
+    grips = [g for t in traces for g in t.grips]
+    if grips:
+        ax.plot(grips, np.full(len(grips), 0.98), "|", color="tab:red", ms=8, label="grips (all runs)")
+    ax.set(xlabel="step", ylabel="share of closing commands", ylim=(0, 1), xlim=(0, steps), title=title)
+    ax.legend(fontsize=7, loc="upper left")
+    return save_figure(fig, out / "closing.png")
 
 
 def plot_path(trace: Trace, world: str, goal: tuple[float, float], out: Path, title: str) -> Path:

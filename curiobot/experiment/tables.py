@@ -32,8 +32,9 @@ def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], comm
         lines += [
             f"### {s}",
             "",
-            "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run | paper |",
-            "|---|---:|---:|---:|---:|---:|---:|---|",
+            "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run "
+            "| in goal room: runs, median step | min distance (m), median | stalled steps a run | grips a run | paper |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
         for c in conditions:
             sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
@@ -45,10 +46,31 @@ def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], comm
             lines.append(
                 f"| {c} | {k['runs']} | {k['success']:.0%} | {k['mean']:.0f} | "
                 f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
-                f"{splits:.1f} ({motor:.1f}) | {PAPER.get(s, {}).get(c, '')} |"
+                f"{splits:.1f} ({motor:.1f}) | {_exploration(sel)} | {PAPER.get(s, {}).get(c, '')} |"
             )
         lines += [""] + _answers(rows, s, conditions) + [""]
     return "\n".join(lines)
+
+
+def _numbers(sel: list[dict], key: str) -> list[float]:
+    return [float(r[key]) for r in sel if r.get(key) not in (None, "", "None")]
+
+
+def _median(values: list[float]) -> float:
+    v = sorted(values)
+    n = len(v)
+    return (v[n // 2] + v[(n - 1) // 2]) / 2 if n else float("nan")
+
+
+def _exploration(sel: list[dict]) -> str:
+    """The exploration columns: goal room reached (runs, median first step), closest approach, stalls, grips."""
+    room = _numbers(sel, "goal_room_step")
+    room_text = f"{len(room)}/{len(sel)}, {_median(room):.0f}" if room else f"0/{len(sel)}, -"
+    dist = _numbers(sel, "min_goal_distance")
+    stalled = _numbers(sel, "stalled_steps")
+    grips = _numbers(sel, "grips")
+    mean = lambda v: sum(v) / len(v) if v else float("nan")  # noqa: E731
+    return f"{room_text} | {_median(dist):.2f} | {mean(stalled):.0f} | {mean(grips):.1f}"
 
 
 def _answers(rows: list[dict], scenario: str, conditions: list[str]) -> list[str]:

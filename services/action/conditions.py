@@ -17,18 +17,18 @@ from shared.config import RewardsConfig
 
 @dataclass(frozen=True)
 class RewardSum:
-    """Eq. 1: alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)."""
+    """Eq. 1 for one (region n, motor bin): alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)."""
 
     name: str
     kinds: tuple[str, ...]
     rewards: RewardsConfig
     greedy: bool = True
 
-    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
+    def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
         cfg = self.rewards
-        v = cfg.alpha_lp * mirror.lp.get(rid, 0.0)
+        v = cfg.alpha_lp * mirror.lp.get((rid, b), 0.0)
         for kind in self.kinds:
-            v += getattr(cfg, f"alpha_{kind}") * mirror.term(rid, kind, t, cfg.phi)
+            v += getattr(cfg, f"alpha_{kind}") * mirror.term(rid, b, kind, t, cfg.phi)
         return v
 
 
@@ -39,8 +39,8 @@ class MaxError:
     name: str = "max_error"
     greedy: bool = True
 
-    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
-        return mirror.mean_error.get(rid, 0.0)
+    def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
+        return mirror.mean_error.get((rid, b), 0.0)
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class RandomActions:
     name: str = "random"
     greedy: bool = False
 
-    def value(self, mirror: RegionMirror, rid: int, t: int) -> float:
+    def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
         return 0.0
 
 
@@ -63,7 +63,7 @@ class Valuation(Protocol):
         """False: no greedy choice at all (the random baseline)."""
         ...
 
-    def value(self, mirror: RegionMirror, rid: int, t: int) -> float: ...
+    def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float: ...
 
 
 def condition(name: str, rewards: RewardsConfig) -> Valuation:

@@ -11,9 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from services.action.conditions import Valuation
 from services.action.mirror import RegionMirror
 from services.action.safety import safe_translational
 from services.action.select import MotorSpace, select_exact
+from shared.bins import MotorBins
 from shared.config import ActionConfig, Scenario, WorldConfig
 from shared.layout import denormalise_motor
 from shared.messages import Learning, Motor, Percept, RegionTable, Rewards
@@ -25,13 +27,14 @@ class ActionCore:
         cfg: ActionConfig,
         world: WorldConfig,
         scenario: Scenario,
-        valuation: Any,
+        valuation: Valuation,
         seed: int | np.random.SeedSequence = 0,
+        bins: MotorBins | None = None,
     ) -> None:
         self.cfg, self.world, self.valuation = cfg, world, valuation
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
-        self.mirror = RegionMirror()
+        self.mirror = RegionMirror(bins=bins)
         self._inputs: dict[int, dict[str, Any]] = {}
         self._last: Motor | None = None
 
@@ -71,10 +74,10 @@ class ActionCore:
             choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, self.motor_space, self.rng)
         if choice is None:
             action = self.motor_space.sample(self.rng)
-            region = self.mirror.leaf_of(np.concatenate([s, action]))
-            expected, greedy = self.valuation.value(self.mirror, region, t), False
+            region, b = self.mirror.cell_of(np.concatenate([s, action]))
+            expected, greedy = self.valuation.value(self.mirror, region, b, t), False
         else:
-            action, region, expected, greedy = choice.action, choice.region, choice.value, True
+            action, region, b, expected, greedy = choice.action, choice.region, choice.bin, choice.value, True
         w = self.world
         v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
         v = safe_translational(v, s, self.cfg, w)
@@ -86,4 +89,5 @@ class ActionCore:
             region=int(region),
             greedy=greedy,
             expected=float(expected),
+            bin=int(b),
         )

@@ -1,31 +1,39 @@
-"""Action selection's copy of the region table and of the reward terms.
+"""Action selection's copy of the region table and of the reward terms, per motor bin.
 
-Kept up to date from ``learning`` (LP, mean error, splits) and ``rewards`` (eq.-2
-terms valued at a step t0; a term's value at t is value · phi^(t - t0), exact because
-a history only changes when it gets an event, which sends a new term). A restarted
-node fills it from a ``regions`` table instead.
+Kept up to date from ``learning`` (LP and mean error of one (region, bin), splits) and
+``rewards`` (eq.-2 terms of a (region, bin) valued at a step t0; a term's value at t
+is value · phi^(t - t0), exact because a history only changes when it gets an event,
+which sends a new term). A restarted node fills it from a ``regions`` table instead.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from shared.bins import MotorBins, one_bin
 from shared.layout import SENSOR_DIM, SM_DIM
 from shared.messages import Learning, RegionTable, Rewards
 
+Pair = tuple[int, int]
+"""(region id, motor bin)."""
+
 
 class RegionMirror:
-    def __init__(self, sm_dim: int = SM_DIM) -> None:
+    def __init__(self, sm_dim: int = SM_DIM, bins: MotorBins | None = None) -> None:
         self.sm_dim = sm_dim
+        self.bins = bins or one_bin(SENSOR_DIM)
+        self.bin_lower, self.bin_upper = self.bins.boxes()
+        """every bin's motor box (count, 3), upper bounds open (+inf at the space's edge)."""
         self.ids: list[int] = [0]
+        self._known: set[int] = {0}
         self.lower = np.zeros((1, sm_dim))
         self.upper = np.ones((1, sm_dim))
         self.upper_open = np.full((1, sm_dim), np.inf)
         """upper bounds with the space's edge (1.0) opened to +inf, for containment tests."""
         self._set(self.ids, self.lower, self.upper)
-        self.lp: dict[int, float] = {0: 0.0}
-        self.mean_error: dict[int, float] = {0: 0.0}
-        self.terms: dict[int, dict[str, tuple[float, int]]] = {}
+        self.lp: dict[Pair, float] = {}
+        self.mean_error: dict[Pair, float] = {}
+        self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
         self.stale = False
         """set when a message names a region this mirror cannot place (the motivation node
         restarted from an older checkpoint): the node then reloads the region table."""
@@ -34,18 +42,19 @@ class RegionMirror:
         return self.ids.index(rid)
 
     def on_learning(self, msg: Learning) -> None:
-        if msg.region >= 0 and msg.region not in self.lp:
-            self.stale = True
         if msg.region >= 0:
-            self.lp[msg.region] = msg.lp
-            self.mean_error[msg.region] = msg.mean_error
+            if msg.region not in self._known or not 0 <= msg.bin < self.bins.count:
+                self.stale = True
+            self.lp[(msg.region, msg.bin)] = msg.lp
+            self.mean_error[(msg.region, msg.bin)] = msg.mean_error
         if msg.split is not None:
             self._split(msg.split.parent, msg.split.dim, msg.split.value, msg.split.low, msg.split.high)
 
     def _split(self, parent: int, dim: int, value: float, low: int, high: int) -> None:
-        if low in self.ids and high in self.ids and parent not in self.ids:
+        known = self._known
+        if low in known and high in known and parent not in known:
             return  # already applied (a repeated message)
-        if parent not in self.ids or low in self.ids or high in self.ids:
+        if parent not in known or low in known or high in known or not 0 <= dim < self.sm_dim:
             self.stale = True  # a split this mirror cannot place
             return
         i = self.index(parent)
@@ -56,36 +65,39 @@ class RegionMirror:
         lower = np.vstack([np.delete(self.lower, i, 0), self.lower[i], hi_lower])
         upper = np.vstack([np.delete(self.upper, i, 0), lo_upper, self.upper[i]])
         self._set(self.ids[:i] + self.ids[i + 1 :] + [low, high], lower, upper)
-        for child in (low, high):
-            self.lp[child] = self.lp.get(parent, 0.0)
-            self.mean_error[child] = self.mean_error.get(parent, 0.0)
-        self.lp.pop(parent, None)
-        self.mean_error.pop(parent, None)
+        for b in range(self.bins.count):  # the children inherit every bin's statistics
+            for store in (self.lp, self.mean_error):
+                if (parent, b) in store:
+                    store[(low, b)] = store[(high, b)] = store.pop((parent, b))
 
     def _set(self, ids: list[int], lower: np.ndarray, upper: np.ndarray) -> None:
         self.ids, self.lower, self.upper = ids, lower, upper
+        self._known = set(ids)
         self.upper_open = np.where(upper >= 1.0, np.inf, upper)
         self._sensor_lower = np.ascontiguousarray(lower[:, :SENSOR_DIM])
         self._sensor_upper = np.ascontiguousarray(self.upper_open[:, :SENSOR_DIM])
 
     def on_rewards(self, msg: Rewards) -> None:
         for term in msg.terms:
-            self.terms.setdefault(term.region, {})[term.kind] = (term.value, msg.t)
+            self.terms.setdefault((term.region, term.bin), {})[term.kind] = (term.value, msg.t)
 
     def load(self, table: RegionTable) -> None:
         """Replace the regions with a table's (a restart); reward terms start empty."""
+        if table.bins != self.bins.count:
+            self.stale = True  # the motivation node bins differently: nothing here would match
+            return
         regions = sorted(table.regions, key=lambda r: r.id)
         self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
-        self.lp = {r.id: r.lp for r in regions}
-        self.mean_error = {r.id: r.mean_error for r in regions}
+        self.lp = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_lp)}
+        self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}
         self.stale = False
 
-    def term(self, rid: int, kind: str, t: int, phi: float) -> float:
-        entry = self.terms.get(rid, {}).get(kind)
+    def term(self, rid: int, b: int, kind: str, t: int, phi: float) -> float:
+        entry = self.terms.get((rid, b), {}).get(kind)
         if entry is None:
             return 0.0
         value, t0 = entry
-        return value * phi ** (t - t0)
+        return float(value * phi ** (t - t0))
 
     def containing(self, s: np.ndarray) -> np.ndarray:
         """Indices of the leaves whose box contains S(t) on the sensor dimensions."""
@@ -96,3 +108,7 @@ class RegionMirror:
         inside = ((self.lower <= sm) & (sm < self.upper_open)).all(axis=1)
         hits = np.flatnonzero(inside)
         return self.ids[hits[0]] if len(hits) else -1
+
+    def cell_of(self, sm: np.ndarray) -> Pair:
+        """The (leaf, bin) of a whole SM vector."""
+        return self.leaf_of(sm), self.bins.of(sm)

@@ -16,10 +16,10 @@ measure. A scenario may pin a dimension at 0.5 (w = 0, or gripper "none").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from services.action.conditions import Valuation
 from services.action.mirror import RegionMirror
 from shared.layout import LEVELS
 
@@ -44,6 +44,21 @@ class MotorSpace:
             m *= sum(1 for g in LEVELS if lo[2] <= g < hi_open[2]) / 3.0
         elif not lo[2] <= 0.5 < hi_open[2]:
             return 0.0
+        return m
+
+    def measure_many(self, lo: np.ndarray, hi_open: np.ndarray) -> np.ndarray:
+        """``measure`` of many boxes at once: lo, hi_open of shape (n, 3) -> (n,), the same arithmetic."""
+        m = np.ones(len(lo))
+        for d, free in ((0, self.translational), (1, self.rotational)):
+            if free:
+                m = m * np.maximum(0.0, np.minimum(hi_open[:, d], 1.0) - np.maximum(lo[:, d], 0.0))
+            else:
+                m = np.where((lo[:, d] <= 0.5) & (0.5 < hi_open[:, d]), m, 0.0)
+        if self.gripper:
+            levels = sum(((lo[:, 2] <= g) & (g < hi_open[:, 2])).astype(float) for g in LEVELS)
+            m = m * (levels / 3.0)
+        else:
+            m = np.where((lo[:, 2] <= 0.5) & (0.5 < hi_open[:, 2]), m, 0.0)
         return m
 
     def sample_in(self, rng: np.random.Generator, lo: np.ndarray, hi_open: np.ndarray) -> np.ndarray:
@@ -80,46 +95,57 @@ class Choice:
     region: int
     action: np.ndarray
     value: float
+    bin: int = 0
 
 
 def select_exact(
-    mirror: RegionMirror, s: np.ndarray, t: int, valuation: Any, motor: MotorSpace, rng: np.random.Generator
+    mirror: RegionMirror, s: np.ndarray, t: int, valuation: Valuation, motor: MotorSpace, rng: np.random.Generator
 ) -> Choice | None:
-    """The exact fast form of eq. 3 (None if no region admits an allowed action)."""
+    """The exact fast form of eq. 3 over (leaf, motor bin) cells (None if no cell admits an
+    allowed action). A cell is the leaf's motor box cut by the bin's box."""
     ns = len(s)
-    best: list[tuple[int, float]] = []
+    best: list[tuple[int, int, float]] = []
     best_value = -np.inf
+    one_bin = mirror.bins.count == 1
     for i in mirror.containing(s).tolist():
-        lo, hi = mirror.lower[i, ns:], mirror.upper_open[i, ns:]
-        m = motor.measure(lo, hi)
-        if m <= 0.0:
-            continue
-        v = valuation.value(mirror, mirror.ids[i], t)
-        if v > best_value:
-            best, best_value = [(i, m)], v
-        elif v == best_value:
-            best.append((i, m))
+        rid = mirror.ids[i]
+        lo_leaf, hi_leaf = mirror.lower[i, ns:], mirror.upper_open[i, ns:]
+        if one_bin:  # IAC as published: the cell is the leaf
+            cells = [(0, motor.measure(lo_leaf, hi_leaf))]
+        else:
+            measures = motor.measure_many(np.maximum(lo_leaf, mirror.bin_lower), np.minimum(hi_leaf, mirror.bin_upper))
+            cells = [(b, float(measures[b])) for b in np.flatnonzero(measures > 0.0).tolist()]
+        for b, m in cells:
+            if m <= 0.0:
+                continue
+            v = valuation.value(mirror, rid, b, t)
+            if v > best_value:
+                best, best_value = [(i, b, m)], v
+            elif v == best_value:
+                best.append((i, b, m))
     if not best:
         return None
     if len(best) == 1:
-        i = best[0][0]
-    else:  # the first of many uniform samples to land in a tied region lands in proportion to volume
-        weights = np.array([m for _, m in best])
-        i = best[int(rng.choice(len(best), p=weights / weights.sum()))][0]
-    action = motor.sample_in(rng, mirror.lower[i, ns:], mirror.upper_open[i, ns:])
-    return Choice(mirror.ids[i], action, float(best_value))
+        i, b, _ = best[0]
+    else:  # the first of many uniform samples to land in a tied cell lands in proportion to volume
+        weights = np.array([m for _, _, m in best])
+        i, b, _ = best[int(rng.choice(len(best), p=weights / weights.sum()))]
+    lo = np.maximum(mirror.lower[i, ns:], mirror.bin_lower[b])
+    hi = np.minimum(mirror.upper_open[i, ns:], mirror.bin_upper[b])
+    action = motor.sample_in(rng, lo, hi)
+    return Choice(mirror.ids[i], action, float(best_value), b)
 
 
 def select_sampled(
     mirror: RegionMirror,
     s: np.ndarray,
     t: int,
-    valuation: Any,
+    valuation: Valuation,
     motor: MotorSpace,
     rng: np.random.Generator,
     candidates: int = 100_000,
 ) -> Choice | None:
-    """The literal form: sample candidate actions, value each by its region, take the argmax.
+    """The literal form: sample candidate actions, value each by its (region, bin), take the argmax.
 
     The sensor part of every candidate SM is S(t), so each leaf's sensor-side test is
     done once per leaf rather than once per candidate; the motor side per candidate.
@@ -128,14 +154,17 @@ def select_sampled(
     actions = motor.sample(rng, candidates)
     values = np.full(candidates, -np.inf)
     region = np.full(candidates, -1)
+    cell_bin = mirror.bins.of_motor(actions)
     sensor_in = np.asarray(((mirror.lower[:, :ns] <= s) & (s < mirror.upper_open[:, :ns])).all(axis=1))
     for i in range(len(mirror.ids)):
         if not sensor_in[i]:
             continue
         inside = ((mirror.lower[i, ns:] <= actions) & (actions < mirror.upper_open[i, ns:])).all(axis=1)
-        values[inside] = valuation.value(mirror, mirror.ids[i], t)
-        region[inside] = mirror.ids[i]
+        for b in np.unique(cell_bin[inside]).tolist():
+            here = inside & (cell_bin == b)
+            values[here] = valuation.value(mirror, mirror.ids[i], b, t)
+            region[here] = mirror.ids[i]
     j = int(np.argmax(values))
     if region[j] < 0:
         return None
-    return Choice(int(region[j]), actions[j], float(values[j]))
+    return Choice(int(region[j]), actions[j], float(values[j]), int(cell_bin[j]))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.motivation.learner import Learner
+from shared.bins import motor_bins
 from shared.config import MotivationConfig, WorldConfig
 from shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
 from shared.messages import Learning, Motor, Percept, RegionTable
@@ -20,7 +21,7 @@ from shared.messages import Learning, Motor, Percept, RegionTable
 class MotivationCore:
     def __init__(self, cfg: MotivationConfig, world: WorldConfig, seed: int = 0) -> None:
         self.cfg, self.world = cfg, world
-        self.learner = Learner(SM_DIM, SENSOR_DIM, cfg, seed)
+        self.learner = Learner(SM_DIM, SENSOR_DIM, cfg, seed, motor_bins(cfg))
         self._prev_s: tuple[float, ...] | None = None
         self._prev_t = -1
         self._motors: dict[int, tuple[float, float, float]] = {}
@@ -68,6 +69,7 @@ class MotivationCore:
                 lp=obs.lp,
                 region_count=self.learner.region_count,
                 split=obs.split,
+                bin=obs.bin,
             )
         else:
             out = Learning(
@@ -79,4 +81,4 @@ class MotivationCore:
 
     def region_table(self) -> RegionTable:
         t = self._last.t if self._last is not None else -1
-        return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()))
+        return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()), bins=self.learner.bins.count)

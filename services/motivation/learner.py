@@ -1,14 +1,17 @@
 """The learner: IAC's regions with a memory-based expert each, usable without zenoh.
 
     from services.motivation import Learner
-    learner = Learner(sm_dim=28, s_dim=25, seed=0)
-    obs = learner.observe(sm, s)   # predict s from sm, then learn; region, error, LP
+    learner = Learner(sm_dim=28, s_dim=25, seed=0, bins=MotorBins(offset=25))
+    obs = learner.observe(sm, s)   # predict s from sm, then learn; region, bin, error, LP
     learner.region_of(sm)          # which leaf a point falls in
     learner.regions()              # leaves: box, exemplar count, mean error, LP
     learner.save("state.npz"); Learner.load("state.npz")
 
-All inputs are expected normalised to [0, 1]. Everything is deterministic: the seed
-is kept in the state for callers that derive their own generators from it.
+All inputs are expected normalised to [0, 1]. Learning progress is kept per (leaf,
+motor bin) (``shared.bins``; one bin by default, IAC as published): the error of an
+exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
+split hands every history to both children. Everything is deterministic: the seed is
+kept in the state for callers that derive their own generators from it.
 """
 
 from __future__ import annotations
@@ -26,11 +29,13 @@ import numpy as np
 from services.motivation.expert import Memory, predict
 from services.motivation.progress import ErrorHistory
 from services.motivation.regions import Region, best_cut, split
+from shared.bins import MotorBins, one_bin
 from shared.config import MotivationConfig
 from shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
-VERSION = 1
+VERSION = 2
+"""2: error histories per motor bin (version 1 had one per region)."""
 
 
 class LearnerFileError(ValueError):
@@ -39,20 +44,27 @@ class LearnerFileError(ValueError):
 
 @dataclass(frozen=True)
 class Observation:
-    """What one exemplar taught: its leaf (before any split), error, mean error, LP, split."""
+    """What one exemplar taught: its leaf (before any split) and motor bin, the error, and
+    the mean error and learning progress of that (leaf, bin), any split."""
 
     region: int
     error: float
     mean_error: float
     lp: float
     split: Split | None
+    bin: int = 0
 
 
 class Learner:
-    def __init__(self, sm_dim: int, s_dim: int, cfg: MotivationConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, sm_dim: int, s_dim: int, cfg: MotivationConfig | None = None, seed: int = 0, bins: MotorBins | None = None
+    ) -> None:
         if sm_dim < 1 or s_dim < 1:
             raise ValueError("sm_dim and s_dim must be positive")
         self.sm_dim, self.s_dim, self.seed = sm_dim, s_dim, seed
+        self.bins = bins or one_bin(offset=max(0, sm_dim - 3))
+        if self.bins.offset + 3 > sm_dim and self.bins.count > 1:
+            raise ValueError(f"motor bins at offset {self.bins.offset} need 3 motor dimensions in sm")
         self.cfg = cfg or MotivationConfig()
         if self.cfg.k < 1 or self.cfg.split_threshold < 2:
             raise ValueError("k must be >= 1 and split_threshold >= 2")
@@ -66,7 +78,8 @@ class Learner:
 
     def _new_region(self, rid: int, lower: np.ndarray, upper: np.ndarray) -> Region:
         history = ErrorHistory(self.cfg.theta, self.cfg.tau)
-        return Region(rid, lower, upper, history, Memory(self.sm_dim, self.s_dim, limit=self._limit))
+        bins = [ErrorHistory(self.cfg.theta, self.cfg.tau) for _ in range(self.bins.count)]
+        return Region(rid, lower, upper, history, bins, Memory(self.sm_dim, self.s_dim, limit=self._limit))
 
     # --- learning ------------------------------------------------------------------
     def leaf(self, sm: np.ndarray) -> Region:
@@ -89,12 +102,15 @@ class Learner:
         guess = predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default)
         diff = target - guess
         error = float(diff @ diff)
+        b = self.bins.of(q) if self.bins.count > 1 else 0
         leaf.history.add(error)
+        history = leaf.bins[b]
+        history.add(error)
         mem.add(q, target)
         self.steps += 1
         event = self._maybe_split(leaf)
-        mean, lp = leaf.history.stats()
-        return Observation(leaf.id, error, mean, lp, event)
+        mean, lp = history.stats()
+        return Observation(leaf.id, error, mean, lp, event, b)
 
     def _maybe_split(self, leaf: Region) -> Split | None:
         mem = leaf.mem
@@ -127,18 +143,24 @@ class Learner:
         return out
 
     def regions(self) -> list[RegionInfo]:
-        """Leaf regions in id order: box, exemplar count, mean error, LP."""
-        return [
-            RegionInfo(
-                id=r.id,
-                lower=tuple(r.lower.tolist()),
-                upper=tuple(r.upper.tolist()),
-                count=r.mem.n,
-                mean_error=stats[0],
-                lp=stats[1],
+        """Leaf regions in id order: box, exemplar count, mean error and LP, also per motor bin."""
+        out = []
+        for r in sorted(self.leaves(), key=lambda r: r.id):
+            mean, lp = r.history.stats()
+            per_bin = [h.stats() for h in r.bins]
+            out.append(
+                RegionInfo(
+                    id=r.id,
+                    lower=tuple(r.lower.tolist()),
+                    upper=tuple(r.upper.tolist()),
+                    count=r.mem.n,
+                    mean_error=mean,
+                    lp=lp,
+                    bin_mean_error=tuple(m for m, _ in per_bin),
+                    bin_lp=tuple(p for _, p in per_bin),
+                )
             )
-            for r, stats in ((r, r.history.stats()) for r in sorted(self.leaves(), key=lambda r: r.id))
-        ]
+        return out
 
     def region(self, rid: int) -> Region:
         return self._by_id[rid]
@@ -166,6 +188,7 @@ class Learner:
                 "dim": r.dim,
                 "value": r.value,
                 "errors": list(r.history.errors),
+                "bin_errors": [list(h.errors) for h in r.bins],
                 "uncuttable_at": r.uncuttable_at,
                 "low": r.low.id if r.low else -1,
                 "high": r.high.id if r.high else -1,
@@ -185,6 +208,7 @@ class Learner:
             "steps": self.steps,
             "next_id": self._next_id,
             "config": asdict(self.cfg),
+            "bins": [self.bins.translational, self.bins.rotational, self.bins.gripper, self.bins.offset],
             "nodes": nodes,
         }
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
@@ -202,8 +226,9 @@ class Learner:
                 if header.get("format") != FORMAT:
                     raise LearnerFileError(f"{path}: not a curiobot learner file")
                 if header.get("version") != VERSION:
+                    why = "; version 1 had no motor bins" if header.get("version") == 1 else ""
                     raise LearnerFileError(
-                        f"{path}: learner file version {header.get('version')} (this curiobot reads {VERSION})"
+                        f"{path}: learner file version {header.get('version')} (this curiobot reads {VERSION}{why})"
                     )
                 return cls._from_state(header, {k: data[k] for k in data.files})
         except LearnerFileError:
@@ -213,7 +238,8 @@ class Learner:
 
     @classmethod
     def _from_state(cls, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Learner:
-        self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"])
+        bins = MotorBins(*header["bins"])
+        self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"], bins)
         self.steps, self._next_id = header["steps"], header["next_id"]
         regions: dict[int, Region] = {}
         for node in header["nodes"]:
@@ -223,6 +249,7 @@ class Learner:
                 arrays[f"lower_{rid}"].copy(),
                 arrays[f"upper_{rid}"].copy(),
                 ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"]),
+                [ErrorHistory(self.cfg.theta, self.cfg.tau, e) for e in node["bin_errors"]],
                 dim=node["dim"],
                 value=node["value"],
                 uncuttable_at=node["uncuttable_at"],

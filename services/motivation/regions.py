@@ -26,6 +26,9 @@ class Region:
     lower: np.ndarray
     upper: np.ndarray
     history: ErrorHistory
+    """the leaf's whole error history (children inherit it)."""
+    bins: list[ErrorHistory]
+    """one error history per motor bin: the errors of the exemplars whose M(t) fell in it."""
     memory: Memory | None = None
     """a leaf's exemplars (None once split)."""
     dim: int = -1
@@ -85,7 +88,7 @@ def best_cut(x: np.ndarray, y: np.ndarray, min_fraction: float) -> tuple[int, fl
 
 
 def split(region: Region, dim: int, value: float, next_id: int, limit: int) -> tuple[Region, Region]:
-    """Cut a leaf in two; the children take the exemplars on their side and the history."""
+    """Cut a leaf in two; the children take the exemplars on their side and every history."""
     mem = region.memory
     assert mem is not None
     x, y = mem.x[: mem.n], mem.y[: mem.n]
@@ -97,7 +100,8 @@ def split(region: Region, dim: int, value: float, next_id: int, limit: int) -> t
         lower, upper = region.lower.copy(), region.upper.copy()
         (upper if bound == "upper" else lower)[dim] = value
         memory = Memory.from_arrays(x[mask], y[mask], limit=limit)
-        children.append(Region(child_id, lower, upper, region.history.copy(), memory))
+        bins = [h.copy() for h in region.bins]
+        children.append(Region(child_id, lower, upper, region.history.copy(), bins, memory))
     region.dim, region.value = dim, value
     region.low, region.high = children
     region.memory = None

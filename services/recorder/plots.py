@@ -19,9 +19,9 @@ def pyplot():  # noqa: ANN201 (matplotlib.pyplot)
 
 
 def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
-    """LP of the regions that learnt most often, over steps; other regions in grey."""
+    """LP of the (region, motor bin) cells that learnt most often, over steps; other cells in grey."""
     plt = pyplot()
-    series = {e.rsplit("/", 1)[1]: rec.series(e) for e in rec.scalars if e.startswith(E.LP + "/")}
+    series = {e[len(E.LP) + 1 :]: rec.series(e) for e in rec.scalars if e.startswith(E.LP + "/")}
     busiest = sorted(series, key=lambda k: -len(series[k][0]))[:top]
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for rid, (t, v) in series.items():
@@ -29,9 +29,10 @@ def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
             ax.plot(t, v, color="0.85", lw=0.6)
     for rid in busiest:
         t, v = series[rid]
-        ax.plot(t, v, lw=1.1, label=f"region {rid}")
+        region, _, b = rid.partition("/")
+        ax.plot(t, v, lw=1.1, label=f"region {region}, bin {b}" if b else f"region {region}")
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set(xlabel="step", ylabel="learning progress", title="Learning progress per region")
+    ax.set(xlabel="step", ylabel="learning progress", title="Learning progress per (region, motor bin)")
     if busiest:
         ax.legend(fontsize=7, ncol=2)
     return save_figure(fig, out / "learning_progress.png")

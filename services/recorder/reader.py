@@ -79,7 +79,8 @@ def summarise(rec: Recording) -> dict:
         if entity.startswith(E.REWARD_EVENTS + "/"):
             kind = entity.rsplit("/", 1)[1]
             rewards[kind] = {"events": len(rows), "total": round(sum(v[0] for _, v in rows), 6)}
-    regions_logged = sorted({e.rsplit("/", 1)[1] for e in rec.scalars if e.startswith(E.LP + "/")}, key=int)
+    cells = {tuple(e[len(E.LP) + 1 :].split("/")) for e in rec.scalars if e.startswith(E.LP + "/")}
+    regions_logged = {c[0] for c in cells}
     tutor = [text for _, text in rec.texts if text.startswith("tutor ")]
     return {
         "recording": str(rec.path),
@@ -89,6 +90,7 @@ def summarise(rec: Recording) -> dict:
         "regions": int(max(v[0] for _, v in counts)) if counts else 1,
         "splits": len(splits),
         "regions_with_lp": len(regions_logged),
+        "cells_with_lp": len(cells),
         "rewards": rewards,
         "tutor_rewards": len(tutor),
         "entities": len(rec.entities),

@@ -184,8 +184,8 @@ class Recorder:
             self._add(E.REGION_COUNT, "scalars", msg.t, (float(msg.region_count),))
         if msg.region < 0:
             return
-        self._add(f"{E.LP}/{msg.region}", "scalars", msg.t, (msg.lp,))
-        self._add(f"{E.ERROR}/{msg.region}", "scalars", msg.t, (msg.mean_error,))
+        self._add(f"{E.LP}/{msg.region}/{msg.bin}", "scalars", msg.t, (msg.lp,))
+        self._add(f"{E.ERROR}/{msg.region}/{msg.bin}", "scalars", msg.t, (msg.mean_error,))
         if msg.split is not None:
             sp = msg.split
             self._at(msg.t)

@@ -1,61 +1,95 @@
-"""The reward hub core: attributes each step's rewards to the region of SM(t-1).
+"""The reward hub core: attributes each step's rewards to the (region, bin) of SM(t-1).
 
-Per step t it joins ``percept(t)`` (the events) with ``learning(t)`` (the region of
-SM(t-1), and any split) and returns ``rewards(t)``: the events earned, the region
-they went to and the eq.-2 terms that changed. Kinds: collision (a penalty; touching
-the goal object is not penalised), grip, fiducial progress (the decrease of |x| plus
-the decrease of |y| between successive sightings) and tutor. Tutor rewards are
-checked when they arrive, answered with an ack, and folded in at the next step,
-stamped with that step. On a split the children inherit the parent's histories.
+Per step t it joins ``percept(t)`` (the events) with ``learning(t)`` (the region and
+motor bin of SM(t-1), and any split) and returns ``rewards(t)``: the events earned,
+the (region, bin) they went to and the eq.-2 terms that changed. Kinds: collision (a
+penalty; touching the goal object is not penalised), grip, fiducial progress and
+tutor. Fiducial progress reads the paper's "differences of the successive x and y
+distances" one of two ways (``fiducial_reward``): the decrease of the distance
+sqrt(x² + y²) between successive sightings (default: zero for a rotation on the
+spot), or the decrease of |x| plus the decrease of |y| (``xy``, the first reading:
+it pulls a rotating robot toward a bearing of ±90°, the edge of the finder's view).
+
+Tutor rewards are checked when they arrive. One that names the step it judged
+(``about``) is credited to that step's (region, bin) — to the child holding the
+exemplar if that region has split since — stamped with that step, and acknowledged
+once credited; one about a step in the future or long past is refused with the
+reason. One without ``about`` is folded in at the next step (the old behaviour). On a
+split the children inherit the parent's histories, bin by bin.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from services.rewards.history import RewardHistory
-from shared.config import RewardsConfig
-from shared.messages import Learning, Percept, RewardEvent, Rewards, RewardTerm, TutorAck, TutorReward
+from shared.config import RewardsConfig, WorldConfig
+from shared.layout import normalise_motor
+from shared.messages import Learning, Motor, Percept, RewardEvent, Rewards, RewardTerm, Split, TutorAck, TutorReward
+
+Key = tuple[int, int, str]
+"""(region, motor bin, reward kind)."""
 
 
 class RewardsCore:
-    def __init__(self, cfg: RewardsConfig) -> None:
+    def __init__(self, cfg: RewardsConfig, world: WorldConfig | None = None) -> None:
         self.cfg = cfg
-        self.histories: dict[tuple[int, str], RewardHistory] = {}
+        self.world = world or WorldConfig()
+        self.histories: dict[Key, RewardHistory] = {}
         self._percepts: dict[int, Percept] = {}
         self._learning: dict[int, Learning] = {}
         self._tutor: list[float] = []
+        self._waiting: list[TutorReward] = []
+        """tutor rewards about a step the hub has not reached yet."""
+        self._credited: list[tuple[int, int, int, float]] = []
+        """(about, region, bin, value) credited between steps, reported in the next rewards."""
         self._last_fiducial: tuple[float, float] | None = None
         self._last: Rewards | None = None
         self.t = -1
         self.region = -1
+        self.bin = 0
         self.totals: dict[str, float] = {}
+        self._where: dict[int, tuple[int, int]] = {}
+        """step k -> (region, bin) of its exemplar SM(k-1), for the last tutor_window steps."""
+        self._s: dict[int, tuple[float, ...]] = {}
+        self._m: dict[int, tuple[float, float, float]] = {}
+        self._sm: dict[int, np.ndarray] = {}
+        """step k -> SM(k-1) as the learner saw it (float32), to follow later splits."""
+        self._splits: dict[int, Split] = {}
+        """region -> the split that made it an inner node."""
 
     # --- inputs --------------------------------------------------------------------
-    def on_percept(self, msg: Percept) -> list[Rewards]:
+    def on_percept(self, msg: Percept) -> list[Rewards | TutorAck]:
         self._percepts[msg.t] = msg
+        self._s[msg.t] = msg.s
         return self._join(msg.t)
 
-    def on_learning(self, msg: Learning) -> list[Rewards]:
+    def on_learning(self, msg: Learning) -> list[Rewards | TutorAck]:
         self._learning[msg.t] = msg
         return self._join(msg.t)
 
+    def on_motor(self, msg: Motor) -> list[Rewards | TutorAck]:
+        """M(t), to know the exemplar SM(t) a later tutor reward may be about."""
+        w = self.world
+        self._m[msg.t] = normalise_motor(
+            msg.translational, msg.rotational, msg.gripper, w.max_translational, w.max_rotational
+        )
+        return []
+
     def on_tutor(self, msg: TutorReward) -> list[TutorAck]:
-        """Check a tutor reward; queue it for the next step or refuse it with a reason."""
-        reason = self.refusal(msg.value)
-        if reason is None:
+        """Check a tutor reward; credit it, queue it, or refuse it with a reason."""
+        reason = self.refusal(msg.value) or self._refuse_about(msg.about)
+        if reason is not None:
+            return [self._ack(msg, reason)]
+        if msg.about < 0:
             self._tutor.append(msg.value)
-        return [
-            TutorAck(
-                t=self.t,
-                sender=msg.sender,
-                id=msg.id,
-                accepted=reason is None,
-                reason=reason or "",
-                value=msg.value,
-                region=self.region,
-            )
-        ]
+            return [self._ack(msg, None, self.region, self.t, self.bin)]
+        if msg.about > self.t:
+            self._waiting.append(msg)
+            return []
+        return [self._credit(msg)]
 
     def refusal(self, value: float) -> str | None:
         if not math.isfinite(value):
@@ -65,8 +99,52 @@ class RewardsCore:
             return f"{value:g} is outside [-{bound:g}, {bound:g}]"
         return None
 
+    def _refuse_about(self, about: int) -> str | None:
+        if about < 0:
+            return None
+        lead, window = self.cfg.tutor_lead, self.cfg.tutor_window
+        if about > self.t + lead:
+            return f"step {about} is in the future (the hub is at step {self.t})"
+        if about < max(self.t - window, 1):
+            return f"step {about} is too old (the hub is at step {self.t}; at most {window} steps back)"
+        return None
+
+    def _ack(self, msg: TutorReward, reason: str | None, region: int = -1, about: int = -1, b: int = -1) -> TutorAck:
+        return TutorAck(
+            t=self.t,
+            sender=msg.sender,
+            id=msg.id,
+            accepted=reason is None,
+            reason=reason or "",
+            value=msg.value,
+            region=region,
+            about=about,
+            bin=b,
+        )
+
+    def _credit(self, msg: TutorReward) -> TutorAck:
+        where = self._where.get(msg.about)
+        if where is None or where[0] < 0:
+            return self._ack(msg, f"step {msg.about} taught the robot nothing (no region to credit)")
+        region, b = self._leaf_now(msg.about, where[0]), where[1]
+        self._history(region, b, "tutor").add(msg.about, msg.value)
+        self._credited.append((msg.about, region, b, msg.value))
+        self.totals["tutor"] = self.totals.get("tutor", 0.0) + msg.value
+        return self._ack(msg, None, region, msg.about, b)
+
+    def _leaf_now(self, step: int, region: int) -> int:
+        """The leaf that holds step ``step``'s exemplar now (its region may have split since)."""
+        sm = self._sm.get(step)
+        while region in self._splits:
+            cut = self._splits[region]
+            if sm is None:  # exemplar unknown (its motor never came): the low child, say so in tests
+                region = cut.low
+            else:  # the learner's own comparison (float32 exemplar against the cut value)
+                region = cut.low if float(sm[cut.dim]) < cut.value else cut.high
+        return region
+
     # --- the step ------------------------------------------------------------------
-    def _join(self, t: int) -> list[Rewards]:
+    def _join(self, t: int) -> list[Rewards | TutorAck]:
         if self._last is not None and t == self._last.t:
             # A re-published input of the step already done: repeat the answer.
             self._percepts.pop(t, None)
@@ -80,51 +158,76 @@ class RewardsCore:
                 del store[old]
         out = self.step(percept, learning)
         self._last = out
-        return [out]
+        acks = [self._credit(w) for w in self._waiting if w.about <= t]
+        self._waiting = [w for w in self._waiting if w.about > t]
+        return [out, *acks]
+
+    def _fiducial(self, x: float, y: float) -> RewardEvent | None:
+        last, self._last_fiducial = self._last_fiducial, (x, y)
+        if last is None:
+            return None
+        px, py = last
+        if self.cfg.fiducial_reward == "xy":
+            return RewardEvent("fiducial", (abs(px) - abs(x)) + (abs(py) - abs(y)))
+        return RewardEvent("fiducial", math.hypot(px, py) - math.hypot(x, y))
 
     def step(self, percept: Percept, learning: Learning) -> Rewards:
-        t, region = percept.t, learning.region
+        t, region, b = percept.t, learning.region, learning.bin
         cfg = self.cfg
+        self._remember(t, region, b)
         events: list[RewardEvent] = []
         if percept.collision and percept.collided_with != "goal":
             events.append(RewardEvent("collision", cfg.collision_penalty))
         if percept.grip:
             events.append(RewardEvent("grip", cfg.grip_reward))
         if percept.fiducial_seen:
-            x, y = percept.fiducial_x, percept.fiducial_y
-            if self._last_fiducial is not None:
-                px, py = self._last_fiducial
-                events.append(RewardEvent("fiducial", (abs(px) - abs(x)) + (abs(py) - abs(y))))
-            self._last_fiducial = (x, y)
+            fiducial = self._fiducial(percept.fiducial_x, percept.fiducial_y)
+            if fiducial is not None:
+                events.append(fiducial)
         events.extend(RewardEvent("tutor", v) for v in self._tutor)
         self._tutor.clear()
-        changed: set[tuple[int, str]] = set()
+        changed: set[tuple[int, int, str]] = set()
         if region >= 0:
             for ev in events:
-                self._history(region, ev.kind).add(t, ev.value)
-                changed.add((region, ev.kind))
+                self._history(region, b, ev.kind).add(t, ev.value)
+                changed.add((region, b, ev.kind))
                 self.totals[ev.kind] = self.totals.get(ev.kind, 0.0) + ev.value
+        changed |= {(r, cb, "tutor") for _, r, cb, _ in self._credited}
+        self._credited.clear()
         if learning.split is not None:
+            self._splits[learning.split.parent] = learning.split
             changed |= self._inherit(learning.split.parent, (learning.split.low, learning.split.high))
-        self.t, self.region = t, region
-        terms = tuple(RewardTerm(r, k, self.histories[(r, k)].value(t)) for r, k in sorted(changed))
-        return Rewards(t=t, region=region, events=tuple(events), terms=terms)
+        self.t, self.region, self.bin = t, region, b
+        terms = tuple(RewardTerm(r, k, self.histories[(r, cb, k)].value(t), cb) for r, cb, k in sorted(changed))
+        return Rewards(t=t, region=region, events=tuple(events), terms=terms, bin=b)
 
-    def _history(self, region: int, kind: str) -> RewardHistory:
-        h = self.histories.get((region, kind))
+    def _remember(self, t: int, region: int, b: int) -> None:
+        """Where step t's exemplar went, and SM(t-1) to follow it through later splits."""
+        self._where[t] = (region, b)
+        s, m = self._s.get(t - 1), self._m.get(t - 1)
+        if s is not None and m is not None:
+            self._sm[t] = np.asarray(s + m, dtype=np.float32)
+        keep = self.cfg.tutor_window + self.cfg.tutor_lead + 2
+        if t % keep == 0:  # forget what no tutor reward may be about any more (amortised)
+            for store in (self._where, self._sm, self._s, self._m):
+                for old in [k for k in store if k < t - keep]:
+                    del store[old]
+
+    def _history(self, region: int, b: int, kind: str) -> RewardHistory:
+        h = self.histories.get((region, b, kind))
         if h is None:
-            h = self.histories[(region, kind)] = RewardHistory(self.cfg.history, self.cfg.phi)
+            h = self.histories[(region, b, kind)] = RewardHistory(self.cfg.history, self.cfg.phi)
         return h
 
-    def _inherit(self, parent: int, children: tuple[int, int]) -> set[tuple[int, str]]:
+    def _inherit(self, parent: int, children: tuple[int, int]) -> set[tuple[int, int, str]]:
         changed = set()
-        for (r, kind), h in list(self.histories.items()):
+        for (r, b, kind), h in list(self.histories.items()):
             if r == parent:
                 for c in children:
-                    self.histories[(c, kind)] = h.copy()
-                    changed.add((c, kind))
+                    self.histories[(c, b, kind)] = h.copy()
+                    changed.add((c, b, kind))
         return changed
 
-    def term(self, region: int, kind: str, t: int) -> float:
-        h = self.histories.get((region, kind))
+    def term(self, region: int, kind: str, t: int, b: int = 0) -> float:
+        h = self.histories.get((region, b, kind))
         return h.value(t) if h is not None else 0.0

@@ -1,0 +1,93 @@
+"""The scripted tutor, rule by rule: the plain one (approach) and the rich one (grip, closing, turning)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from services.tutor.scripted import ScriptedTutor, Seen
+from shared.config import TutorConfig
+from shared.messages import Raw
+
+GOAL = (2.0, 0.0)
+
+
+def raw(
+    t: int, x: float = 0.0, heading_deg: float = 0.0, closure: float = 0.0, beams=(False, False), gripped: bool = False
+) -> Raw:
+    return Raw(
+        t=t,
+        sim_time=0.5 * t,
+        sonar=(5.0,) * 16,
+        bumpers=(False,) * 3,
+        beams=beams,
+        gripper=closure,
+        gripped=gripped,
+        pose=(x, 0.0, math.radians(heading_deg)),
+        goal=GOAL,
+    )
+
+
+def seen(**kw) -> Seen:
+    base = dict(t=5, distance=1.0, bearing=0.5, closure=0.0, between=False, gripped=False)
+    return Seen(**(base | kw))
+
+
+PLAIN, RICH = TutorConfig(), TutorConfig(rich=True)
+
+
+def test_plain_tutor_rewards_approach_and_punishes_retreat_only():
+    tutor = ScriptedTutor(PLAIN)
+    assert tutor.judge(seen(distance=1.0), seen(distance=0.9)) == (0.5, "closer by 0.10 m")
+    assert tutor.judge(seen(distance=1.0), seen(distance=1.05))[0] == -0.5
+    assert tutor.judge(seen(distance=1.0), seen(distance=0.995)) is None  # below min_progress
+    assert tutor.judge(seen(), seen(gripped=True)) is None  # the plain tutor does not see grips
+    assert tutor.judge(seen(bearing=1.0), seen(bearing=0.5)) is None  # nor turns
+
+
+def test_rich_tutor_rewards_a_grip_first():
+    tutor = ScriptedTutor(RICH)
+    assert tutor.judge(seen(distance=1.0), seen(distance=1.2, gripped=True)) == (1.0, "grip")
+
+
+def test_rich_tutor_rewards_closing_on_the_object_between_the_paddles():
+    tutor = ScriptedTutor(RICH)
+    assert tutor.judge(seen(between=True, closure=0.2), seen(between=True, closure=0.3)) == (
+        0.5,
+        "closing on the object",
+    )
+    assert tutor.judge(seen(between=False, closure=0.2), seen(closure=0.3)) is None  # nothing between them
+    assert tutor.judge(seen(between=True, closure=0.3), seen(between=True, closure=0.2)) is None  # opening
+
+
+def test_rich_tutor_rewards_turning_toward_the_object_only_when_farther_than_30_cm():
+    tutor = ScriptedTutor(RICH)
+    value, note = tutor.judge(seen(bearing=0.6), seen(bearing=0.5))
+    assert value == 0.25 and "toward" in note
+    assert tutor.judge(seen(bearing=0.5), seen(bearing=0.6))[0] == -0.25
+    assert tutor.judge(seen(distance=0.25, bearing=0.6), seen(distance=0.25, bearing=0.5)) is None
+    assert tutor.judge(seen(bearing=0.5), seen(bearing=0.51)) is None  # less than 2 degrees
+
+
+def test_rich_tutor_approach_comes_before_turning():
+    tutor = ScriptedTutor(RICH)
+    assert tutor.judge(seen(distance=1.0, bearing=0.6), seen(distance=0.9, bearing=0.7))[0] == 0.5
+
+
+@pytest.mark.parametrize("credit, about", [(True, 2), (False, -1)])
+def test_the_tutor_names_the_step_it_judged(credit, about):
+    cfg = TutorConfig(attention=1.0, delay=2, credit_step=credit)
+    tutor = ScriptedTutor(cfg)
+    out = []
+    for t, x in enumerate((0.0, 0.0, 0.3, 0.3, 0.3)):  # the robot approaches in step 1 -> 2 only
+        out += tutor.on_raw(raw(t, x=x))
+    [reward] = out
+    assert reward.t == 4 and reward.about == about and reward.value == 0.5  # seen at 4, about step 2
+
+
+def test_bearing_and_distance_come_from_the_true_poses():
+    from services.tutor.scripted import seen as take_in
+
+    s = take_in(raw(3, x=0.0, heading_deg=90.0, beams=(True, False)))
+    assert s.distance == pytest.approx(2.0) and s.bearing == pytest.approx(math.pi / 2) and s.between
