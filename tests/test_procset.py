@@ -75,12 +75,15 @@ def test_kill_9_of_a_service_is_survived(tmp_path, victim):
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
-    assert ps.step() == 900
+    # the run completes: its 900 steps, or earlier at the goal (a restarted action node draws
+    # from a fresh generator, so after the kill the trajectory is not the uninterrupted one)
+    world_log = (ps.run_dir / "logs" / "world.log").read_text()
+    assert ps.step() == 900 or f"run complete at step {ps.step()} (goal True)" in world_log, world_log[-2000:]
     sup_log = (ps.run_dir / "logs" / "supervisord.log").read_text()
     assert f"exited: {victim} (terminated by SIGKILL" in sup_log
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
-    assert summary["steps"] >= 850  # a killed recorder misses what came while it was down
+    assert summary["steps"] >= ps.step() - 50  # a killed recorder misses its unflushed batch (<= 25 steps)
     assert leftover_processes(str(ps.run_dir)) == []
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 from services.action.mirror import RegionMirror
@@ -24,11 +25,21 @@ class RewardSum:
     rewards: RewardsConfig
     greedy: bool = True
 
+    @cached_property
+    def alphas(self) -> tuple[tuple[str, float], ...]:
+        """(kind, alpha_kind) of the admitted kinds (looked up once, not per value)."""
+        return tuple((kind, float(getattr(self.rewards, f"alpha_{kind}"))) for kind in self.kinds)
+
     def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
-        cfg = self.rewards
-        v = cfg.alpha_lp * mirror.lp.get((rid, b), 0.0)
-        for kind in self.kinds:
-            v += getattr(cfg, f"alpha_{kind}") * mirror.term(rid, b, kind, t, cfg.phi)
+        cell = (rid, b)
+        v = self.rewards.alpha_lp * mirror.lp.get(cell, 0.0)
+        terms = mirror.terms.get(cell)
+        if terms:  # a term's value at t is value · phi^(t - t0) (mirror.term, inlined: eq. 3's hot loop)
+            phi = self.rewards.phi
+            for kind, alpha in self.alphas:
+                entry = terms.get(kind)
+                if entry is not None:
+                    v += alpha * (entry[0] * phi ** (t - entry[1]))
         return v
 
 

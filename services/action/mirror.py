@@ -34,6 +34,8 @@ class RegionMirror:
         self.lp: dict[Pair, float] = {}
         self.mean_error: dict[Pair, float] = {}
         self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
+        self.cells: dict[tuple[int, object], list[tuple[int, float]]] = {}
+        """(region, motor space) -> [(bin, measure > 0)]: action selection's cache (boxes are immutable)."""
         self.stale = False
         """set when a message names a region this mirror cannot place (the motivation node
         restarted from an older checkpoint): the node then reloads the region table."""
@@ -87,6 +89,7 @@ class RegionMirror:
             self.stale = True  # the motivation node bins differently: nothing here would match
             return
         regions = sorted(table.regions, key=lambda r: r.id)
+        self.cells.clear()  # ids of another learner may name other boxes
         self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
         self.lp = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_lp)}
         self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}

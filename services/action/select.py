@@ -112,9 +112,13 @@ def select_exact(
         lo_leaf, hi_leaf = mirror.lower[i, ns:], mirror.upper_open[i, ns:]
         if one_bin:  # IAC as published: the cell is the leaf
             cells = [(0, motor.measure(lo_leaf, hi_leaf))]
-        else:
-            measures = motor.measure_many(np.maximum(lo_leaf, mirror.bin_lower), np.minimum(hi_leaf, mirror.bin_upper))
-            cells = [(b, float(measures[b])) for b in np.flatnonzero(measures > 0.0).tolist()]
+        else:  # a region's box never changes (a split makes new ids): its cells' measures are cached
+            cells = mirror.cells.get((rid, motor))  # type: ignore[assignment]
+            if cells is None:
+                lo, hi = np.maximum(lo_leaf, mirror.bin_lower), np.minimum(hi_leaf, mirror.bin_upper)
+                measures = motor.measure_many(lo, hi)
+                cells = [(b, float(measures[b])) for b in np.flatnonzero(measures > 0.0).tolist()]
+                mirror.cells[(rid, motor)] = cells
         for b, m in cells:
             if m <= 0.0:
                 continue

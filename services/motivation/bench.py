@@ -15,6 +15,7 @@ import numpy as np
 
 from services.motivation.expert import predict
 from services.motivation.learner import Learner
+from shared.bins import motor_bins
 from shared.config import MotivationConfig
 
 
@@ -36,7 +37,7 @@ def bench_learner(args) -> dict:
     rng = np.random.default_rng(0)
     sizes = (1_000, 10_000, 100_000)
     probe = args.steps or 2_000
-    learner = Learner(28, 25, MotivationConfig(), seed=0)
+    learner = Learner(28, 25, MotivationConfig(), seed=0, bins=motor_bins(MotivationConfig()))
     out: dict = {}
     filled = 0
     for size in sizes:
@@ -59,7 +60,7 @@ def _traced_bytes_per_exemplar(rng: np.random.Generator, n: int = 20_000) -> flo
     """Everything the learner allocates (arrays, tree nodes, histories) per exemplar."""
     x, y = synthetic(rng, n)
     tracemalloc.start()
-    learner = Learner(28, 25, MotivationConfig(), seed=1)
+    learner = Learner(28, 25, MotivationConfig(), seed=1, bins=motor_bins(MotivationConfig()))
     base = tracemalloc.get_traced_memory()[0]
     for xi, yi in zip(x, y):
         learner.observe(xi, yi)

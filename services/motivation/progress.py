@@ -8,19 +8,28 @@ progress. Until a region has seen more than tau errors its LP is 0.
 
 from __future__ import annotations
 
-from collections import deque
+from array import array
+from collections.abc import Iterable
 
 
 class ErrorHistory:
-    __slots__ = ("errors", "tau", "theta")
+    """The last theta + tau + 1 errors, in a compact array of doubles (a leaf holds one
+    history per motor bin: a deque of float objects would cost ~4x the memory)."""
 
-    def __init__(self, theta: int, tau: int, errors: deque[float] | list[float] | None = None) -> None:
+    __slots__ = ("errors", "size", "tau", "theta")
+
+    def __init__(self, theta: int, tau: int, errors: Iterable[float] | None = None) -> None:
         self.theta = theta
         self.tau = tau
-        self.errors: deque[float] = deque(errors or (), maxlen=theta + tau + 1)
+        self.size = theta + tau + 1
+        self.errors = array("d", errors or ())
+        if len(self.errors) > self.size:
+            del self.errors[: len(self.errors) - self.size]
 
     def add(self, e: float) -> None:
         self.errors.append(e)
+        if len(self.errors) > self.size:
+            del self.errors[0]
 
     def copy(self) -> ErrorHistory:
         return ErrorHistory(self.theta, self.tau, self.errors)
