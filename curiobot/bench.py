@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
+from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
 from curiobot.runner import run
 from services.action.bench import bench_action
@@ -192,6 +193,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "action": bench_action,
     "loop": bench_loop,
     "zenoh": bench_zenoh,
+    "curiosity": bench_curiosity,
 }
 
 

@@ -23,6 +23,7 @@ from services.action.node import action_node
 from services.fusion.core import FusionConfig, FusionCore
 from services.motivation.core import MotivationCore
 from services.motivation.node import motivation_node
+from services.motivation.progress import progress_for
 from services.recorder.node import recorder_node
 from services.rewards.core import RewardsCore
 from services.tutor.scripted import ScriptedTutor
@@ -125,7 +126,10 @@ def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
 
 def _action(cfg: RunConfig, seeds: Seeds) -> Service:
     valuation = condition(cfg.condition, cfg.rewards)
-    core = ActionCore(cfg.action, cfg.world, cfg.scenario, valuation, seeds["action"], motor_bins(cfg.motivation))
+    prior = progress_for(cfg.motivation).prior  # what a never-visited cell is worth
+    core = ActionCore(
+        cfg.action, cfg.world, cfg.scenario, valuation, seeds["action"], motor_bins(cfg.motivation), prior
+    )
     return Service(
         "action",
         core,

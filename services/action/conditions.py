@@ -32,7 +32,7 @@ class RewardSum:
 
     def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
         cell = (rid, b)
-        v = self.rewards.alpha_lp * mirror.lp.get(cell, 0.0)
+        v = self.rewards.alpha_lp * mirror.lp.get(cell, mirror.prior)
         terms = mirror.terms.get(cell)
         if terms:  # a term's value at t is value · phi^(t - t0) (mirror.term, inlined: eq. 3's hot loop)
             phi = self.rewards.phi

@@ -30,11 +30,12 @@ class ActionCore:
         valuation: Valuation,
         seed: int | np.random.SeedSequence = 0,
         bins: MotorBins | None = None,
+        prior: float = 0.0,
     ) -> None:
         self.cfg, self.world, self.valuation = cfg, world, valuation
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
-        self.mirror = RegionMirror(bins=bins)
+        self.mirror = RegionMirror(bins=bins, prior=prior)
         self._inputs: dict[int, dict[str, Any]] = {}
         self._last: Motor | None = None
 

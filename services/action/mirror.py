@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from shared.bins import MotorBins, one_bin
-from shared.layout import SENSOR_DIM, SM_DIM
+from shared.layout import MOTOR_DIM, SM_DIM
 from shared.messages import Learning, RegionTable, Rewards
 
 Pair = tuple[int, int]
@@ -19,9 +19,13 @@ Pair = tuple[int, int]
 
 
 class RegionMirror:
-    def __init__(self, sm_dim: int = SM_DIM, bins: MotorBins | None = None) -> None:
+    def __init__(self, sm_dim: int = SM_DIM, bins: MotorBins | None = None, prior: float = 0.0) -> None:
         self.sm_dim = sm_dim
-        self.bins = bins or one_bin(SENSOR_DIM)
+        self.s_dim = sm_dim - MOTOR_DIM
+        """the sensor part of SM comes first, the motor part last."""
+        self.prior = prior
+        """LP of a cell no message has named yet: the learner's r^l of an empty history."""
+        self.bins = bins or one_bin(sm_dim - MOTOR_DIM)
         self.bin_lower, self.bin_upper = self.bins.boxes()
         """every bin's motor box (count, 3), upper bounds open (+inf at the space's edge)."""
         self.ids: list[int] = [0]
@@ -76,8 +80,8 @@ class RegionMirror:
         self.ids, self.lower, self.upper = ids, lower, upper
         self._known = set(ids)
         self.upper_open = np.where(upper >= 1.0, np.inf, upper)
-        self._sensor_lower = np.ascontiguousarray(lower[:, :SENSOR_DIM])
-        self._sensor_upper = np.ascontiguousarray(self.upper_open[:, :SENSOR_DIM])
+        self._sensor_lower = np.ascontiguousarray(lower[:, : self.s_dim])
+        self._sensor_upper = np.ascontiguousarray(self.upper_open[:, : self.s_dim])
 
     def on_rewards(self, msg: Rewards) -> None:
         for term in msg.terms:

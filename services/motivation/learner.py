@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from services.motivation.expert import Memory, predict
-from services.motivation.progress import ErrorHistory
+from services.motivation.progress import ErrorHistory, progress_for
 from services.motivation.regions import Region, best_cut, split
 from shared.bins import MotorBins, one_bin
 from shared.config import MotivationConfig
@@ -68,6 +68,8 @@ class Learner:
         self.cfg = cfg or MotivationConfig()
         if self.cfg.k < 1 or self.cfg.split_threshold < 2:
             raise ValueError("k must be >= 1 and split_threshold >= 2")
+        self.progress = progress_for(self.cfg)
+        """the intrinsic reward r^l of a cell's history (signed LP or robust LP + bonus)."""
         self._limit = self.cfg.split_threshold + 1
         self._default = np.full(s_dim, 0.5)
         """prediction of an empty memory: the centre of the normalised space."""
@@ -87,6 +89,11 @@ class Learner:
         while node.low is not None:  # float() compares exactly, as the split did
             node = node.low if float(sm[node.dim]) < node.value else node.high  # type: ignore[assignment]
         return node
+
+    def predict(self, sm: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The expert's estimate of S for SM, learning nothing (test errors, benchmarks)."""
+        q = np.asarray(sm, dtype=np.float32)
+        return predict(self.leaf(q).mem, q, self.cfg.k, self.cfg.distance_weighted, self._default)
 
     def region_of(self, sm: Sequence[float] | np.ndarray) -> int:
         return self.leaf(np.asarray(sm, dtype=np.float64)).id
@@ -109,7 +116,7 @@ class Learner:
         mem.add(q, target)
         self.steps += 1
         event = self._maybe_split(leaf)
-        mean, lp = history.stats()
+        mean, lp = self.progress(history)
         return Observation(leaf.id, error, mean, lp, event, b)
 
     def _maybe_split(self, leaf: Region) -> Split | None:
@@ -146,8 +153,8 @@ class Learner:
         """Leaf regions in id order: box, exemplar count, mean error and LP, also per motor bin."""
         out = []
         for r in sorted(self.leaves(), key=lambda r: r.id):
-            mean, lp = r.history.stats()
-            per_bin = [h.stats() for h in r.bins]
+            mean, lp = self.progress(r.history)
+            per_bin = [self.progress(h) for h in r.bins]
             out.append(
                 RegionInfo(
                     id=r.id,
@@ -188,7 +195,9 @@ class Learner:
                 "dim": r.dim,
                 "value": r.value,
                 "errors": list(r.history.errors),
+                "seen": r.history.seen,
                 "bin_errors": [list(h.errors) for h in r.bins],
+                "bin_seen": [h.seen for h in r.bins],
                 "uncuttable_at": r.uncuttable_at,
                 "low": r.low.id if r.low else -1,
                 "high": r.high.id if r.high else -1,
@@ -248,8 +257,11 @@ class Learner:
                 rid,
                 arrays[f"lower_{rid}"].copy(),
                 arrays[f"upper_{rid}"].copy(),
-                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"]),
-                [ErrorHistory(self.cfg.theta, self.cfg.tau, e) for e in node["bin_errors"]],
+                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"], node["seen"]),
+                [
+                    ErrorHistory(self.cfg.theta, self.cfg.tau, e, n)
+                    for e, n in zip(node["bin_errors"], node["bin_seen"])
+                ],
                 dim=node["dim"],
                 value=node["value"],
                 uncuttable_at=node["uncuttable_at"],

@@ -4,35 +4,57 @@ Errors are kept in the region's own clock. The mean error <e(t)> is taken over t
 last theta + 1 errors, and the signed learning progress is
 LP(t) = <e(t - tau)> - <e(t)>: a fall in error is progress, a rise is negative
 progress. Until a region has seen more than tau errors its LP is 0.
+
+What a region is worth to curiosity (its intrinsic reward r^l) is one of two measures,
+chosen once from ``[motivation] progress``:
+- ``PaperLP`` ("paper", the default): r^l = LP, as the paper and IAC define it. Greedy
+  eq. 3 then prefers a perfectly predicted situation (LP exactly 0: a stall against a
+  wall, the mastered) to any region whose error is rising or merely fluctuating.
+- ``RobustLP`` ("robust", an option): only progress beyond its own noise counts, and
+  what has been tried little is worth trying. r^l = max(0, LP - z·SE) + β / sqrt(1 + n),
+  SE the standard error of the difference of the two window means (so fluctuation in
+  noise counts as 0), n the errors the cell has seen (a count-based exploration bonus,
+  as MBIE-EB's β/√n: never-tried and mastered cells are no longer tied, the mastered
+  one having been tried). Measured (README Results): it ends the wall trap, but on the
+  three-activity test it spreads its choices almost evenly, noise included — a 26-error
+  window sees too little of a slow learner's progress to tell it from noise.
 """
 
 from __future__ import annotations
 
+import math
 from array import array
 from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Protocol
+
+from shared.config import MotivationConfig
 
 
 class ErrorHistory:
     """The last theta + tau + 1 errors, in a compact array of doubles (a leaf holds one
     history per motor bin: a deque of float objects would cost ~4x the memory)."""
 
-    __slots__ = ("errors", "size", "tau", "theta")
+    __slots__ = ("errors", "seen", "size", "tau", "theta")
 
-    def __init__(self, theta: int, tau: int, errors: Iterable[float] | None = None) -> None:
+    def __init__(self, theta: int, tau: int, errors: Iterable[float] | None = None, seen: int | None = None) -> None:
         self.theta = theta
         self.tau = tau
         self.size = theta + tau + 1
         self.errors = array("d", errors or ())
+        self.seen = len(self.errors) if seen is None else seen
+        """every error this history has been given (the kept ones are the last ``size``)."""
         if len(self.errors) > self.size:
             del self.errors[: len(self.errors) - self.size]
 
     def add(self, e: float) -> None:
         self.errors.append(e)
+        self.seen += 1
         if len(self.errors) > self.size:
             del self.errors[0]
 
     def copy(self) -> ErrorHistory:
-        return ErrorHistory(self.theta, self.tau, self.errors)
+        return ErrorHistory(self.theta, self.tau, self.errors, self.seen)
 
     def stats(self) -> tuple[float, float]:
         """(<e(t)>, LP): the mean of the last theta + 1 errors and
@@ -48,3 +70,58 @@ class ErrorHistory:
             return mean, 0.0
         past = errs[max(0, n - self.tau - w) : n - self.tau]
         return mean, sum(past) / len(past) - mean
+
+
+class Progress(Protocol):
+    """What a region (or cell) is worth to curiosity: (mean error, intrinsic reward r^l)."""
+
+    @property
+    def prior(self) -> float:
+        """r^l of a cell that has seen nothing yet."""
+        ...
+
+    def __call__(self, history: ErrorHistory) -> tuple[float, float]: ...
+
+
+@dataclass(frozen=True)
+class PaperLP:
+    """r^l = LP(t) = <e(t - tau)> - <e(t)>, signed (the paper, IAC)."""
+
+    prior: float = 0.0
+
+    def __call__(self, history: ErrorHistory) -> tuple[float, float]:
+        return history.stats()
+
+
+@dataclass(frozen=True)
+class RobustLP:
+    """r^l = max(0, LP - z·SE) + optimism / sqrt(1 + n) (see the module docstring)."""
+
+    z: float = 1.0
+    optimism: float = 0.01
+
+    @property
+    def prior(self) -> float:
+        return self.optimism
+
+    def __call__(self, history: ErrorHistory) -> tuple[float, float]:
+        mean, lp = history.stats()
+        errs = history.errors
+        n = len(errs)
+        bonus = self.optimism / math.sqrt(1.0 + history.seen)
+        if n <= history.tau:
+            return mean, bonus
+        w = history.theta + 1
+        now, past = errs[-w:], errs[max(0, n - history.tau - w) : n - history.tau]
+        both = list(now) + list(past)
+        centre = sum(both) / len(both)
+        var = sum((e - centre) ** 2 for e in both) / max(1, len(both) - 1)
+        se = math.sqrt(var * (1.0 / len(now) + 1.0 / len(past)))
+        return mean, max(0.0, lp - self.z * se) + bonus
+
+
+def progress_for(cfg: MotivationConfig) -> Progress:
+    """The measure named by ``[motivation] progress`` (read once, here)."""
+    if cfg.progress == "paper":
+        return PaperLP()
+    return RobustLP(cfg.lp_z, cfg.optimism)

@@ -1,0 +1,121 @@
+"""A synthetic test of curiosity: does the learner prefer the learnable over noise and the mastered?
+
+Three activities, chosen through the motor: the first motor value v in [0, 1/3) is
+pure noise (the outcome is uniform, unlearnable), [1/3, 2/3) is already mastered (the
+outcome is constant), [2/3, 1] is a smooth map of the context that a kNN expert needs
+hundreds of samples to learn. Each step the context x ~ U[0, 1]² is drawn, a greedy
+chooser runs the robot's own eq. 3 (``select_exact`` over the learner's (leaf, bin)
+values, bins = the three activities) and the learner observes the outcome — the same
+pieces as on the robot, without the robot.
+
+``run`` reports the share of choices of each activity after a warm-up and the test
+error of the learnable map at the end; ``compare`` sets curiosity (a given LP measure)
+against a uniform-random chooser with the same number of samples. ``curiobot bench
+curiosity`` prints both for the paper's signed LP and the default robust LP.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.action.conditions import RewardSum
+from services.action.mirror import RegionMirror
+from services.action.select import MotorSpace, select_exact
+from services.motivation.learner import Learner
+from shared.bins import MotorBins
+from shared.config import MotivationConfig, RewardsConfig
+from shared.messages import Learning
+
+ACTIVITIES = ("noise", "mastered", "learnable")
+BINS = MotorBins(translational=3, rotational=1, gripper=False, offset=2)
+"""SM = [x1, x2, v, w, gripper]: the activity is the third of v."""
+MOTOR = MotorSpace(translational=True, rotational=False, gripper=False)
+
+
+def outcome(activity: int, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    if activity == 0:
+        return rng.uniform(0.0, 1.0, 2)
+    if activity == 1:
+        return np.array([0.5, 0.5])
+    return 0.5 + 0.4 * np.array([np.sin(2 * np.pi * x[0]) * np.cos(np.pi * x[1]), np.cos(3 * x[0] + 2 * x[1])])
+
+
+@dataclass(frozen=True)
+class Result:
+    shares: tuple[float, float, float]
+    """choices of noise, mastered, learnable after the warm-up."""
+    learnable_samples: int
+    test_error: float
+    """mean squared error of the learner on the learnable map at the end."""
+
+
+def run(cfg: MotivationConfig, steps: int = 3000, seed: int = 0, warmup: int = 500, chooser: str = "curious") -> Result:
+    """One run of the three-activity test; ``chooser`` is 'curious' (greedy eq. 3) or 'random'."""
+    rng = np.random.default_rng(seed)
+    learner = Learner(5, 2, cfg, seed=seed, bins=BINS)
+    mirror = RegionMirror(sm_dim=5, bins=BINS, prior=learner.progress.prior)
+    valuation = RewardSum("intrinsic", (), RewardsConfig())
+    counts = np.zeros(3, int)
+    learnable = 0
+    for t in range(steps):
+        x = rng.uniform(0.0, 1.0, 2)
+        if chooser == "random":
+            action = MOTOR.sample(rng)
+        else:
+            choice = select_exact(mirror, x, t, valuation, MOTOR, rng)
+            action = choice.action if choice is not None else MOTOR.sample(rng)
+        activity = min(int(action[0] * 3), 2)
+        if t >= warmup:
+            counts[activity] += 1
+        learnable += activity == 2
+        obs = learner.observe(np.concatenate([x, action]), outcome(activity, x, rng))
+        mirror.on_learning(
+            Learning(
+                t=t,
+                region=obs.region,
+                error=obs.error,
+                mean_error=obs.mean_error,
+                lp=obs.lp,
+                region_count=learner.region_count,
+                split=obs.split,
+                bin=obs.bin,
+            )
+        )
+    test = np.random.default_rng(10_000 + seed)
+    errors = []
+    for _ in range(300):
+        x, v = test.uniform(0.0, 1.0, 2), test.uniform(2 / 3, 1.0)
+        guess = learner.predict(np.array([*x, v, 0.5, 0.5]))
+        errors.append(float(np.sum((guess - outcome(2, x, test)) ** 2)))
+    total = max(1, counts.sum())
+    return Result(tuple(float(c / total) for c in counts), learnable, float(np.mean(errors)))  # type: ignore[arg-type]
+
+
+def compare(cfg: MotivationConfig, seeds: range, steps: int = 3000) -> dict[str, float]:
+    """Curiosity under ``cfg`` against a uniform-random chooser, means over ``seeds``."""
+    curious = [run(cfg, steps, s) for s in seeds]
+    random = [run(cfg, steps, s, chooser="random") for s in seeds]
+    out: dict[str, float] = {}
+    for i, name in enumerate(ACTIVITIES):
+        out[f"share_{name}"] = round(float(np.mean([r.shares[i] for r in curious])), 3)
+    out["learnable_samples"] = round(float(np.mean([r.learnable_samples for r in curious])), 1)
+    out["test_error"] = round(float(np.mean([r.test_error for r in curious])), 5)
+    out["random_learnable_samples"] = round(float(np.mean([r.learnable_samples for r in random])), 1)
+    out["random_test_error"] = round(float(np.mean([r.test_error for r in random])), 5)
+    return out
+
+
+def bench_curiosity(args: argparse.Namespace) -> dict[str, float]:
+    """``curiobot bench curiosity``: the three-activity test, paper LP beside the default."""
+    steps = args.steps or 3000
+    base = MotivationConfig(split_threshold=100)
+    out: dict[str, float] = {}
+    for name in ("paper", "robust"):
+        cfg = dataclasses.replace(base, progress=name)
+        for key, value in compare(cfg, range(5), steps).items():
+            out[f"{name}_{key}"] = value
+    return out

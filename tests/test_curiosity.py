@@ -1,0 +1,74 @@
+"""Curiosity's measures: robust LP by hand, and the three-activity test (noise, mastered, learnable)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from curiobot.activities import run
+from services.motivation import Learner
+from services.motivation.progress import ErrorHistory, PaperLP, RobustLP
+from shared.bins import MotorBins
+from shared.config import ConfigError, MotivationConfig
+
+
+def history(errors) -> ErrorHistory:
+    h = ErrorHistory(25, 15)
+    for e in errors:
+        h.add(float(e))
+    return h
+
+
+def test_robust_lp_counts_a_clear_fall_of_the_error_and_not_noise():
+    rng = np.random.default_rng(0)
+    robust = RobustLP(z=1.0, optimism=0.0)
+    falling = history(np.linspace(1.0, 0.2, 41) + rng.normal(0, 0.02, 41))
+    assert robust(falling)[1] > 0.2
+    noisy = [robust(history(rng.uniform(0, 1, 41)))[1] for _ in range(200)]
+    assert np.mean([v == 0.0 for v in noisy]) > 0.8  # fluctuation in noise counts as no progress
+    assert PaperLP()(history(rng.uniform(0, 1, 41)))[1] != 0.0  # where the signed LP sees some
+
+
+def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_prior():
+    robust = RobustLP(z=1.0, optimism=0.04)
+    assert robust(ErrorHistory(25, 15))[1] == robust.prior == 0.04
+    mastered = history([0.0] * 99)  # perfectly predicted, tried 99 times
+    assert robust(mastered)[1] == pytest.approx(0.04 / 10)
+    assert PaperLP()(mastered)[1] == 0.0 and PaperLP().prior == 0.0
+
+
+def test_save_load_continue_is_bit_exact_with_robust_lp(tmp_path):
+    rng = np.random.default_rng(2)
+    data = [(x, x[:2] * 0.5 + 0.2 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (700, 5))]
+    cfg = MotivationConfig(split_threshold=60, progress="robust")
+    straight = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
+    expected = [straight.observe(x, y) for x, y in data]
+    first = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
+    for x, y in data[:400]:
+        first.observe(x, y)
+    first.save(tmp_path / "state.npz")
+    resumed = Learner.load(tmp_path / "state.npz")
+    assert [resumed.observe(x, y) for x, y in data[400:]] == expected[400:]
+
+
+def test_an_unknown_progress_measure_is_a_config_error():
+    with pytest.raises(ConfigError, match="progress"):
+        MotivationConfig(progress="absolute")
+
+
+BASE = MotivationConfig(split_threshold=100)
+
+
+def test_a_random_chooser_spreads_its_choices_evenly():
+    r = run(BASE, steps=1500, seed=3, chooser="random")
+    assert all(abs(s - 1 / 3) < 0.05 for s in r.shares)
+
+
+def test_signed_lp_avoids_the_noise_but_robust_lp_does_not_tell_it_from_the_learnable():
+    # the measured behaviour of both (README Results, curiosity), so a change shows up here
+    paper = [run(BASE, steps=2000, seed=s) for s in (100, 101)]
+    assert all(r.shares[0] <= 0.15 for r in paper)
+    robust = [run(dataclasses.replace(BASE, progress="robust"), steps=2000, seed=s) for s in (100, 101)]
+    assert all(r.shares[0] > 0.15 for r in robust)
