@@ -35,6 +35,31 @@ def _whole_number(text: str, minimum: int, complaint: str) -> int:
     return value
 
 
+def port_number(text: str) -> int:
+    value = _whole_number(text, 1, "port {} must be at least 1")
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"port {value} is above 65535")
+    return value
+
+
+def seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"{text} s: a time cannot be negative")
+    return value
+
+
+def robot_id(text: str) -> str:
+    if not text or any(c in text for c in "/*$?# "):
+        raise argparse.ArgumentTypeError(
+            f"robot id {text!r} must be a non-empty key chunk (no '/', '*', '$', '?', '#')"
+        )
+    return text
+
+
 def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
 
@@ -60,7 +85,7 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
         metavar="ENDPOINT",
         help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)",
     )
-    p.add_argument("--robot", default=None, help="robot id: the key segment after curiobot/")
+    p.add_argument("--robot", type=robot_id, default=None, help="robot id: the key segment after curiobot/")
 
 
 def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0) -> ZenohBus:

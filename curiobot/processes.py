@@ -15,6 +15,7 @@ import hashlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -25,11 +26,11 @@ from typing import Any
 
 from supervisor.xmlrpc import SupervisorTransport
 
-from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, positive_int
+from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
 from curiobot.services import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
 from services.recorder.node import finalise
 from shared import messages as m
-from shared.config import RunConfig, load_run_config
+from shared.config import ConfigError, RunConfig, load_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "runs"
@@ -40,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_run_flags(p, steps_help="end the run after this many steps (default: run until stopped)")
     p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
     p.add_argument("--mode", choices=tuple(CLOCKS), default="realtime", help="world clock")
-    p.add_argument("--port", type=positive_int, default=7447, help="router port on 127.0.0.1")
+    p.add_argument("--port", type=port_number, default=7447, help="router port on 127.0.0.1")
     p.add_argument(
         "--tutor",
         choices=("person", "auto"),
@@ -52,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
     add_zenoh_flags(p)
-    p.add_argument("--port", type=positive_int, default=None, help="router port on 127.0.0.1 (default 7447)")
+    p.add_argument("--port", type=port_number, default=None, help="router port on 127.0.0.1 (default 7447)")
     p.add_argument("--window", type=float, default=2.0, help="seconds to measure steps/s over")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_status)
@@ -65,6 +66,17 @@ def _socket_for(run_dir: Path) -> str:
     # unix socket paths are limited to ~100 bytes: keep it short, unique per run dir
     digest = hashlib.sha1(str(run_dir.resolve()).encode()).hexdigest()[:12]
     return f"/tmp/curiobot-{digest}.sock"
+
+
+def port_free(port: int) -> bool:
+    """Whether nothing listens on 127.0.0.1:port (a second set there would join the first's bus)."""
+    with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
 
 
 def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
@@ -141,6 +153,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     cfg = load_run_config(
         args.config, scenario=args.scenario, condition=args.condition or "interactive", seed=args.seed
     )
+    if not port_free(args.port):
+        raise ConfigError(f"port {args.port} on 127.0.0.1 is in use (another process set? `curiobot down`, or --port)")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
     specs = process_set(cfg, person_tutors=tutor == "person")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -8,7 +8,7 @@ import sys
 import time
 
 from curiobot import services
-from curiobot.flags import add_config_flag, add_zenoh_flags, open_bus
+from curiobot.flags import add_config_flag, add_zenoh_flags, open_bus, seconds
 from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
 from services.tutor.screen import TutorScreen
 from shared.config import load_run_config
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = tsub.add_parser("send", parents=[_common(True)], help="send one reward and wait for the hub's answer")
     s.add_argument("value", help="the reward, a number within the configured bound")
     s.add_argument("--note", default="", help="a note kept with the reward")
-    s.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the hub's answer")
+    s.add_argument("--timeout", type=seconds, default=5.0, help="seconds to wait for the hub's answer")
     a = tsub.add_parser("auto", parents=[_common(True)], help="run the scripted tutor (a model of a person watching)")
     a.add_argument("--seed", type=int, default=0, help="seed of the tutor's attention draws")
     p.set_defaults(func=cmd_tutor)

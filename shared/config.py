@@ -63,6 +63,12 @@ class WorldConfig:
     bisect_iterations: int = 5
     """on a blocked move, halve the step this often to come to rest near the contact."""
 
+    def __post_init__(self) -> None:
+        if not self.dt > 0:
+            raise ConfigError(f"[world] dt must be more than 0 s, not {self.dt}")
+        if self.ticks_per_step < 1:
+            raise ConfigError(f"[world] ticks_per_step must be at least 1, not {self.ticks_per_step}")
+
     @property
     def max_rotational(self) -> float:
         return 0.1 * 180.0 / (math.pi * self.wheel_omega)
@@ -163,6 +169,10 @@ class ActionConfig:
     """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
     creep_speed: float = 0.05
     """m/s allowed at any clearance, so the robot can still reach the goal object."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.epsilon <= 1.0:
+            raise ConfigError(f"[action] epsilon must lie in [0, 1], not {self.epsilon}")
 
 
 @dataclass(frozen=True)
@@ -340,9 +350,12 @@ def load_run_config(
     if cond not in CONDITIONS:
         raise ConfigError(f"unknown condition {cond!r} (choose from {', '.join(CONDITIONS)})")
     hints = typing.get_type_hints(RunConfig)
+    robot = str(run.get("robot", "p2dx"))
+    if not robot or any(c in robot for c in "/*$?# "):
+        raise ConfigError(f"[run] robot id {robot!r} must be a non-empty key chunk (no '/', '*', '$', '?', '#', space)")
     return RunConfig(
         seed=seed if seed is not None else int(run.get("seed", 0)),
-        robot=str(run.get("robot", "p2dx")),
+        robot=robot,
         condition=cond,
         scenario=scen,
         **{name: from_dict(hints[name], sections[name], f"[{name}]") for name in SECTIONS},

@@ -68,3 +68,49 @@ def test_every_condition_runs_the_whole_loop(condition):
     s = summary("--scenario", "full", "--condition", condition, "--steps", "300", "--seed", "2")
     assert s["steps"] == 300 and s["condition"] == condition
     assert (s["greedy_fraction"] == 0.0) == (condition == "random")
+
+
+@pytest.mark.parametrize(
+    "setting, words",
+    [
+        ("[world]\ndt = -0.1\n", "dt must be more than 0"),
+        ("[world]\nticks_per_step = 0\n", "ticks_per_step must be at least 1"),
+        ("[action]\nepsilon = 1.5\n", "epsilon must lie in [0, 1]"),
+        ("[motivation]\nk = 0\n", "k must be at least 1"),
+        ("[run]\nrobot = 'a/b'\n", "robot id 'a/b'"),
+        ("[rewards]\nfiducial_reward = 'yx'\n", "fiducial_reward must be"),
+    ],
+)
+def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
+    overlay = tmp_path / "bad.toml"
+    overlay.write_text(setting)
+    out = run_cli("run", "--config", str(overlay), "--steps", "5")
+    assert out.returncode == 2, out.stdout
+    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["up", "--port", "70000"], "above 65535"),
+        (["status", "--port", "0"], "must be at least 1"),
+        (["tutor", "send", "1", "--timeout", "-1"], "cannot be negative"),
+        (["service", "fusion", "--robot", "a/b"], "robot id 'a/b'"),
+    ],
+)
+def test_bad_command_line_values_are_one_line_errors(args, words):
+    out = run_cli(*args, timeout=30)
+    assert out.returncode == 2
+    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_up_refuses_a_port_in_use_instead_of_joining_that_bus(tmp_path):
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        out = run_cli("up", "--port", str(port), "--run-dir", str(tmp_path / "run"), timeout=30)
+    assert out.returncode == 2 and "in use" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "run").exists()
