@@ -5,6 +5,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 ARGS ?=
+UP ?= --scenario gripping
+# the demo `make up` runs: gripping, interactive, real time — a person at `curiobot tutor`
+# sees grips within minutes; `make up UP=` (or ARGS="--scenario full") for the arena
 
 .PHONY: help up down status test test-fast lint format typecheck bench experiment clean
 
@@ -17,8 +20,8 @@ $(STAMP): pyproject.toml setup.py services/world/_raykernel.c
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-up: $(STAMP)  ## start the process set (full scenario, real time, interactive); ARGS='--mode lockstep --steps 300'
-	$(BIN)/curiobot up $(ARGS)
+up: $(STAMP)  ## start the process set (gripping, real time, interactive); ARGS='--scenario full', '--mode lockstep --steps 300'
+	$(BIN)/curiobot up $(UP) $(ARGS)
 
 down: $(STAMP)  ## stop a running process set
 	$(BIN)/curiobot down

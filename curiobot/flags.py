@@ -7,9 +7,16 @@ exit status 2.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from shared.bus import ZenohBus, open_zenoh_bus
 from shared.config import CONDITIONS, scenario_names
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNS = ROOT / "runs"
+"""where ``curiobot up`` puts its run directories; ``runs/current`` is the latest."""
+ENDPOINT_FILE = "endpoint"
+"""in a run directory: the router endpoint of the running set (written by ``up``)."""
 
 CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
 
@@ -88,6 +95,29 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", type=robot_id, default=None, help="robot id: the key segment after curiobot/")
 
 
-def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0) -> ZenohBus:
-    """A client session from the zenoh flags (see ``shared.bus.open_zenoh_bus``)."""
-    return open_zenoh_bus(robot, args.zenoh, args.connect, wait=wait)
+def add_run_dir_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--run-dir",
+        metavar="DIR",
+        help="the running set to join (default: runs/current; its router endpoint is read from "
+        "DIR/endpoint unless --connect or --zenoh is given)",
+    )
+
+
+def running_set_endpoint(run_dir: str | Path | None) -> list[str] | None:
+    """The router endpoint a running set wrote into its run directory, if there is one."""
+    path = Path(run_dir) if run_dir else RUNS / "current"
+    try:
+        text = (path / ENDPOINT_FILE).read_text().strip()
+    except OSError:
+        return None
+    return [text] if text else None
+
+
+def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False) -> ZenohBus:
+    """A client session from the zenoh flags (see ``shared.bus.open_zenoh_bus``); with
+    ``discover``, and neither --connect nor --zenoh, the running set's own endpoint."""
+    connect = args.connect
+    if discover and not connect and not args.zenoh:
+        connect = running_set_endpoint(getattr(args, "run_dir", None))
+    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait)

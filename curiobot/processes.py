@@ -26,14 +26,23 @@ from typing import Any
 
 from supervisor.xmlrpc import SupervisorTransport
 
-from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
+from curiobot.flags import (
+    ENDPOINT_FILE,
+    RUNS,
+    add_run_dir_flag,
+    add_run_flags,
+    add_zenoh_flags,
+    open_bus,
+    port_number,
+    seconds,
+)
 from curiobot.services import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from curiobot.watch import RunWatch
 from services.recorder.node import finalise
 from shared import messages as m
 from shared.config import ConfigError, RunConfig, load_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
-RUNS = ROOT / "runs"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,9 +59,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "or the scripted tutor (lockstep default)",
     )
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
+    p.add_argument("--progress-every", type=seconds, default=5.0, help="seconds between progress lines (default 5)")
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
     add_zenoh_flags(p)
+    add_run_dir_flag(p)
     p.add_argument("--port", type=port_number, default=None, help="router port on 127.0.0.1 (default 7447)")
     p.add_argument("--window", type=float, default=2.0, help="seconds to measure steps/s over")
     p.add_argument("--json", action="store_true")
@@ -177,6 +188,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         service_args += ["--config", str(Path(overlay).resolve())]
     conf = run_dir / "supervisord.conf"
     conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port))
+    (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
     _point_current(run_dir)
     print(
         f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
@@ -186,10 +198,13 @@ def cmd_up(args: argparse.Namespace) -> int:
     print(f"  recording      {run_dir / 'recording.rrd'}  (view: rerun {run_dir / 'recording.rrd'})")
     print(f"  service logs   {run_dir / 'logs'}/")
     if cfg.condition == "interactive" and tutor == "person":
-        print(f"  tutor          .venv/bin/curiobot tutor --connect tcp/127.0.0.1:{args.port}")
+        print(
+            f"  tutor          .venv/bin/curiobot tutor   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
+        )
     print("  stop           Ctrl-C or `make down`", flush=True)
     sup = subprocess.Popen([sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT)
-    return _watch(sup, run_dir, specs)
+    watch = RunWatch(f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every)
+    return _watch(sup, run_dir, specs, watch)
 
 
 def _point_current(run_dir: Path) -> None:
@@ -200,7 +215,7 @@ def _point_current(run_dir: Path) -> None:
     link.symlink_to(run_dir)
 
 
-def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec]) -> int:
+def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch) -> int:
     stopping = {"asked": False}
 
     def ask_stop(*_: object) -> None:
@@ -212,6 +227,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec]) -> in
     try:
         while sup.poll() is None and not stopping["asked"]:
             time.sleep(0.3)
+            watch.poll()
             info = _processes(server)
             if not info:
                 continue
@@ -222,7 +238,13 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec]) -> in
                 break
     finally:
         print("curiobot up: stopping services", flush=True)
+        watch.poll()
         _shutdown(sup, server)
+        watch.close()
+        summary = watch.summary()
+        width = max(map(len, summary))
+        for key, value in summary.items():
+            print(f"  {key:<{width}}  {value}", flush=True)
         recording = finalise(run_dir)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
@@ -285,7 +307,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     if args.port and not args.connect:
         args.connect = [f"tcp/127.0.0.1:{args.port}"]
     seen: list[tuple[float, int]] = []
-    with open_bus(args, args.robot or "p2dx") as bus:
+    with open_bus(args, args.robot or "p2dx", discover=True) as bus:
         bus.subscribe(m.Raw, lambda raw: seen.append((time.monotonic(), raw.t)))
         alive = bus.alive(timeout=1.0)
         deadline = time.monotonic() + args.window

@@ -8,9 +8,10 @@ import sys
 import time
 
 from curiobot import services
-from curiobot.flags import add_config_flag, add_zenoh_flags, open_bus, seconds
+from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, seconds
 from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
 from services.tutor.screen import TutorScreen
+from shared.bins import motor_bins
 from shared.config import load_run_config
 
 
@@ -19,6 +20,7 @@ def _common(suppress: bool) -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False, argument_default=argparse.SUPPRESS if suppress else None)
     add_zenoh_flags(common)
     add_config_flag(common)
+    add_run_dir_flag(common)
     common.add_argument("--sender", help="your name in the hub's log (default: user@pid)")
     return common
 
@@ -34,6 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--timeout", type=seconds, default=5.0, help="seconds to wait for the hub's answer")
     a = tsub.add_parser("auto", parents=[_common(True)], help="run the scripted tutor (a model of a person watching)")
     a.add_argument("--seed", type=int, default=0, help="seed of the tutor's attention draws")
+    p.add_argument(
+        "--ack-timeout",
+        type=seconds,
+        default=3.0,
+        help="screen: seconds to wait for the hub's answer before saying none came (default 3)",
+    )
     p.set_defaults(func=cmd_tutor)
 
 
@@ -46,15 +54,22 @@ def cmd_tutor(args: argparse.Namespace) -> int:
         except TutorInputError as exc:
             print(f"curiobot tutor send: error: {exc}; nothing sent", file=sys.stderr)
             return 2
-    with open_bus(args, args.robot or cfg.robot) as bus:
+    if args.action is None and not (sys.stdin.isatty() and sys.stdout.isatty()):
+        print(
+            "curiobot tutor: error: the tutor's screen needs a terminal; from a script use `curiobot tutor send VALUE`",
+            file=sys.stderr,
+        )
+        return 2
+    with open_bus(args, args.robot or cfg.robot, discover=True) as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
             spec = services.spec("tutor")
             return spec.node(services.build("tutor", cfg), services.NodeContext(cfg, bus)).run()
-        client = TutorClient(bus, args.sender)
+        period = cfg.world.dt * cfg.world.ticks_per_step
+        client = TutorClient(bus, args.sender, reaction_steps=round(cfg.tutor.reaction_time / period))
         if args.action == "send":
             return _send(client, entry, args.timeout)
-        TutorScreen(client, bound).run()
+        TutorScreen(client, bound, motor_bins(cfg.motivation, offset=0), args.ack_timeout).run()
     return 0
 
 
@@ -72,5 +87,8 @@ def _send(client: TutorClient, entry: Entry, timeout: float) -> int:
     if not ack.accepted:
         print(f"curiobot tutor send: refused by the hub: {ack.reason}", file=sys.stderr)
         return 1
-    print(f"reward {entry.value:+g} received by the hub at step {ack.t}, region {ack.region}")
+    print(
+        f"reward {entry.value:+g} received by the hub at step {ack.t}, credited to step {ack.about}, "
+        f"region {ack.region}, bin {ack.bin}"
+    )
     return 0

@@ -187,6 +187,9 @@ class TutorConfig:
     """value sent for progress toward the goal (its negative for moving away)."""
     min_progress: float = 0.01
     """m of approach (or retreat) in one step that the tutor notices (0.1 m/s)."""
+    reaction_time: float = 0.5
+    """s between what a person saw and their key press: the tutor screen's reward is about
+    the step on screen minus this (in control periods)."""
     credit_step: bool = True
     """name the step judged in each reward (``about``), so the hub credits that step's
     region and bin; false: the hub credits wherever the robot is when it arrives."""

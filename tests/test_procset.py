@@ -38,6 +38,8 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
         "full",
         "--condition",
         "intrinsic",
+        "--progress-every",
+        "0.5",
     )
     try:
         assert ps.wait(120) == 0, ps.output()
@@ -61,6 +63,12 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == 300
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    # `up` reports itself: progress lines while it runs, then the summary `run` prints
+    out = ps.output()
+    assert "curiobot up: step " in out and "steps/s" in out
+    printed = dict(line.split(None, 1) for line in out.splitlines() if line.startswith("  ") and len(line.split()) == 2)
+    for key in ("steps", "collisions", "grips", "regions", "splits", "stalled_steps", "greedy_fraction"):
+        assert printed[key] == str(inproc[key]), key
     assert leftover_processes(str(ps.run_dir)) == []
 
 

@@ -96,6 +96,7 @@ def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
         (["status", "--port", "0"], "must be at least 1"),
         (["tutor", "send", "1", "--timeout", "-1"], "cannot be negative"),
         (["service", "fusion", "--robot", "a/b"], "robot id 'a/b'"),
+        (["tutor"], "needs a terminal"),
     ],
 )
 def test_bad_command_line_values_are_one_line_errors(args, words):

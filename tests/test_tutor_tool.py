@@ -11,6 +11,7 @@ import subprocess
 import termios
 import time
 
+import pyte
 import pytest
 
 from services.tutor.client import TutorInputError, parse_entry
@@ -21,7 +22,8 @@ ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
 
 
 class Terminal:
-    """A program on a pty of 100 x 30, read as plain text."""
+    """A program on a pty of 100 x 30, read as plain text and as the screen a person sees
+    (``pyte`` renders the stream: prompt_toolkit redraws only what changed)."""
 
     def __init__(self, *argv: str) -> None:
         master, slave = pty.openpty()
@@ -33,15 +35,22 @@ class Terminal:
         os.close(slave)
         self.fd = master
         self.text = ""
+        self.screen = pyte.Screen(100, 30)
+        self._stream = pyte.ByteStream(self.screen)
         os.set_blocking(master, False)
 
     def read(self) -> str:
         try:
             while chunk := os.read(self.fd, 65536):
                 self.text += ANSI.sub("", chunk.decode(errors="replace"))
+                self._stream.feed(chunk)
         except (BlockingIOError, OSError):
             pass
-        return self.text
+        return self.text + "\n" + self.shown()
+
+    def shown(self) -> str:
+        """The screen as it is now."""
+        return "\n".join(line.rstrip() for line in self.screen.display)
 
     def wait_for(self, words: str, timeout: float = 20, pump=None) -> None:
         deadline = time.monotonic() + timeout
@@ -109,7 +118,7 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
                 assert time.monotonic() < deadline
             time.sleep(0.5)
             term.type("g")
-            term.wait_for("received by the hub", pump=pump)
+            term.wait_for("credited to step", pump=pump)
             settle(pump, lambda: rewards and acks)
             assert [(r.value, r.sender) for r in rewards] == [(1.0, "pat")]
             assert acks and acks[-1].accepted and acks[-1].sender == "pat"
@@ -118,7 +127,7 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             term.type("99\r")
             term.wait_for("outside", pump=pump)
             term.type("-2 nope\r")
-            term.wait_for("reward -2 received", pump=pump)
+            term.wait_for("reward -2 credited", pump=pump)
             settle(pump, lambda: len(rewards) >= 2)
             for _ in range(10):
                 pump()
@@ -132,3 +141,89 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             hub.wait(timeout=10)
     router.terminate()
     router.wait(timeout=10)
+
+
+def _step_on_screen(text: str) -> int:
+    found = re.findall(r"step (\d+)\s+(?:[\d.]+|-) steps/s", text)
+    return int(found[-1]) if found else -1
+
+
+@pytest.mark.integration
+def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end_of_the_run(tmp_path):
+    from tests.procset import ProcessSet
+
+    fast = tmp_path / "fast.toml"
+    fast.write_text("[world]\nticks_per_step = 1\n")  # 10 steps/s of wall time: a short test
+    ps = ProcessSet(
+        tmp_path,
+        "--mode",
+        "realtime",
+        "--steps",
+        "150",
+        "--scenario",
+        "reach_goal",
+        "--condition",
+        "random",
+        "--config",
+        str(fast),
+    )
+    term = None
+    try:
+        ps.wait_step(3)
+        with client_bus(ps.endpoint) as bus:
+            rewards, acks, terms = [], [], []
+            bus.subscribe(m.TutorReward, rewards.append)
+            bus.subscribe(m.TutorAck, acks.append)
+            bus.subscribe(m.Rewards, lambda r: terms.extend((r.t, x) for x in r.terms if x.kind == "tutor"))
+            pump = lambda: bus.process(timeout=0.02)
+            # no --connect: the screen finds the set through its run directory
+            term = Terminal(*CURIOBOT, "tutor", "--run-dir", str(ps.run_dir), "--sender", "pat", "--config", str(fast))
+            term.wait_for("connected", pump=pump)
+            term.wait_for("heading", pump=pump)
+            term.wait_for("object at distance", timeout=30, pump=pump)
+            term.read()
+            screen = term.shown()
+            assert "pose x" in screen and "heading" in screen and "bumpers" in screen and "last command v" in screen
+            time.sleep(0.5)
+            term.read()
+            shown = _step_on_screen(term.shown())
+            term.type("g")
+            term.wait_for("credited to step", pump=pump)
+            credited = int(re.findall(r"credited to step (\d+)", term.read())[-1])
+            settle(pump, lambda: acks and terms)
+            reaction = 5  # 0.5 s at 0.1 s a step
+            assert shown - reaction - 3 <= credited <= shown - reaction + 1
+            assert rewards[-1].about == acks[-1].about == credited
+            assert any(x.region == acks[-1].region and x.bin == acks[-1].bin for _, x in terms)
+            term.wait_for("the run has ended", timeout=40, pump=pump)
+            assert "grips" in term.shown() and "collisions" in term.shown()
+            term.type("q")
+            assert term.proc.wait(timeout=10) == 0
+        assert ps.wait(60) == 0
+    finally:
+        if term is not None:
+            term.close()
+        ps.kill()
+
+
+@pytest.mark.integration
+def test_the_screen_says_when_no_reward_hub_answers(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    router = subprocess.Popen(
+        [*CURIOBOT, "service", "router", "--listen", endpoint],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    client_bus(endpoint).close()  # the router is up: no reward hub, though
+    term = Terminal(*CURIOBOT, "tutor", "--connect", endpoint, "--ack-timeout", "1")
+    try:
+        term.wait_for("curiobot tutor")
+        term.type("g")
+        term.wait_for("no answer from the reward hub within 1 s")
+        term.type("q")
+        assert term.proc.wait(timeout=10) == 0
+    finally:
+        term.close()
+        router.terminate()
+        router.wait(timeout=10)

@@ -1,14 +1,21 @@
 """``curiobot tutor``: the interactive screen a person uses to reward the robot.
 
-Shows the live state (step, current region and its learning progress, recent rewards,
-whether the robot is connected) and sends rewards: ``g`` good (+1), ``b`` bad (-1),
-or type a number with an optional note and press Enter. Every reward is confirmed
-with the reward hub's answer. ``q`` (on an empty line) or Ctrl-C quits.
+Shows what a person needs to judge the robot: the step and steps/s, the pose and
+heading, the last command, the distance and bearing to the object when the fiducial
+finder sees it, the bumpers and the gripper, the current region and motor bin with its
+learning progress and reward terms, and the recent rewards. Sends rewards: ``g`` good
+(+1), ``b`` bad (-1), or type a number with an optional note and press Enter. A reward
+is about the step on screen when the key is pressed, minus the reaction time; the
+screen says which step, region and bin the hub credited, or that no hub answered
+within ``ack_timeout`` seconds. The end of the run is shown with its summary. ``q``
+(on an empty line) or Ctrl-C quits.
 """
 
 from __future__ import annotations
 
 import asyncio
+import math
+import time
 
 from prompt_toolkit.application import Application
 from prompt_toolkit.buffer import Buffer
@@ -18,15 +25,21 @@ from prompt_toolkit.layout import HSplit, Layout, Window
 from prompt_toolkit.layout.controls import BufferControl, FormattedTextControl
 
 from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
+from shared.bins import MotorBins
 
 GOOD, BAD = 1.0, -1.0
 
 
 class TutorScreen:
-    def __init__(self, client: TutorClient, bound: float) -> None:
+    def __init__(
+        self, client: TutorClient, bound: float, bins: MotorBins | None = None, ack_timeout: float = 3.0
+    ) -> None:
         self.client, self.bound = client, bound
+        self.bins = bins or MotorBins(offset=0)
+        self.ack_timeout = ack_timeout
         self.log: list[str] = []
-        self.pending: dict[int, Entry] = {}
+        self.pending: dict[int, tuple[Entry, float]] = {}
+        self._ended_shown = False
         self.input = Buffer(multiline=False, accept_handler=self._accept)
         empty = Condition(lambda: self.input.text == "")
         keys = KeyBindings()
@@ -46,7 +59,7 @@ class TutorScreen:
 
         body = HSplit(
             [
-                Window(FormattedTextControl(self._status), height=8),
+                Window(FormattedTextControl(self._status), height=13),
                 Window(height=1, char="─"),
                 Window(FormattedTextControl(self._log_text)),
                 Window(height=1, char="─"),
@@ -60,11 +73,33 @@ class TutorScreen:
 
     def _status(self) -> str:
         c = self.client
-        state = "connected" if c.connected else "waiting for the robot..."
+        if c.ended is not None:
+            state = f"the run has ended at step {c.ended.steps}"
+        else:
+            state = "connected" if c.connected else "waiting for the robot..."
+        rate = c.steps_per_second
+        x, y, h = c.pose
+        bumpers = ", ".join(n for n, on in zip(("left", "right", "front"), c.bumpers) if on) or "none"
+        gripper = "holding the object" if c.holding else f"closure {c.closure:.2f}"
+        if c.object is None:
+            seen = "object not seen"
+        else:
+            seen = f"object at distance {c.object[0]:.2f} m, bearing {math.degrees(c.object[1]):+.0f}°"
+        cmd = c.command
+        command = (
+            "-" if cmd is None else f"v {cmd.translational:+.2f} m/s  w {cmd.rotational:+.3f} rad/s  {cmd.gripper}"
+        )
+        terms = "  ".join(f"{k} {v:+.3f}" for k, v in sorted(c.terms.items())) or "none"
         recent = "\n".join("  " + r for r in c.recent[-3:]) or "  (none yet)"
         return (
             f" curiobot tutor — {state}\n"
-            f" step {c.step}   region {c.region}   learning progress {c.lp:+.5f}   regions {c.region_count}\n"
+            f" step {c.step}   {f'{rate:.1f} steps/s' if rate is not None else '- steps/s'}   regions {c.region_count}\n"
+            f" pose x {x:+.2f} m  y {y:+.2f} m  heading {math.degrees(h):+.0f}°\n"
+            f" {seen}\n"
+            f" last command {command}\n"
+            f" bumpers {bumpers}   gripper {gripper}\n"
+            f" region {c.region}, bin {c.bin} ({self.bins.name(c.bin)})   learning progress {c.lp:+.5f}\n"
+            f" reward terms {terms}\n"
             f" recent rewards:\n{recent}\n"
             f" keys: g good (+1)  b bad (-1)  or type a number [note] + Enter   q quit"
         )
@@ -81,17 +116,41 @@ class TutorScreen:
 
     def submit(self, entry: Entry) -> None:
         rid = self.client.send(entry)
-        self.pending[rid] = entry
-        self.log.append(f"sent {entry.value:+g}" + (f" ({entry.note})" if entry.note else "") + " ...")
+        self.pending[rid] = (entry, time.monotonic())
+        note = f" ({entry.note})" if entry.note else ""
+        self.log.append(
+            f"sent {entry.value:+g}{note} about step {max(self.client.step - self.client.reaction_steps, 0)} ..."
+        )
 
     def _poll(self) -> None:
-        self.client.bus.process(timeout=0)
-        for rid in [r for r in self.pending if r in self.client.acks]:
-            ack, entry = self.client.acks[rid], self.pending.pop(rid)
+        c = self.client
+        c.bus.process(timeout=0)
+        now = time.monotonic()
+        for rid, (entry, sent_at) in list(self.pending.items()):
+            ack = c.acks.get(rid)
+            if ack is None:
+                if now - sent_at > self.ack_timeout:
+                    del self.pending[rid]
+                    self.log.append(
+                        f"reward {entry.value:+g}: no answer from the reward hub within "
+                        f"{self.ack_timeout:g} s — is the process set running?"
+                    )
+                continue
+            del self.pending[rid]
             if ack.accepted:
-                self.log.append(f"reward {entry.value:+g} received by the hub at step {ack.t} (region {ack.region})")
+                where = (
+                    f"region {ack.region}, bin {ack.bin} ({self.bins.name(ack.bin)})"
+                    if ack.bin >= 0
+                    else f"region {ack.region}"
+                )
+                self.log.append(f"reward {entry.value:+g} credited to step {ack.about}, {where}")
             else:
                 self.log.append(f"reward {entry.value:+g} refused by the hub: {ack.reason}")
+        if c.ended is not None and not self._ended_shown:
+            self._ended_shown = True
+            e = c.ended
+            goal = f"goal reached at step {e.goal_step}" if e.goal_step is not None else "goal not reached"
+            self.log.append(f"the run has ended at step {e.steps}: {goal}, {e.grips} grips, {e.collisions} collisions")
 
     async def _pump(self) -> None:
         while True:

@@ -1,0 +1,96 @@
+"""What ``curiobot up`` tells the person while the set runs: a progress line, then a summary.
+
+A client session of the set's router listens to the loop's messages and counts them
+with the in-process runner's ``Tally``, so the summary at the end has the same words
+as ``curiobot run``'s. A line every ``every`` seconds: step, steps/s, regions,
+collisions, grips, goal. If the router cannot be reached yet, the watch tries again at
+the next poll; the run does not depend on it.
+"""
+
+from __future__ import annotations
+
+import time
+
+from curiobot.runner import Tally
+from shared import messages as m
+from shared.bus import ZenohBus, open_zenoh_bus
+from shared.config import ConfigError
+
+
+class RunWatch:
+    def __init__(self, endpoint: str, robot: str, every: float = 5.0, out=print) -> None:  # noqa: ANN001
+        self.endpoint, self.robot, self.every, self.out = endpoint, robot, every, out
+        self.bus: ZenohBus | None = None
+        self.tally = Tally()
+        self._marks: list[tuple[float, int]] = []
+        self._next = time.monotonic() + every
+
+    def _open(self) -> None:
+        try:
+            self.bus = open_zenoh_bus(self.robot, connect=[self.endpoint], inbox=100_000)
+        except ConfigError:
+            return  # the router is not up yet: try at the next poll
+        t = self.tally
+        self.bus.subscribe(m.Raw, self._on_raw)
+        self.bus.subscribe(m.Percept, t.on_percept)
+        self.bus.subscribe(m.Learning, t.on_learning)
+        self.bus.subscribe(m.Motor, t.on_motor)
+        self.bus.subscribe(m.TutorReward, t.on_tutor)
+
+    def _on_raw(self, raw: m.Raw) -> None:
+        self.tally.on_raw(raw)
+        self.tally.steps = max(self.tally.steps, raw.t)
+        now = time.monotonic()
+        self._marks.append((now, raw.t))
+        while self._marks and now - self._marks[0][0] > 5.0:
+            del self._marks[0]
+
+    @property
+    def rate(self) -> float | None:
+        if len(self._marks) < 2 or self._marks[-1][0] <= self._marks[0][0]:
+            return None
+        (t0, s0), (t1, s1) = self._marks[0], self._marks[-1]
+        return (s1 - s0) / (t1 - t0)
+
+    def poll(self) -> None:
+        """Handle what arrived; print the progress line when it is due."""
+        if self.bus is None:
+            self._open()
+        if self.bus is not None:
+            self.bus.process(timeout=0)
+        if time.monotonic() >= self._next:
+            self._next += self.every
+            self.out(self.line(), flush=True)
+
+    def line(self) -> str:
+        t, rate = self.tally, self.rate
+        goal = f"goal at step {t.goal_step}" if t.goal_step is not None else "goal not yet"
+        speed = f"{rate:.1f} steps/s" if rate is not None else "- steps/s"
+        return (
+            f"curiobot up: step {t.steps}  {speed}  regions {t.regions}  collisions {t.collisions}  "
+            f"grips {t.grips}  {goal}"
+        )
+
+    def summary(self) -> dict[str, object]:
+        """The run as ``curiobot run`` reports it (the fields a watcher can count)."""
+        t = self.tally
+        return {
+            "steps": t.steps,
+            "collisions": t.collisions,
+            "grips": t.grips,
+            "goal_reached": t.goal_step is not None,
+            "goal_step": t.goal_step,
+            "regions": t.regions,
+            "splits": t.splits,
+            "motor_splits": t.motor_splits,
+            "tutor_rewards": t.tutor_rewards,
+            "stalled_steps": t.stalled,
+            "min_goal_distance": round(t.min_goal_distance, 4) if t.steps else None,
+            "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
+        }
+
+    def close(self) -> None:
+        if self.bus is not None:
+            self.bus.process(timeout=0.2)
+            self.bus.close()
+            self.bus = None
