@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -66,6 +67,13 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
     for png in ("steps_to_goal.png", "gripping_lp.png"):
         assert (out / png).stat().st_size > 10_000
     assert "runs" in done.stderr  # the progress bar
+    assert "warning: 2 seeds a cell" in done.stderr
+    made = json.loads((out / "experiment.json").read_text())
+    assert len(made["commit"]) == 40 and made["command"].endswith(f"--out {out}")
+    assert "--seeds 2 --first-seed 3" in made["command"]
+    reach = made["configuration"]["reach_goal"]
+    assert reach["motivation"]["split_threshold"] == 8 and reach["world"]["ticks_per_step"] == 5
+    assert "closing.png" in done.stdout  # the gripping cells' closing frequency across seeds
 
 
 def test_the_same_command_twice_gives_identical_results(small_matrix):

@@ -69,6 +69,8 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     printed = dict(line.split(None, 1) for line in out.splitlines() if line.startswith("  ") and len(line.split()) == 2)
     for key in ("steps", "collisions", "grips", "regions", "splits", "stalled_steps", "greedy_fraction"):
         assert printed[key] == str(inproc[key]), key
+    # and the recording, read offline, counts the same collisions and grips
+    assert (summary["collisions"], summary["grips"]) == (inproc["collisions"], inproc["grips"])
     assert leftover_processes(str(ps.run_dir)) == []
 
 

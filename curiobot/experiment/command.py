@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 from curiobot.experiment import plots, tables
@@ -79,6 +82,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         for c in args.conditions
         for seed in seeds
     ]
+    if args.seeds < MIN_SEEDS:
+        print(
+            f"curiobot experiment: warning: {args.seeds} seeds a cell; a verdict on fewer than {MIN_SEEDS} "
+            "is not worth much (--seeds 20 for the README's tables)",
+            file=sys.stderr,
+        )
     results = run_matrix(jobs, args.jobs, progress=not args.quiet)
     rows = [row for row, _ in results]
     with open(out / "results.csv", "w", newline="") as f:
@@ -105,11 +114,35 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             scen = load_run_config(scenario="full").scenario
             made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
     (out / "cells.json").write_text(json.dumps(tables.cells(rows, args.scenarios, args.conditions), indent=1))
+    (out / "experiment.json").write_text(json.dumps(provenance(args), indent=1, default=str) + "\n")
     print(summary)
     for p in made:
         print(f"plot: {p}")
     print(f"results: {out / 'results.csv'}")
     return 0
+
+
+MIN_SEEDS = 10
+"""fewer seeds a cell than this and the command warns that its verdicts are weak."""
+
+
+def provenance(args: argparse.Namespace) -> dict[str, object]:
+    """What made these results: the git commit, the exact command, every resolved setting."""
+    root = Path(__file__).resolve().parent.parent.parent
+    git = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True).stdout.strip()  # noqa: E731
+    return {
+        "commit": git("rev-parse", "HEAD") or None,
+        "uncommitted_changes": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "command": _command(args) + f" --out {args.out}",
+        "configuration": {s: dataclasses.asdict(load_run_config(args.config, scenario=s)) for s in args.scenarios},
+    }
+
+
+def _settings(config: list[str] | None, scenario: str) -> dict[str, object]:
+    settings = dataclasses.asdict(load_run_config(config, scenario=scenario))
+    for per_run in ("seed", "condition"):
+        settings.pop(per_run)
+    return settings
 
 
 def _command(args: argparse.Namespace) -> str:

@@ -82,16 +82,21 @@ def summarise(rec: Recording) -> dict:
     cells = {tuple(e[len(E.LP) + 1 :].split("/")) for e in rec.scalars if e.startswith(E.LP + "/")}
     regions_logged = {c[0] for c in cells}
     tutor = [text for _, text in rec.texts if text.startswith("tutor ")]
+    credited = rewards.get("tutor", {}).get("events", 0)
     return {
         "recording": str(rec.path),
         "steps": steps,
         "goal_reached": bool(goal_steps),
         "goal_step": goal_steps[0] if goal_steps else None,
+        "collisions": len(rec.scalars.get(E.COLLISION, [])),
+        "grips": rewards.get("grip", {}).get("events", 0),
         "regions": int(max(v[0] for _, v in counts)) if counts else 1,
         "splits": len(splits),
         "regions_with_lp": len(regions_logged),
         "cells_with_lp": len(cells),
         "rewards": rewards,
         "tutor_rewards": len(tutor),
+        "tutor_rewards_received": len(tutor),
+        "tutor_rewards_credited": credited,
         "entities": len(rec.entities),
     }
