@@ -5,9 +5,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 ARGS ?=
-UP ?= --scenario gripping
-# the demo `make up` runs: gripping, interactive, real time — a person at `curiobot tutor`
-# sees grips within minutes; `make up UP=` (or ARGS="--scenario full") for the arena
+UP ?= --scenario gripping --view
+# the demo `make up` runs: gripping, interactive, real time, with a live view — a person at
+# `curiobot tutor` sees grips within minutes; ARGS="--scenario full" for the arena,
+# ARGS=--no-view without the live view
 
 .PHONY: help up down status test test-fast lint format typecheck bench experiment clean
 
@@ -20,7 +21,7 @@ $(STAMP): pyproject.toml setup.py services/world/_raykernel.c
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-up: $(STAMP)  ## start the process set (gripping, real time, interactive); ARGS='--scenario full', '--mode lockstep --steps 300'
+up: $(STAMP)  ## start the process set (gripping, real time, interactive, live view); ARGS='--scenario full', '--no-view'
 	$(BIN)/curiobot up $(UP) $(ARGS)
 
 down: $(STAMP)  ## stop a running process set

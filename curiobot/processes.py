@@ -19,6 +19,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.parse
 import xmlrpc.client
 from datetime import datetime
 from pathlib import Path
@@ -60,6 +61,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.add_argument("--progress-every", type=seconds, default=5.0, help="seconds between progress lines (default 5)")
+    p.add_argument(
+        "--view",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="a live Rerun view of the run: a native window with a display, else the web viewer on "
+        "127.0.0.1 (its URL is printed); the .rrd is written as without it",
+    )
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
     add_zenoh_flags(p)
@@ -79,6 +87,28 @@ def _socket_for(run_dir: Path) -> str:
     return f"/tmp/curiobot-{digest}.sock"
 
 
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_viewer(grpc_url: str, run_dir: Path) -> tuple[subprocess.Popen, str]:
+    """A Rerun viewer on the live stream: the native one when there is a display, else the
+    web viewer served on 127.0.0.1. Where to look is also written to ``run_dir/view.json``."""
+    rerun = str(Path(sys.executable).parent / "rerun")
+    log = open(run_dir / "logs" / "viewer.log", "w")  # noqa: SIM115 (the viewer outlives this call)
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        cmd = [rerun, "--bind", "127.0.0.1", "--port", "auto", grpc_url]
+        where = f"a Rerun window (or: {rerun} {grpc_url})"
+    else:
+        web = free_port()
+        cmd = [rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), grpc_url]
+        where = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(grpc_url, safe='')}"
+    (run_dir / "view.json").write_text(json.dumps({"grpc": grpc_url, "viewer": where}) + "\n")
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), where  # in up's group: killed with it
+
+
 def port_free(port: int) -> bool:
     """Whether nothing listens on 127.0.0.1:port (a second set there would join the first's bus)."""
     with socket.socket() as s:
@@ -96,7 +126,9 @@ def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
     return sorted(chosen, key=lambda s: s.priority)
 
 
-def supervisor_conf(run_dir: Path, specs: list[ServiceSpec], service_args: list[str], port: int) -> str:
+def supervisor_conf(
+    run_dir: Path, specs: list[ServiceSpec], service_args: list[str], port: int, live_port: int | None = None
+) -> str:
     sock = _socket_for(run_dir)
     endpoint = f"tcp/127.0.0.1:{port}"
     py = sys.executable
@@ -128,6 +160,8 @@ def supervisor_conf(run_dir: Path, specs: list[ServiceSpec], service_args: list[
             cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint}"
         if spec.waits_for_peers:
             cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
+        if spec.serves_live and live_port is not None:
+            cmd += f" --live-port {live_port}"
         if spec.nice:
             # Off the loop's critical path; on 2 cores it must not steal the loop's CPU. It
             # catches up from its inbox and drains it before it stops.
@@ -187,7 +221,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     for overlay in args.config or ():
         service_args += ["--config", str(Path(overlay).resolve())]
     conf = run_dir / "supervisord.conf"
-    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port))
+    live_port = free_port() if args.view else None
+    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port))
     (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
     _point_current(run_dir)
     print(
@@ -201,10 +236,19 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(
             f"  tutor          .venv/bin/curiobot tutor   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
         )
+    viewer = None
+    if live_port is not None:
+        viewer, where = start_viewer(f"rerun+http://127.0.0.1:{live_port}/proxy", run_dir)
+        print(f"  live view      {where}")
     print("  stop           Ctrl-C or `make down`", flush=True)
     sup = subprocess.Popen([sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT)
     watch = RunWatch(f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every)
-    return _watch(sup, run_dir, specs, watch)
+    try:
+        return _watch(sup, run_dir, specs, watch)
+    finally:
+        if viewer is not None and viewer.poll() is None:
+            viewer.terminate()
+            viewer.wait(timeout=10)
 
 
 def _point_current(run_dir: Path) -> None:

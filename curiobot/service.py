@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from curiobot import services
-from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus
+from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
 from shared.config import load_run_config
 
 
@@ -31,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="SERVICE",
         help="world: start the loop only once this service is alive (repeatable)",
+    )
+    p.add_argument(
+        "--live-port",
+        type=port_number,
+        default=None,
+        metavar="PORT",
+        help="recorder: also serve the recording live to viewers on 127.0.0.1:PORT",
     )
     p.set_defaults(func=cmd_service)
 
@@ -52,5 +59,6 @@ def cmd_service(args: argparse.Namespace) -> int:
         tuple(args.wait_for or ()),
         args.zenoh,
         tuple(args.listen) if args.listen else None,
+        args.live_port,
     )
     return spec.node(service, ctx).run()

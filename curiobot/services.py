@@ -56,6 +56,8 @@ class NodeContext:
     wait_for: tuple[str, ...] = ()
     zenoh_file: str | None = None
     listen: tuple[str, ...] | None = None
+    live_port: int | None = None
+    """serve the recording live on 127.0.0.1:live_port (the service that ``serves_live``)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,8 @@ class ServiceSpec:
     """``up --tutor person`` leaves it out: a person at ``curiobot tutor`` takes its place."""
     needs_bus: bool = True
     """opens a client session of the router (the router itself does not)."""
+    serves_live: bool = False
+    """streams what it records to live viewers (``up --view``)."""
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)
@@ -215,7 +219,13 @@ SPECS: tuple[ServiceSpec, ...] = (
         when=lambda cfg: cfg.condition == "interactive",
         person_may_replace=True,
     ),
-    ServiceSpec("recorder", lambda s, ctx: recorder_node(ctx.cfg, _bus(ctx), ctx.run_dir), priority=5, nice=True),
+    ServiceSpec(
+        "recorder",
+        lambda s, ctx: recorder_node(ctx.cfg, _bus(ctx), ctx.run_dir, ctx.live_port),
+        priority=5,
+        nice=True,
+        serves_live=True,
+    ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
 NAMES: tuple[str, ...] = tuple(BY_NAME)

@@ -139,3 +139,59 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
         assert ps.wait(30) == 0
     finally:
         ps.kill()
+
+
+def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
+    import sys
+    from pathlib import Path
+
+    from services.recorder.reader import load
+    from tests.conftest import free_port
+
+    fast = tmp_path / "fast.toml"
+    fast.write_text("[world]\nticks_per_step = 1\n")  # 10 steps/s of wall time
+    ps = ProcessSet(
+        tmp_path,
+        "--mode",
+        "realtime",
+        "--steps",
+        "150",
+        "--scenario",
+        "reach_goal",
+        "--condition",
+        "random",
+        "--config",
+        str(fast),
+        "--view",
+    )
+    client = None
+    try:
+        ps.wait_step(5)
+        view = json.loads((ps.run_dir / "view.json").read_text())
+        assert view["viewer"].startswith("http://127.0.0.1:")  # no display here: the web viewer, on loopback
+        live = tmp_path / "live.rrd"
+        rerun = str(Path(sys.executable).parent / "rerun")
+        client = subprocess.Popen(
+            [rerun, "--save", str(live), "--bind", "127.0.0.1", "--port", str(free_port()), view["grpc"]],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        ps.wait_step(60)
+        client.send_signal(signal.SIGINT)  # a second viewer that leaves while the run goes on
+        client.wait(timeout=20)
+        step_left = ps.step()
+        assert step_left < 150  # the run was still going when the live client had its data
+        seen = load(live).entities
+        assert any(e.startswith("world/robot") for e in seen)
+        assert any(e.startswith("motivation/lp/") for e in seen)
+        assert any(e.startswith("rewards/events/") for e in seen)
+        assert ps.wait(90) == 0, ps.output()
+    finally:
+        if client is not None and client.poll() is None:
+            client.kill()
+        ps.kill()
+    rrd = ps.run_dir / "recording.rrd"
+    assert rerun_verify(rrd).returncode == 0
+    summary = json.loads(run_cli("report", str(rrd), "--json").stdout)
+    assert summary["steps"] == ps.step()  # every step, up to the run's end
+    assert leftover_processes(str(ps.run_dir)) == []

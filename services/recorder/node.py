@@ -17,10 +17,11 @@ from shared.config import RunConfig
 from shared.node import Node
 
 
-def recorder_node(cfg: RunConfig, bus: Bus, run_dir: Path | None) -> Node:
+def recorder_node(cfg: RunConfig, bus: Bus, run_dir: Path | None, live_port: int | None = None) -> Node:
+    """``live_port``: serve the stream live on 127.0.0.1 as well (``curiobot up --view``)."""
     run_dir = run_dir or Path("runs") / "manual"
     part = len(list(run_dir.glob("recording.part*.rrd")))
-    recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd")
+    recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd", live_port)
     node = Node("recorder", bus)
     recorder.attach(bus)
     node.on_exit.append(recorder.close)

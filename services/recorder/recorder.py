@@ -83,12 +83,18 @@ def blueprint() -> rerun.blueprint.Blueprint:
 
 
 class Recorder:
-    def __init__(self, cfg: RunConfig, path: Path) -> None:
+    def __init__(self, cfg: RunConfig, path: Path, live_port: int | None = None) -> None:
+        """``live_port``: also serve the stream, live, to viewers on 127.0.0.1:live_port (gRPC);
+        the file gets exactly the same data (one stream, two sinks)."""
         self.cfg = cfg
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream("curiobot", recording_id=f"{cfg.scenario.name}-{cfg.condition}-{cfg.seed}")
-        self.rec.save(str(path), default_blueprint=blueprint())
+        if live_port is None:
+            self.rec.save(str(path), default_blueprint=blueprint())
+        else:
+            sinks = (rr.FileSink(str(path)), rr.GrpcServerSink("127.0.0.1", live_port))
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint())
         self._path: list[tuple[float, float]] = []
         self._period = cfg.world.dt * cfg.world.ticks_per_step
         self._buffer = ColumnBuffer(self._period)
