@@ -124,6 +124,12 @@ class Recorder:
         self.rec.log(
             E.RUN, rr.TextDocument(f"scenario {c.scenario.name}, condition {c.condition}, seed {c.seed}"), static=True
         )
+        # named series, and sparse events as points rather than lines joining them
+        self.rec.log(E.COMMAND, rr.SeriesLines(names=["v (m/s)", "w (rad/s)", "gripper close"]), static=True)
+        self.rec.log(E.CHOSEN, rr.SeriesLines(names=["chosen region"]), static=True)
+        self.rec.log(E.TUTOR, rr.SeriesPoints(names=["tutor reward"], marker_sizes=[4.0]), static=True)
+        self.rec.log(E.COLLISION, rr.SeriesPoints(names=["collision"], marker_sizes=[3.0]), static=True)
+        self._styled: set[str] = set()
 
     def attach(self, bus) -> None:
         for cls, fn in (
@@ -205,11 +211,16 @@ class Recorder:
 
     def on_rewards(self, msg: m.Rewards) -> None:
         for ev in msg.events:
-            self._add(f"{E.REWARD_EVENTS}/{ev.kind}", "scalars", msg.t, (ev.value,))
+            entity = f"{E.REWARD_EVENTS}/{ev.kind}"
+            if entity not in self._styled:
+                self._styled.add(entity)
+                self.rec.log(entity, rr.SeriesPoints(names=[ev.kind], marker_sizes=[3.0]), static=True)
+            self._add(entity, "scalars", msg.t, (ev.value,))
 
     def on_motor(self, msg: m.Motor) -> None:
         close = 1.0 if msg.gripper == "close" else 0.0
-        self._add(E.COMMAND, "scalars", msg.t, (msg.translational, msg.rotational, close, float(msg.region)))
+        self._add(E.COMMAND, "scalars", msg.t, (msg.translational, msg.rotational, close))
+        self._add(E.CHOSEN, "scalars", msg.t, (float(msg.region),))
 
     def on_tutor(self, msg: m.TutorReward) -> None:
         t = max(msg.t, 0)

@@ -231,12 +231,13 @@ class WorldNode:
     def publish(self, raw: m.Raw) -> None:
         fresh = raw is not self.last_raw
         self.last_raw = raw
+        if self._checkpoint is not None and fresh:
+            # Before the publish: a world killed after publishing raw(t) but before saving it
+            # would resume at t-1, while every peer, already at t, ignores raw(t-1) for good.
+            # Saved first, a killed world resumes at t and publishes raw(t) again (harmless).
+            self._checkpoint.save(self.core.snapshot())
         self.sent_at = self.node.clock()
         self.bus.publish(raw)
-        if self._checkpoint is not None and fresh:
-            # After the publish, while the rest of the loop works on raw(t): a killed world
-            # resumes at this very step (its motor(t) has not been applied before this).
-            self._checkpoint.save(self.core.snapshot())
 
     def finished(self) -> bool:
         return (self.steps is not None and self.core.t >= self.steps) or (self.goal and self.cfg.scenario.end_at_goal)
