@@ -44,6 +44,24 @@ class Tally:
     """the first step with the robot in the room the goal object stands in."""
     goal_room: Room | None = None
 
+    def counts(self) -> dict[str, object]:
+        """The counted part of a run's summary (``curiobot run`` and ``curiobot up`` print it)."""
+        return {
+            "steps": self.steps,
+            "collisions": self.collisions,
+            "grips": self.grips,
+            "goal_reached": self.goal_step is not None,
+            "goal_step": self.goal_step,
+            "regions": self.regions,
+            "splits": self.splits,
+            "motor_splits": self.motor_splits,
+            "stalled_steps": self.stalled,
+            "min_goal_distance": round(self.min_goal_distance, 4) if math.isfinite(self.min_goal_distance) else None,
+            "goal_room_step": self.goal_room_step,
+            "tutor_rewards": self.tutor_rewards,
+            "greedy_fraction": round(self.greedy / self.steps, 6) if self.steps else 0.0,
+        }
+
     def on_raw(self, raw: m.Raw) -> None:
         self.stalled += raw.stall
         x, y, _ = raw.pose
@@ -85,19 +103,7 @@ class RunResult:
             "scenario": self.config.scenario.name,
             "condition": self.config.condition,
             "seed": self.config.seed,
-            "steps": t.steps,
-            "collisions": t.collisions,
-            "grips": t.grips,
-            "goal_reached": t.goal_step is not None,
-            "goal_step": t.goal_step,
-            "regions": t.regions,
-            "splits": t.splits,
-            "motor_splits": t.motor_splits,
-            "stalled_steps": t.stalled,
-            "min_goal_distance": round(t.min_goal_distance, 4) if math.isfinite(t.min_goal_distance) else None,
-            "goal_room_step": t.goal_room_step,
-            "tutor_rewards": t.tutor_rewards,
-            "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
+            **t.counts(),
             "final_pose": [round(v, 6) for v in self.final_pose],
             "wall_seconds": round(self.wall_seconds, 3),
             "steps_per_second": round(t.steps / self.wall_seconds, 1) if self.wall_seconds > 0 else None,

@@ -73,21 +73,9 @@ class RunWatch:
 
     def summary(self) -> dict[str, object]:
         """The run as ``curiobot run`` reports it (the fields a watcher can count)."""
-        t = self.tally
-        return {
-            "steps": t.steps,
-            "collisions": t.collisions,
-            "grips": t.grips,
-            "goal_reached": t.goal_step is not None,
-            "goal_step": t.goal_step,
-            "regions": t.regions,
-            "splits": t.splits,
-            "motor_splits": t.motor_splits,
-            "tutor_rewards": t.tutor_rewards,
-            "stalled_steps": t.stalled,
-            "min_goal_distance": round(t.min_goal_distance, 4) if t.steps else None,
-            "greedy_fraction": round(t.greedy / t.steps, 6) if t.steps else 0.0,
-        }
+        counts = self.tally.counts()
+        counts.pop("goal_room_step")  # the watcher has no world file to know the rooms
+        return counts
 
     def close(self) -> None:
         if self.bus is not None:

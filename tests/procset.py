@@ -60,6 +60,14 @@ class ProcessSet:
             self.proc.wait()
 
 
+def fast_realtime_set(tmp: Path, *args: str) -> ProcessSet:
+    """A real-time set at 10 steps/s of wall time (one tick a step): reach_goal, random, 150 steps."""
+    fast = tmp / "fast.toml"
+    fast.write_text("[world]\nticks_per_step = 1\n")
+    options = ("--mode", "realtime", "--steps", "150", "--scenario", "reach_goal", "--condition", "random")
+    return ProcessSet(tmp, *options, "--config", str(fast), *args)
+
+
 def leftover_processes(marker: str) -> list[str]:
     """Command lines of live processes that mention ``marker`` (the run directory)."""
     found = []

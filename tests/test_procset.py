@@ -11,7 +11,7 @@ import pytest
 
 from shared import messages as m
 from tests.conftest import client_bus, run_cli
-from tests.procset import ProcessSet, leftover_processes
+from tests.procset import ProcessSet, fast_realtime_set, leftover_processes
 
 pytestmark = pytest.mark.integration
 
@@ -148,22 +148,7 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
     from services.recorder.reader import load
     from tests.conftest import free_port
 
-    fast = tmp_path / "fast.toml"
-    fast.write_text("[world]\nticks_per_step = 1\n")  # 10 steps/s of wall time
-    ps = ProcessSet(
-        tmp_path,
-        "--mode",
-        "realtime",
-        "--steps",
-        "150",
-        "--scenario",
-        "reach_goal",
-        "--condition",
-        "random",
-        "--config",
-        str(fast),
-        "--view",
-    )
+    ps = fast_realtime_set(tmp_path, "--view")
     client = None
     try:
         ps.wait_step(5)

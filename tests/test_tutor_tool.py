@@ -150,23 +150,9 @@ def _step_on_screen(text: str) -> int:
 
 @pytest.mark.integration
 def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end_of_the_run(tmp_path):
-    from tests.procset import ProcessSet
+    from tests.procset import fast_realtime_set
 
-    fast = tmp_path / "fast.toml"
-    fast.write_text("[world]\nticks_per_step = 1\n")  # 10 steps/s of wall time: a short test
-    ps = ProcessSet(
-        tmp_path,
-        "--mode",
-        "realtime",
-        "--steps",
-        "150",
-        "--scenario",
-        "reach_goal",
-        "--condition",
-        "random",
-        "--config",
-        str(fast),
-    )
+    ps = fast_realtime_set(tmp_path)
     term = None
     try:
         ps.wait_step(3)
@@ -177,7 +163,16 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
             bus.subscribe(m.Rewards, lambda r: terms.extend((r.t, x) for x in r.terms if x.kind == "tutor"))
             pump = lambda: bus.process(timeout=0.02)
             # no --connect: the screen finds the set through its run directory
-            term = Terminal(*CURIOBOT, "tutor", "--run-dir", str(ps.run_dir), "--sender", "pat", "--config", str(fast))
+            term = Terminal(
+                *CURIOBOT,
+                "tutor",
+                "--run-dir",
+                str(ps.run_dir),
+                "--sender",
+                "pat",
+                "--config",
+                str(tmp_path / "fast.toml"),
+            )
             term.wait_for("connected", pump=pump)
             term.wait_for("heading", pump=pump)
             term.wait_for("object at distance", timeout=30, pump=pump)
