@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
 import json
 import os
 import signal
@@ -93,10 +94,21 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def rerun_binary() -> str:
+    """The rerun executable itself: the ``rerun`` script on PATH is a Python wrapper that runs
+    it as a child, so terminating the wrapper would leave the viewer running."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin is not None:
+        binary = Path(spec.origin).parent / "rerun"
+        if binary.exists():
+            return str(binary)
+    return str(Path(sys.executable).parent / "rerun")
+
+
 def start_viewer(grpc_url: str, run_dir: Path) -> tuple[subprocess.Popen, str]:
     """A Rerun viewer on the live stream: the native one when there is a display, else the
     web viewer served on 127.0.0.1. Where to look is also written to ``run_dir/view.json``."""
-    rerun = str(Path(sys.executable).parent / "rerun")
+    rerun = rerun_binary()
     log = open(run_dir / "logs" / "viewer.log", "w")  # noqa: SIM115 (the viewer outlives this call)
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         cmd = [rerun, "--bind", "127.0.0.1", "--port", "auto", grpc_url]

@@ -68,6 +68,12 @@ def fast_realtime_set(tmp: Path, *args: str) -> ProcessSet:
     return ProcessSet(tmp, *options, "--config", str(fast), *args)
 
 
+def view_processes_after_the_run(grpc_url: str) -> list[str]:
+    """Viewers of that live stream still running (``up`` must stop the one it started)."""
+    port = grpc_url.rsplit(":", 1)[1].split("/")[0]
+    return [c for c in leftover_processes("--serve-web") if port in c]
+
+
 def leftover_processes(marker: str) -> list[str]:
     """Command lines of live processes that mention ``marker`` (the run directory)."""
     found = []

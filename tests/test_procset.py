@@ -11,7 +11,7 @@ import pytest
 
 from shared import messages as m
 from tests.conftest import client_bus, run_cli
-from tests.procset import ProcessSet, fast_realtime_set, leftover_processes
+from tests.procset import ProcessSet, fast_realtime_set, leftover_processes, view_processes_after_the_run
 
 pytestmark = pytest.mark.integration
 
@@ -142,9 +142,8 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
 
 
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
-    import sys
-    from pathlib import Path
 
+    from curiobot.processes import rerun_binary
     from services.recorder.reader import load
     from tests.conftest import free_port
 
@@ -155,7 +154,7 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
         view = json.loads((ps.run_dir / "view.json").read_text())
         assert view["viewer"].startswith("http://127.0.0.1:")  # no display here: the web viewer, on loopback
         live = tmp_path / "live.rrd"
-        rerun = str(Path(sys.executable).parent / "rerun")
+        rerun = rerun_binary()
         client = subprocess.Popen(
             [rerun, "--save", str(live), "--bind", "127.0.0.1", "--port", str(free_port()), view["grpc"]],
             stdout=subprocess.DEVNULL,
@@ -171,6 +170,7 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
         assert any(e.startswith("motivation/lp/") for e in seen)
         assert any(e.startswith("rewards/events/") for e in seen)
         assert ps.wait(90) == 0, ps.output()
+        assert view_processes_after_the_run(view["grpc"]) == []
     finally:
         if client is not None and client.poll() is None:
             client.kill()
