@@ -55,9 +55,18 @@ class ProcessSet:
         return (self.run_dir.parent / "up.out").read_text()
 
     def kill(self) -> None:
-        if self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait()
+        """Kill a set still running (a test that did not see it end). supervisord's programs run
+        in process groups of their own, so every process naming this run directory goes too;
+        a set that ended by itself is left alone, for the tests' leftover checks."""
+        if self.proc.poll() is not None:
+            return
+        os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait()
+        for pid in pids_mentioning(str(self.run_dir)):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def fast_realtime_set(tmp: Path, *args: str) -> ProcessSet:
@@ -74,8 +83,7 @@ def view_processes_after_the_run(grpc_url: str) -> list[str]:
     return [c for c in leftover_processes("--serve-web") if port in c]
 
 
-def leftover_processes(marker: str) -> list[str]:
-    """Command lines of live processes that mention ``marker`` (the run directory)."""
+def _live_processes(marker: str) -> list[tuple[int, str]]:
     found = []
     for proc in Path("/proc").iterdir():
         if not proc.name.isdigit():
@@ -86,5 +94,14 @@ def leftover_processes(marker: str) -> list[str]:
         except OSError:
             continue
         if marker in cmd and state != "Z":
-            found.append(cmd)
+            found.append((int(proc.name), cmd))
     return found
+
+
+def pids_mentioning(marker: str) -> list[int]:
+    return [pid for pid, _ in _live_processes(marker) if pid != os.getpid()]
+
+
+def leftover_processes(marker: str) -> list[str]:
+    """Command lines of live processes that mention ``marker`` (the run directory)."""
+    return [cmd for _, cmd in _live_processes(marker)]
