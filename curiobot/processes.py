@@ -169,7 +169,8 @@ def supervisor_conf(
                 f"{' '.join(service_args)}"
             )
         else:
-            cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint}"
+            # --run-dir names the set on its command line too (leftover checks, cleanup)
+            cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint} --run-dir {run_dir}"
         if spec.waits_for_peers:
             cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
         if spec.serves_live and live_port is not None:
