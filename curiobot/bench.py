@@ -12,7 +12,6 @@ import argparse
 import dataclasses
 import json
 import queue
-import socket
 import statistics
 import subprocess
 import sys
@@ -26,6 +25,7 @@ import zenoh
 
 from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
+from curiobot.processes import free_port
 from curiobot.runner import run
 from services.action.bench import bench_action
 from services.fusion.core import FusionConfig, FusionCore
@@ -98,12 +98,6 @@ def bench_loop(args: argparse.Namespace) -> dict:
     }
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def zenoh_round_trip(port: int, pings: int = 500) -> float:
     """Median ms of a message there and back between two client sessions via a router."""
     router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5", listen=[f"tcp/127.0.0.1:{port}"]))
@@ -137,8 +131,8 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     1 / (5 · rtt / 2) steps/s before any computation.
     """
     steps = args.steps or 3000
-    port = _free_port()
-    rtt = zenoh_round_trip(_free_port())
+    port = free_port()
+    rtt = zenoh_round_trip(free_port())
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
         proc = subprocess.Popen(

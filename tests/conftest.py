@@ -55,6 +55,16 @@ def port() -> int:
     return free_port()
 
 
+def start_router(endpoint: str) -> subprocess.Popen:
+    """A router process listening on ``endpoint`` (stop it with terminate())."""
+    return subprocess.Popen(
+        [*CURIOBOT, "service", "router", "--listen", endpoint],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
 def client_bus(endpoint: str, wait: float = 15.0):
     """A client ZenohBus on ``endpoint``, retrying while the router process starts."""
     import time

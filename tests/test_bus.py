@@ -126,15 +126,10 @@ def test_zenoh_bus_between_two_processes(port):
 
 @pytest.mark.integration
 def test_the_motivation_node_drops_counts_and_logs_garbage_and_keeps_learning(tmp_path, port):
-    from tests.conftest import CURIOBOT, client_bus
+    from tests.conftest import CURIOBOT, client_bus, start_router
 
     endpoint = f"tcp/127.0.0.1:{port}"
-    router = subprocess.Popen(
-        [*CURIOBOT, "service", "router", "--listen", endpoint],
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    router = start_router(endpoint)
     log = open(tmp_path / "motivation.log", "w")
     node = subprocess.Popen(
         [*CURIOBOT, "service", "motivation", "--connect", endpoint], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT

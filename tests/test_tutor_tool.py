@@ -16,7 +16,7 @@ import pytest
 
 from services.tutor.client import TutorInputError, parse_entry
 from shared import messages as m
-from tests.conftest import CURIOBOT, ROOT, client_bus
+from tests.conftest import CURIOBOT, ROOT, client_bus, start_router
 
 ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
 
@@ -93,12 +93,7 @@ def test_parse_entry_refuses(text):
 def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     # the deployment's shape: a router process, the hub and the tool as its clients, the test a client too
-    router = subprocess.Popen(
-        [*CURIOBOT, "service", "router", "--listen", endpoint],
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    router = start_router(endpoint)
     with client_bus(endpoint) as bus:
         rewards, acks = [], []
         bus.subscribe(m.TutorReward, rewards.append)
@@ -204,12 +199,7 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
 @pytest.mark.integration
 def test_the_screen_says_when_no_reward_hub_answers(port):
     endpoint = f"tcp/127.0.0.1:{port}"
-    router = subprocess.Popen(
-        [*CURIOBOT, "service", "router", "--listen", endpoint],
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    router = start_router(endpoint)
     client_bus(endpoint).close()  # the router is up: no reward hub, though
     term = Terminal(*CURIOBOT, "tutor", "--connect", endpoint, "--ack-timeout", "1")
     try:

@@ -34,7 +34,7 @@ class RewardSum:
         cell = (rid, b)
         v = self.rewards.alpha_lp * mirror.lp.get(cell, mirror.prior)
         terms = mirror.terms.get(cell)
-        if terms:  # a term's value at t is value · phi^(t - t0) (mirror.term, inlined: eq. 3's hot loop)
+        if terms:  # a term valued at t0 is worth value · phi^(t - t0) at t (exact: see RegionMirror)
             phi = self.rewards.phi
             for kind, alpha in self.alphas:
                 entry = terms.get(kind)

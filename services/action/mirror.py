@@ -99,13 +99,6 @@ class RegionMirror:
         self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}
         self.stale = False
 
-    def term(self, rid: int, b: int, kind: str, t: int, phi: float) -> float:
-        entry = self.terms.get((rid, b), {}).get(kind)
-        if entry is None:
-            return 0.0
-        value, t0 = entry
-        return float(value * phi ** (t - t0))
-
     def containing(self, s: np.ndarray) -> np.ndarray:
         """Indices of the leaves whose box contains S(t) on the sensor dimensions."""
         inside = (self._sensor_lower <= s) & (s < self._sensor_upper)
