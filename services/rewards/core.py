@@ -55,8 +55,6 @@ class RewardsCore:
         """step k -> (region, bin) of its exemplar SM(k-1), for the last tutor_window steps."""
         self._s: dict[int, tuple[float, ...]] = {}
         self._m: dict[int, tuple[float, float, float]] = {}
-        self._sm: dict[int, np.ndarray] = {}
-        """step k -> SM(k-1) as the learner saw it (float32), to follow later splits."""
         self._splits: dict[int, Split] = {}
         """region -> the split that made it an inner node."""
 
@@ -134,7 +132,9 @@ class RewardsCore:
 
     def _leaf_now(self, step: int, region: int) -> int:
         """The leaf that holds step ``step``'s exemplar now (its region may have split since)."""
-        sm = self._sm.get(step)
+        # SM(k-1) as the learner saw it (float32), built only when a reward needs it
+        s, m = self._s.get(step - 1), self._m.get(step - 1)
+        sm = np.asarray(s + m, dtype=np.float32) if s is not None and m is not None else None
         while region in self._splits:
             cut = self._splits[region]
             if sm is None:  # exemplar unknown (its motor never came): the low child, say so in tests
@@ -202,14 +202,11 @@ class RewardsCore:
         return Rewards(t=t, region=region, events=tuple(events), terms=terms, bin=b)
 
     def _remember(self, t: int, region: int, b: int) -> None:
-        """Where step t's exemplar went, and SM(t-1) to follow it through later splits."""
+        """Where step t's exemplar went (S and M of step t-1 stay in _s and _m for splits)."""
         self._where[t] = (region, b)
-        s, m = self._s.get(t - 1), self._m.get(t - 1)
-        if s is not None and m is not None:
-            self._sm[t] = np.asarray(s + m, dtype=np.float32)
         keep = self.cfg.tutor_window + self.cfg.tutor_lead + 2
         if t % keep == 0:  # forget what no tutor reward may be about any more (amortised)
-            for store in (self._where, self._sm, self._s, self._m):
+            for store in (self._where, self._s, self._m):
                 for old in [k for k in store if k < t - keep]:
                     del store[old]
 
