@@ -206,7 +206,40 @@ def rpc(run_dir: Path) -> xmlrpc.client.ServerProxy:
     return xmlrpc.client.ServerProxy("http://127.0.0.1", transport=transport)
 
 
+class _OutputThatMayClose:
+    """stdout that outlives its reader: with `make up | tee log`, Ctrl-C kills tee too, and
+    the next progress line would raise BrokenPipeError before the services were stopped and
+    the recording merged. After the first broken write, output goes nowhere."""
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self.stream.write(text))
+        except (BrokenPipeError, ValueError):
+            self._close()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self.stream.flush()
+        except (BrokenPipeError, ValueError):
+            self._close()
+
+    def _close(self) -> None:
+        self.stream = open(os.devnull, "w")  # noqa: SIM115 (for the rest of the process)
+        try:
+            os.dup2(self.stream.fileno(), 1)  # the interpreter's own flush at exit, too
+        except OSError:
+            pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
 def cmd_up(args: argparse.Namespace) -> int:
+    sys.stdout = _OutputThatMayClose(sys.stdout)
     # The default process set is the one a person can tutor: the interactive condition.
     cfg = load_run_config(
         args.config, scenario=args.scenario, condition=args.condition or "interactive", seed=args.seed
@@ -254,7 +287,12 @@ def cmd_up(args: argparse.Namespace) -> int:
         viewer, where = start_viewer(f"rerun+http://127.0.0.1:{live_port}/proxy", run_dir)
         print(f"  live view      {where}")
     print("  stop           Ctrl-C or `make down`", flush=True)
-    sup = subprocess.Popen([sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT)
+    # supervisord in a session of its own: a terminal's Ctrl-C reaches `up` (and make, tee),
+    # and `up` stops the services itself, in parallel phases (supervisord's own shutdown
+    # stops one program a tick, ~1 s each)
+    sup = subprocess.Popen(
+        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT, start_new_session=True
+    )
     watch = RunWatch(f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every)
     try:
         return _watch(sup, run_dir, specs, watch)
@@ -295,14 +333,16 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
                 break
     finally:
         print("curiobot up: stopping services", flush=True)
-        watch.poll()
-        _shutdown(sup, server)
-        watch.close()
+        try:
+            watch.poll()
+            _shutdown(sup, server)
+        finally:
+            watch.close()  # an open zenoh session would keep the interpreter from exiting
+            recording = finalise(run_dir)
         summary = watch.summary()
         width = max(map(len, summary))
         for key, value in summary.items():
             print(f"  {key:<{width}}  {value}", flush=True)
-        recording = finalise(run_dir)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
     return 0
@@ -325,17 +365,60 @@ def _wait_exited(server: xmlrpc.client.ServerProxy, names: list[str], timeout: f
         time.sleep(0.2)
 
 
+def stop_phase(spec: ServiceSpec) -> int:
+    """When a service stops (phases in order; a phase's services stop in parallel): the clock
+    and the tutor first (no new steps), then the loop's services finish their last step, then
+    the recorder drains its inbox and writes its footer, then the router."""
+    if spec.drives_loop or spec.person_may_replace:
+        return 0
+    if spec.needs_bus and not spec.serves_live:
+        return 1
+    return 2 if spec.needs_bus else 3
+
+
 def _shutdown(sup: subprocess.Popen, server: xmlrpc.client.ServerProxy) -> None:
     try:
-        server.supervisor.stopAllProcesses()
-        server.supervisor.shutdown()
-    except Exception:  # already shut down (e.g. by `curiobot down`)
+        stop_all(server)
+    except Exception:  # supervisord already gone (e.g. `curiobot down`) or not up yet
         pass
     try:
         sup.wait(timeout=15)
     except subprocess.TimeoutExpired:
         sup.terminate()
         sup.wait(timeout=5)
+
+
+def stop_all(server: xmlrpc.client.ServerProxy) -> None:
+    """Stop every service of a set in phases (``stop_phase``; a phase in parallel, asking
+    supervisord not to wait), then supervisord; ~1-2 s where supervisord's own ordered stop
+    takes a tick (~1 s) a program. A service that outlives ``stopwaitsecs`` is killed."""
+    specs = [s for s in SPECS if s.name in _processes(server)]
+    for phase in sorted({stop_phase(s) for s in specs}):
+        info = _processes(server)
+        names = [s.name for s in specs if stop_phase(s) == phase and s.name in info]
+        pids = [info[n]["pid"] for n in names if info[n]["statename"] in ("RUNNING", "STARTING", "BACKOFF")]
+        for name in names:
+            try:
+                server.supervisor.stopProcess(name, False)
+            except xmlrpc.client.Fault:  # not running (exited, or never started)
+                pass
+        _wait_gone([p for p in pids if p], timeout=6.0)
+    server.supervisor.shutdown()
+
+
+def _wait_gone(pids: list[int], timeout: float) -> None:
+    """Wait until these processes have exited (a zombie not yet reaped counts as gone)."""
+    deadline = time.monotonic() + timeout
+    while pids and time.monotonic() < deadline:
+        pids = [p for p in pids if _alive(p)]
+        time.sleep(0.02)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
 def cmd_down(args: argparse.Namespace) -> int:
@@ -345,9 +428,7 @@ def cmd_down(args: argparse.Namespace) -> int:
         return 2
     pid_file = run_dir.resolve() / "supervisord.pid"
     try:
-        server = rpc(run_dir.resolve())
-        server.supervisor.stopAllProcesses()
-        server.supervisor.shutdown()
+        stop_all(rpc(run_dir.resolve()))
     except Exception:  # nothing listening on the socket
         if pid_file.exists():
             try:

@@ -70,7 +70,7 @@ class ServiceSpec:
     build: Callable[[RunConfig, Seeds], Service] | None = None
     """the core and its inputs/answers; None for the router and the recorder (no loop core)."""
     priority: int = 10
-    """supervisord start order (low first); stopped in the reverse order."""
+    """supervisord start order (low first); ``up`` stops a set in ``processes.stop_phase`` order."""
     seeded: bool = False
     """draws a child seed sequence, in registry order."""
     in_loop: bool = False

@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import time
 
 import pytest
 
+from services.world.node import Checkpoint
 from shared import messages as m
-from tests.conftest import client_bus, run_cli
-from tests.procset import ProcessSet, fast_realtime_set, leftover_processes, view_processes_after_the_run
+from tests.conftest import ROOT, client_bus, free_port, run_cli
+from tests.procset import (
+    ProcessSet,
+    fast_realtime_set,
+    leftover_processes,
+    pids_mentioning,
+    view_processes_after_the_run,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -113,6 +121,45 @@ def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
     assert leftover_processes(str(ps.run_dir)) == []
     assert elapsed < 5.0
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
+
+
+def test_ctrl_c_to_the_whole_group_of_make_up_piped_to_tee(tmp_path):
+    """A terminal's Ctrl-C reaches every process of the foreground group: make, up and tee.
+    tee dies first, so up's next line meets a closed pipe; up must still stop every service
+    within 5 s and leave a merged, verified recording holding every step."""
+    run_dir, port = tmp_path / "run", free_port()
+    up = f"--scenario gripping --no-view --run-dir {run_dir} --port {port} --progress-every 0.5"
+    shell = subprocess.Popen(
+        ["bash", "-c", f"make --no-print-directory up UP='{up}' 2>&1 | tee {tmp_path / 'log'}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while (snap := Checkpoint(run_dir / "world.json").load() if run_dir.exists() else None) is None or snap[
+            "t"
+        ] < 8:
+            assert shell.poll() is None and time.monotonic() < deadline, (tmp_path / "log").read_text()
+            time.sleep(0.1)
+        start = time.monotonic()
+        os.killpg(shell.pid, signal.SIGINT)
+        while leftover_processes(str(run_dir)) and time.monotonic() - start < 10:
+            time.sleep(0.05)
+        elapsed = time.monotonic() - start
+        shell.wait(timeout=10)
+    finally:
+        if shell.poll() is None:
+            os.killpg(shell.pid, signal.SIGKILL)
+        for pid in pids_mentioning(str(run_dir)):
+            os.kill(pid, signal.SIGKILL)
+    assert leftover_processes(str(run_dir)) == []
+    assert elapsed < 5.0
+    recording = run_dir / "recording.rrd"
+    assert rerun_verify(recording).returncode == 0
+    last = Checkpoint(run_dir / "world.json").load()["t"]
+    summary = json.loads(run_cli("report", str(recording), "--json").stdout)
+    assert summary["steps"] >= last - 1  # the world saves step t before it publishes it
 
 
 def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
