@@ -33,13 +33,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
         return 0
+    width = max(map(len, summary))
     for key, value in summary.items():
         if key == "rewards":
             for kind, figs in value.items():
-                print(f"reward {kind:<9}  {figs['events']} events, total {figs['total']:+.3f}")
+                print(f"{'reward ' + kind:<{width}}  {figs['events']} events, total {figs['total']:+.3f}")
         elif key == "plots":
             for p in value:
-                print(f"plot               {p}")
+                print(f"{'plot':<{width}}  {p}")
         else:
-            print(f"{key:<18} {value}")
+            print(f"{key:<{width}}  {value}")
     return 0

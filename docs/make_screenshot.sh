@@ -1,14 +1,13 @@
 #!/usr/bin/env bash
 # A screenshot of Rerun's web viewer with a recording loaded, for the README.
 #   docs/make_screenshot.sh [RECORDING.rrd] [OUT.png]
-# Serves the recording and the web viewer on 127.0.0.1 only, points headless Chromium
-# (Debian's chromium package: apt-get install chromium) at it, and gives the WASM viewer
-# time to load. Nothing leaves the machine.
+# Serves the recording and the web viewer on 127.0.0.1 only and drives headless Chromium
+# (Debian's chromium package: apt-get install chromium) over a pipe until the viewer has
+# loaded (docs/screenshot.py). Nothing leaves the machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rrd=${1:-runs/current/recording.rrd}
 out=${2:-docs/viewer.png}
-wait=${WAIT_MS:-40000}
 free_port() { .venv/bin/python -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 grpc=$(free_port)
 web=$(free_port)
@@ -16,12 +15,7 @@ web=$(free_port)
 rerun=$(.venv/bin/python -c 'import curiobot.processes as p; print(p.rerun_binary())')
 "$rerun" --serve-web --bind 127.0.0.1 --port "$grpc" --web-viewer-port "$web" "$rrd" > /tmp/curiobot-screenshot-viewer.log 2>&1 &
 viewer=$!
-profile=$(mktemp -d)
-trap 'kill $viewer 2>/dev/null || true; rm -rf "$profile"' EXIT
+trap 'kill $viewer 2>/dev/null || true' EXIT
 sleep 3
 url="http://127.0.0.1:$web/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A$grpc%2Fproxy"
-chromium --headless=new --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader --disable-gpu-sandbox \
-    --disable-background-networking --disable-component-update --disable-sync --no-first-run \
-    --user-data-dir="$profile" --window-size=1600,1000 --virtual-time-budget="$wait" \
-    --screenshot="$out" "$url" > /tmp/curiobot-screenshot-chromium.log 2>&1
-echo "screenshot: $out"
+.venv/bin/python docs/screenshot.py "$url" "$out" --settle "${SETTLE:-15}"

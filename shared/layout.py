@@ -102,3 +102,15 @@ FRONT_SONARS = (2, 3, 4, 5)
 """sonars looking ahead (±10°, ±30°): the safety filter's view of the way forward."""
 REAR_SONARS = (10, 11, 12, 13)
 """sonars looking back (±150°, ±170°)."""
+
+
+# The body and gripper in the robot frame (x forward, y left), Stage's numbers: the world
+# simulates them (services/world/robot.py), the recorder draws them.
+BODY_LENGTH, BODY_WIDTH, ORIGIN_X = 0.44, 0.38, -0.04
+"""the P2-DX body, 0.44 x 0.38 m, its centre 0.04 m behind the origin (Stage's offset)."""
+FRONT_X = ORIGIN_X + BODY_LENGTH / 2  # 0.18
+REAR_X = ORIGIN_X - BODY_LENGTH / 2  # -0.26
+HALF_W = BODY_WIDTH / 2
+GRIPPER_TIP_X = FRONT_X + 0.22
+PADDLE_GAP = 0.10
+"""half the distance between the open paddles."""

@@ -14,7 +14,7 @@ from curiobot import services as registry
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("curiobot", "shared", "services")
-HEAVY = {"matplotlib", "matplotlib.pyplot", "scipy.spatial", "rerun.chunk"}
+HEAVY = {"matplotlib", "matplotlib.pyplot", "matplotlib.collections", "scipy.spatial", "rerun.chunk"}
 """heavy optional dependencies that may be imported inside a function (each with a reason)."""
 
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from services.recorder import entities as E
-from services.recorder.reader import Recording
+from services.recorder.reader import Recording, splits_at
 
 
 def pyplot():  # noqa: ANN201 (matplotlib.pyplot)
@@ -19,7 +21,9 @@ def pyplot():  # noqa: ANN201 (matplotlib.pyplot)
 
 
 def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
-    """LP of the (region, motor bin) cells that learnt most often, over steps; other cells in grey."""
+    """LP of the (region, motor bin) cells that learnt most often, over steps; other cells in
+    grey; splits as dotted lines. The y range leaves out the extreme 1% (an early spike would
+    flatten every other curve); what it clips is said on the plot."""
     plt = pyplot()
     series = {e[len(E.LP) + 1 :]: rec.series(e) for e in rec.scalars if e.startswith(E.LP + "/")}
     busiest = sorted(series, key=lambda k: -len(series[k][0]))[:top]
@@ -31,11 +35,37 @@ def plot_lp(rec: Recording, out: Path, top: int = 8) -> Path:
         t, v = series[rid]
         region, _, b = rid.partition("/")
         ax.plot(t, v, lw=1.1, label=f"region {region}, bin {b}" if b else f"region {region}")
+    for i, split in enumerate(splits_at(rec)):
+        ax.axvline(split, color="0.4", lw=0.6, ls=":", label="split" if i == 0 else None)
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set(xlabel="step", ylabel="learning progress", title="Learning progress per (region, motor bin)")
+    values = np.concatenate([np.asarray(v, dtype=float) for _, v in series.values()]) if series else np.zeros(1)
+    low, high = robust_limits(values)
+    clipped = int(np.sum((values < low) | (values > high)))
+    ax.set_ylim(low, high)
+    ax.set_xlim(left=0, right=max(rec_steps(rec), 1))
+    title = "Learning progress per (region, motor bin)"
+    if clipped:
+        title += f" ({clipped} of {values.size} values beyond the range shown)"
+    ax.set(xlabel="step", ylabel="learning progress (eq. 2)", title=title)
     if busiest:
         ax.legend(fontsize=7, ncol=2)
     return save_figure(fig, out / "learning_progress.png")
+
+
+def robust_limits(values: np.ndarray, tail: float = 1.0) -> tuple[float, float]:
+    """y limits holding all but the ``tail`` % most extreme values (both ends), and 0."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return -1.0, 1.0
+    low, high = np.percentile(finite, [tail, 100.0 - tail])
+    low, high = min(float(low), 0.0), max(float(high), 0.0)
+    pad = 0.08 * (high - low) or 0.1
+    return low - pad, high + pad
+
+
+def rec_steps(rec: Recording) -> int:
+    robot = rec.points.get(E.ROBOT, [])
+    return max((t for t, _ in robot), default=0)
 
 
 def plot_rewards(rec: Recording, out: Path) -> Path:
@@ -48,6 +78,7 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
             total += x
             cum.append(total)
         ax.step(t, cum, where="post", label=entity.rsplit("/", 1)[1])
+    ax.set_xlim(left=0, right=max(rec_steps(rec), 1))
     ax.set(xlabel="step", ylabel="cumulative reward", title="Rewards earned, by kind")
     if ax.lines:
         ax.legend(fontsize=8)
@@ -55,21 +86,32 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
 
 
 def plot_path(rec: Recording, out: Path, title: str = "Robot path") -> Path:
+    """The arena, and the path coloured by step (colour bar), from its start to its end."""
     plt = pyplot()
+    from matplotlib.collections import LineCollection  # heavy, with pyplot (see pyplot())
+
     fig, ax = plt.subplots(figsize=(8, 5))
     for entity, colour in ((E.WALLS, "0.3"), (E.OBSTACLES, "tab:green")):
         for strip in rec.strips.get(entity, []):
             xs, ys = zip(*strip)
             ax.fill(xs, ys, color=colour, alpha=0.8)
-    path = [p[0] for _, p in sorted(rec.points.get(E.ROBOT, []))]
-    if path:
-        xs, ys = zip(*path)
-        ax.plot(xs, ys, color="tab:blue", lw=0.8)
-        ax.plot(xs[0], ys[0], "o", color="tab:blue", label="start")
+    rows = sorted(rec.points.get(E.ROBOT, []))
+    if rows:
+        steps = np.array([t for t, _ in rows], dtype=float)
+        xy = np.array([p[0] for _, p in rows], dtype=float)
+        if len(xy) > 1:
+            segments = np.stack([xy[:-1], xy[1:]], axis=1)
+            line = LineCollection(list(segments), cmap="viridis", linewidths=1.0)
+            line.set_array(steps[1:])
+            ax.add_collection(line)
+            fig.colorbar(line, ax=ax, label="step", fraction=0.035, pad=0.02)
+        ax.plot(*xy[0], "o", ms=7, mfc="white", mec="k", label=f"start (step {int(steps[0])})")
+        ax.plot(*xy[-1], "s", ms=7, color="k", label=f"end (step {int(steps[-1])})")
     goal = sorted(rec.points.get(E.GOAL, []))
     if goal:
-        ax.plot(*goal[0][1][0], "o", color="tab:red", label="goal object")
+        ax.plot(*goal[0][1][0], "*", ms=12, color="tab:red", label="goal object")
     ax.set_aspect("equal")
+    ax.autoscale_view()
     ax.set(title=title, xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=8, loc="upper right")
     return save_figure(fig, out / "path.png")

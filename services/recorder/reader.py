@@ -68,7 +68,15 @@ def load(path: str | Path) -> Recording:
     return rec
 
 
+def splits_at(rec: Recording) -> list[int]:
+    """The steps at which a region split."""
+    return [t for t, text in rec.texts if text.startswith(E.SPLIT_PREFIX)]
+
+
 def summarise(rec: Recording) -> dict:
+    """What ``curiobot report`` prints. ``leaf_regions``: regions at the end (the tree's leaves,
+    as ``curiobot run`` counts them); ``regions_with_history``: every region that learnt at some
+    time, split parents included; ``cells_with_history``: the same per (region, motor bin)."""
     robot = sorted(rec.points.get(E.ROBOT, []))
     steps = robot[-1][0] if robot else 0
     goal_steps = [int(m.group(1)) for _, text in rec.texts if (m := re.search(r"goal reached at step (\d+)", text))]
@@ -90,12 +98,11 @@ def summarise(rec: Recording) -> dict:
         "goal_step": goal_steps[0] if goal_steps else None,
         "collisions": len(rec.scalars.get(E.COLLISION, [])),
         "grips": rewards.get("grip", {}).get("events", 0),
-        "regions": int(max(v[0] for _, v in counts)) if counts else 1,
+        "leaf_regions": int(max(v[0] for _, v in counts)) if counts else 1,
         "splits": len(splits),
-        "regions_with_lp": len(regions_logged),
-        "cells_with_lp": len(cells),
+        "regions_with_history": len(regions_logged),
+        "cells_with_history": len(cells),
         "rewards": rewards,
-        "tutor_rewards": len(tutor),
         "tutor_rewards_received": len(tutor),
         "tutor_rewards_credited": credited,
         "entities": len(rec.entities),

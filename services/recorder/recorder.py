@@ -19,8 +19,18 @@ import numpy as np
 
 from services.recorder import entities as E
 from shared import messages as m
+from shared.bins import motor_bins
 from shared.config import RunConfig
-from shared.layout import SENSOR_NAMES, SONAR_ANGLE, SONAR_XY
+from shared.layout import (
+    FRONT_X,
+    GRIPPER_TIP_X,
+    HALF_W,
+    PADDLE_GAP,
+    REAR_X,
+    SENSOR_NAMES,
+    SONAR_ANGLE,
+    SONAR_XY,
+)
 from shared.lazy import lazy_import
 from shared.worlds import OBSTACLE, load_arena
 
@@ -55,6 +65,10 @@ class ColumnBuffer:
                 cols = rr.Scalars.columns(scalars=np.concatenate(payloads)).partition(lengths)
             elif kind == "points":
                 cols = rr.Points2D.columns(positions=np.array(payloads)).partition([1] * n)
+            elif kind == "labelled":  # payload (x, y, text)
+                cols = rr.Points2D.columns(
+                    positions=np.array([p[:2] for p in payloads]), labels=[p[2] for p in payloads]
+                ).partition([1] * n)
             elif kind == "arrows":
                 arr = np.array(payloads)
                 cols = rr.Arrows2D.columns(origins=arr[:, 0], vectors=arr[:, 1]).partition([1] * n)
@@ -66,15 +80,32 @@ class ColumnBuffer:
         self.rows.clear()
 
 
+BODY_OUTLINE = np.array([(REAR_X, -HALF_W), (FRONT_X, -HALF_W), (FRONT_X, HALF_W), (REAR_X, HALF_W)])
+"""the body's corners in the robot frame."""
+Y_UP = (1.0, -1.0, 1.0)
+"""Rerun's 2D view draws y down (image convention); the world is drawn y up, as in `report`."""
+PATH_OLD, PATH_NEW = np.array([190, 215, 250]), np.array([20, 70, 190])
+"""the path's colour from its oldest strip to its most recent."""
+
+
 def blueprint() -> rerun.blueprint.Blueprint:
     return rr.blueprint.Blueprint(
         rr.blueprint.Horizontal(
-            rr.blueprint.Spatial2DView(origin="world", name="World"),
+            # from "/" so that world's own transform (y up) applies; a view ignores its origin's
+            rr.blueprint.Spatial2DView(origin="/", contents=[f"{E.WORLD}/**"], name="World (y up)"),
             rr.blueprint.Vertical(
-                rr.blueprint.TimeSeriesView(origin=E.LP, name="Learning progress per region"),
-                rr.blueprint.TimeSeriesView(origin="rewards", name="Rewards"),
-                rr.blueprint.TimeSeriesView(origin="action", name="Actions"),
+                rr.blueprint.TimeSeriesView(
+                    origin="motivation",
+                    contents=[f"{E.LP}/**", E.SPLITS],
+                    name="Learning progress per (region, bin); splits at 0",
+                ),
+                rr.blueprint.TimeSeriesView(
+                    origin="/", contents=["rewards/**", f"{E.TUTOR}/**"], name="Rewards (events) and tutor rewards"
+                ),
+                rr.blueprint.TimeSeriesView(origin=E.COMMAND, name="Actions: v, w, gripper"),
+                rr.blueprint.TimeSeriesView(origin=E.CHOSEN, name="Chosen region"),
                 rr.blueprint.TextLogView(origin=E.LOG, name="Log"),
+                row_shares=[3, 2, 2, 1, 2],
             ),
             column_shares=[3, 2],
         ),
@@ -103,10 +134,14 @@ class Recorder:
         self._t = -1
         self._goal: tuple[float, float] | None = None
         self._region_count = -1
+        self._poses: dict[int, tuple[float, float]] = {}
+        self._goal_logged = False
+        self._bins = motor_bins(cfg.motivation)
         self._closed = False
         self._static_world()
 
     def _static_world(self) -> None:
+        self.rec.log(E.WORLD, rr.Transform3D(scale=Y_UP), static=True)
         arena = load_arena(self.cfg.scenario.world)
         walls = [list(b.corners) + [b.corners[0]] for b in arena.boxes if b.kind != OBSTACLE]
         self.rec.log(E.WALLS, rr.LineStrips2D(walls, colors=[90, 90, 90]), static=True)
@@ -129,6 +164,10 @@ class Recorder:
         self.rec.log(E.CHOSEN, rr.SeriesLines(names=["chosen region"]), static=True)
         self.rec.log(E.TUTOR, rr.SeriesPoints(names=["tutor reward"], marker_sizes=[4.0]), static=True)
         self.rec.log(E.COLLISION, rr.SeriesPoints(names=["collision"], marker_sizes=[3.0]), static=True)
+        self.rec.log(E.SPLITS, rr.SeriesPoints(names=["split"], markers=["cross"], marker_sizes=[6.0]), static=True)
+        self.rec.log(E.BODY, rr.LineStrips2D.from_fields(colors=[[230, 150, 30]], radii=[0.02]), static=True)
+        self.rec.log(E.PADDLES, rr.LineStrips2D.from_fields(colors=[[200, 60, 60]], radii=[0.025]), static=True)
+        self.rec.log(E.CELL, rr.Points2D.from_fields(radii=[0.01], colors=[[230, 150, 30]]), static=True)
         self._styled: set[str] = set()
 
     def attach(self, bus) -> None:
@@ -156,12 +195,23 @@ class Recorder:
     def on_raw(self, raw: m.Raw) -> None:
         t = self._last_raw_t = raw.t
         x, y, h = raw.pose
+        self._poses[t] = (x, y)
+        self._poses.pop(t - 64, None)  # the cell label of step t arrives soon after raw(t)
         self._add(E.ROBOT, "points", t, (x, y))
         self._add(E.HEADING, "arrows", t, ((x, y), (0.3 * math.cos(h), 0.3 * math.sin(h))))
         if raw.goal != self._goal:
             self._goal = (raw.goal[0], raw.goal[1])
-            self._add(E.GOAL, "points", t, raw.goal)
+            self._at(t)
+            self.rec.log(
+                E.GOAL, rr.Points2D([self._goal], labels=["goal object"], radii=[0.08], colors=[[220, 40, 40]])
+            )
         c, s = math.cos(h), math.sin(h)
+        rot = np.array([[c, -s], [s, c]])
+        body = BODY_OUTLINE @ rot.T + (x, y)
+        self._add(E.BODY, "strips", t, np.stack([body, np.roll(body, -1, axis=0)], axis=1))
+        gap = PADDLE_GAP * (1.0 - 0.8 * raw.gripper)  # the paddles close towards the axis
+        paddles = np.array([[(FRONT_X, gap), (GRIPPER_TIP_X, gap)], [(FRONT_X, -gap), (GRIPPER_TIP_X, -gap)]])
+        self._add(E.PADDLES, "strips", t, paddles @ rot.T + (x, y))
         ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s
         oy = y + SONAR_XY[:, 0] * s + SONAR_XY[:, 1] * c
         r = np.asarray(raw.sonar)
@@ -180,13 +230,18 @@ class Recorder:
         self._flushed_at = self._last_raw_t
         if self._path:
             self._at(self._last_raw_t)
-            self.rec.log(E.PATH, rr.LineStrips2D([self._path], colors=[30, 110, 220]))
+            # strips of FLUSH_EVERY steps (sharing their end points), light to dark with time
+            strips = [self._path[i : i + FLUSH_EVERY + 1] for i in range(0, len(self._path), FLUSH_EVERY)]
+            shade = np.linspace(0.0, 1.0, len(strips))[:, None] if len(strips) > 1 else np.ones((1, 1))
+            colours = (PATH_OLD + shade * (PATH_NEW - PATH_OLD)).astype(np.uint8)
+            self.rec.log(E.PATH, rr.LineStrips2D(strips, colors=colours, radii=[0.015]))
 
     def on_percept(self, p: m.Percept) -> None:
         self._add(E.SENSORS, "scalars", p.t, p.s)
         if p.collision:
             self._add(E.COLLISION, "scalars", p.t, (1.0,))
-        if p.goal_reached:
+        if p.goal_reached and not self._goal_logged:
+            self._goal_logged = True
             self._at(p.t)
             self.rec.log(E.LOG, rr.TextLog(f"{E.GOAL_PREFIX} at step {p.t}", level="INFO"))
 
@@ -198,8 +253,13 @@ class Recorder:
             return
         self._add(f"{E.LP}/{msg.region}/{msg.bin}", "scalars", msg.t, (msg.lp,))
         self._add(f"{E.ERROR}/{msg.region}/{msg.bin}", "scalars", msg.t, (msg.mean_error,))
+        pose = self._poses.get(msg.t)
+        if pose is not None and 0 <= msg.bin < self._bins.count:
+            label = f"region {msg.region} · {self._bins.name(msg.bin)} · LP {msg.lp:+.3f}"
+            self._add(E.CELL, "labelled", msg.t, (pose[0], pose[1] + 0.45, label))
         if msg.split is not None:
             sp = msg.split
+            self._add(E.SPLITS, "scalars", msg.t, (0.0,))
             self._at(msg.t)
             self.rec.log(
                 E.LOG,

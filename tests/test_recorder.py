@@ -1,0 +1,111 @@
+"""What the recorder writes for a person watching: the world view, the LP plot's marks, the report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from curiobot.runner import run
+from services.recorder import entities as E
+from services.recorder.reader import load, splits_at, summarise
+from services.recorder.recorder import Recorder
+from shared.config import load_run_config
+from tests.conftest import run_cli
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "gripping.rrd"
+    cfg = load_run_config(scenario="gripping", condition="extrinsic", seed=3)
+    recorder = Recorder(cfg, path)
+    result = run(cfg, steps=400, observers=(recorder.attach,))
+    recorder.close()
+    return path, result
+
+
+def components(path, entity: str) -> dict[str, list]:
+    """Every component column the file holds for one entity (static and per step)."""
+    from rerun.chunk import RrdReader
+
+    found: dict[str, list] = {}
+    for chunk in RrdReader(path).stream():
+        if str(chunk.entity_path).lstrip("/") != entity:
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name != "step" and ":" not in name:
+                continue  # other timelines and row ids
+            found.setdefault(name, []).extend(batch.column(name).to_pylist())
+    return found
+
+
+def test_the_world_is_drawn_y_up(recording):
+    path, _ = recording
+    scale = components(path, E.WORLD)["Transform3D:scale"]
+    assert scale == [[[1.0, -1.0, 1.0]]]  # one static row holding one scale
+
+
+def test_the_robot_is_drawn_as_its_body_and_paddles_at_its_pose(recording):
+    path, _ = recording
+    rec = load(path)
+    poses = dict((t, p[0]) for t, p in rec.points[E.ROBOT])
+    bodies = components(path, E.BODY)
+    steps, strips = bodies["step"], bodies["LineStrips2D:strips"]
+    rows = [(t, s) for t, s in zip(steps, strips) if s]
+    assert len(rows) == len(poses)
+    t, segments = rows[len(rows) // 2]
+    corners = np.array([seg[0] for seg in segments])
+    assert len(segments) == 4
+    assert np.linalg.norm(corners.mean(axis=0) - (np.array(poses[t]))) < 0.1  # the body's centre is 4 cm behind
+    sides = sorted(np.linalg.norm(np.array(seg[1]) - np.array(seg[0])) for seg in segments)
+    assert sides == pytest.approx([0.38, 0.38, 0.44, 0.44], abs=1e-6)
+    paddles = [s for s in components(path, E.PADDLES)["LineStrips2D:strips"] if s]
+    assert len(paddles) == len(poses) and all(len(p) == 2 for p in paddles)
+
+
+def test_the_cell_being_learnt_is_named_beside_the_robot(recording):
+    path, _ = recording
+    labels = [x for x in components(path, E.CELL)["Points2D:labels"] if x]
+    assert labels and all(lab[0].startswith("region ") and " · LP " in lab[0] for lab in labels)
+    assert any(word in labels[-1][0] for word in ("v+", "v-"))  # a motor bin by its name
+
+
+def test_splits_are_marked_on_the_lp_plot_and_the_goal_is_labelled(recording):
+    path, result = recording
+    rec = load(path)
+    marks = [t for t, _ in rec.scalars[E.SPLITS]]
+    assert marks == splits_at(rec) and len(marks) == result.summary()["splits"] > 0
+    assert ["goal object"] in components(path, E.GOAL)["Points2D:labels"]
+    goal_lines = [text for _, text in rec.texts if text.startswith(E.GOAL_PREFIX)]
+    assert len(goal_lines) <= 1  # logged once, not every step after
+
+
+def test_the_path_is_coloured_from_old_to_recent(recording):
+    path, _ = recording
+    found = components(path, E.PATH)
+    strips, colours = found["LineStrips2D:strips"][-1], found["LineStrips2D:colors"][-1]
+    assert len(strips) == len(colours) > 2
+    assert sum(len(s) for s in strips) - (len(strips) - 1) == len(load(path).points[E.ROBOT])  # shared ends
+    assert colours[0] != colours[-1]
+
+
+def test_report_names_leaf_regions_apart_from_regions_with_history_and_plots_from_step_0(recording, tmp_path):
+    path, result = recording
+    summary = summarise(load(path))
+    assert summary["leaf_regions"] == result.summary()["regions"]
+    assert summary["regions_with_history"] >= summary["leaf_regions"]
+    done = run_cli("report", str(path), "--json", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    plots = json.loads(done.stdout)["plots"]
+    assert sorted(p.rsplit("/", 1)[1] for p in plots) == ["learning_progress.png", "path.png", "rewards.png"]
+
+
+def test_robust_limits_keep_the_bulk_and_zero_and_leave_out_a_spike():
+    from services.recorder.plots import robust_limits
+
+    values = np.r_[np.linspace(-0.1, 0.1, 1000), 50.0]
+    low, high = robust_limits(values)
+    assert low < -0.09 and 0.09 < high < 1.0
+    assert robust_limits(np.array([0.5, 0.6]))[0] < 0.0  # 0 is always in range
