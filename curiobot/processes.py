@@ -266,6 +266,11 @@ def cmd_up(args: argparse.Namespace) -> int:
         service_args += ["--steps", str(args.steps)]
     for overlay in args.config or ():
         service_args += ["--config", str(Path(overlay).resolve())]
+    if cfg.condition == "interactive" and tutor == "person":
+        # the hub takes a person's rewards as they come (no scripted verdict to wait for)
+        person = run_dir / "person-tutor.toml"
+        person.write_text("# written by `curiobot up --tutor person`\n[tutor]\nscripted = false\n")
+        service_args += ["--config", str(person)]
     conf = run_dir / "supervisord.conf"
     live_port = free_port() if args.view else None
     conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port))

@@ -118,12 +118,14 @@ def _motivation(cfg: RunConfig, seeds: Seeds) -> Service:
 
 
 def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
-    core = RewardsCore(cfg.rewards, cfg.world)
+    judged = cfg.condition == "interactive" and cfg.tutor.scripted
+    core = RewardsCore(cfg.rewards, cfg.world, judged=judged)
     inputs: dict[type, Callable[[Any], list[Any]]] = {
         m.Percept: core.on_percept,
         m.Learning: core.on_learning,
         m.Motor: core.on_motor,
         m.TutorReward: core.on_tutor,
+        m.TutorSeen: core.on_tutor_seen,
     }
     return Service("rewards", core, inputs)
 

@@ -179,6 +179,10 @@ class ActionConfig:
 class TutorConfig:
     """The scripted tutor: a model of a person watching the robot."""
 
+    scripted: bool = True
+    """interactive condition: the scripted tutor judges every step and the reward hub joins
+    step t only with its verdict on it (deterministic); false: a person at ``curiobot tutor``
+    (``up --tutor person`` sets it), whose rewards the hub takes as they come."""
     attention: float = 0.3
     """probability that the tutor is watching at a given step."""
     delay: int = 2

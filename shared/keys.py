@@ -22,6 +22,7 @@ TOPICS: dict[str, type] = {
     "rewards": m.Rewards,
     "motor": m.Motor,
     "tutor/reward": m.TutorReward,
+    "tutor/seen": m.TutorSeen,
     "tutor/ack": m.TutorAck,
     "control": m.Control,
 }

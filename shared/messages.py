@@ -227,6 +227,20 @@ class TutorReward:
 
 
 @dataclass(frozen=True)
+class TutorSeen:
+    """``tutor/seen``: the scripted tutor has judged raw(t) and sent ``sent`` rewards in all.
+
+    Published after that step's reward, if any. With a scripted tutor in the loop the hub
+    joins step t only once it has this, so a process set credits every reward at the same
+    step as the in-process loop (same seed, same run); a person's rewards come as they come.
+    """
+
+    t: int
+    sender: str = "scripted"
+    sent: int = 0
+
+
+@dataclass(frozen=True)
 class TutorAck:
     """``tutor/ack``: the reward hub's answer to one tutor reward."""
 

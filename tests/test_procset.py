@@ -82,7 +82,26 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     assert leftover_processes(str(ps.run_dir)) == []
 
 
-@pytest.mark.parametrize("victim", ["world", "fusion", "motivation", "rewards", "action", "recorder"])
+def test_lockstep_with_the_scripted_tutor_is_the_in_process_run(tmp_path):
+    """The tutor is not on the lock-step path (the world waits for motor only): the hub joins
+    step t only with the tutor's verdict on raw(t), so every reward is credited at the step
+    it is in one process, whatever the processes' timing."""
+    args = ("--steps", "600", "--seed", "2", "--scenario", "full", "--condition", "interactive")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
+    try:
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    inproc = json.loads(run_cli("run", *args, "--json").stdout)
+    assert inproc["tutor_rewards"] > 20  # the tutor had a say
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert summary["collisions"] == inproc["collisions"]
+    assert summary["tutor_rewards_received"] == inproc["tutor_rewards"]
+
+
+@pytest.mark.parametrize("victim", ["world", "fusion", "motivation", "rewards", "action", "tutor", "recorder"])
 def test_kill_9_of_a_service_is_survived(tmp_path, victim):
     import os
 

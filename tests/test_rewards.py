@@ -203,3 +203,25 @@ def test_a_tutor_reward_about_a_step_the_hub_has_not_reached_waits_for_it():
     step(core, 6, region=8, b=2)
     [ack] = core.acks
     assert ack.accepted and (ack.region, ack.bin, ack.about) == (8, 2, 6)
+
+
+def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_includes_its_reward():
+    from shared.messages import Rewards, TutorSeen
+
+    core = RewardsCore(RewardsConfig(), judged=True)
+    assert core.on_percept(percept(1)) == [] and core.on_learning(learning(1, region=0)) == []  # no verdict yet
+    [out] = core.on_tutor_seen(TutorSeen(1, "scripted", 0))
+    assert isinstance(out, Rewards) and out.t == 1
+    assert core.on_percept(percept(2)) == [] and core.on_learning(learning(2, region=0)) == []
+    # the tutor's reward on raw(2) (about step 1) comes before its verdict: step 2 includes it
+    [ack] = core.on_tutor(TutorReward(t=2, value=1.0, sender="scripted", id=1, about=1))
+    assert ack.accepted
+    [out] = core.on_tutor_seen(TutorSeen(2, "scripted", 1))
+    assert out.t == 2 and [(e.kind, e.value) for e in out.events] == []
+    assert core.term(0, "tutor", 2) == pytest.approx(0.99)  # credited at step 1, one step discounted
+    assert core.on_tutor_seen(TutorSeen(2, "scripted", 1)) == []  # a repeated verdict: nothing new
+
+
+def test_without_a_judging_tutor_the_hub_does_not_wait():
+    core = RewardsCore(RewardsConfig())
+    assert step(core, 1, region=0).t == 1

@@ -8,7 +8,7 @@ import pytest
 
 from services.tutor.scripted import ScriptedTutor, Seen
 from shared.config import TutorConfig
-from shared.messages import Raw
+from shared.messages import Raw, TutorReward, TutorSeen
 
 GOAL = (2.0, 0.0)
 
@@ -82,8 +82,19 @@ def test_the_tutor_names_the_step_it_judged(credit, about):
     out = []
     for t, x in enumerate((0.0, 0.0, 0.3, 0.3, 0.3)):  # the robot approaches in step 1 -> 2 only
         out += tutor.on_raw(raw(t, x=x))
-    [reward] = out
+    [reward] = [r for r in out if isinstance(r, TutorReward)]
     assert reward.t == 4 and reward.about == about and reward.value == 0.5  # seen at 4, about step 2
+
+
+def test_the_tutor_gives_a_verdict_on_every_step_after_its_rewards_and_judges_a_step_once():
+    tutor = ScriptedTutor(TutorConfig(attention=1.0, delay=2))
+    out = [tutor.on_raw(raw(t, x=x)) for t, x in enumerate((0.0, 0.0, 0.3, 0.3, 0.3))]
+    assert [o[-1] for o in out] == [TutorSeen(t, "scripted", 1 if t == 4 else 0) for t in range(5)]
+    assert isinstance(out[4][0], TutorReward) and out[4][0].id == 1
+    draws = tutor.rng.bit_generator.state
+    assert tutor.on_raw(raw(4, x=0.3)) == [TutorSeen(4, "scripted", 1)]  # re-published: the verdict again
+    assert tutor.on_raw(raw(3, x=0.3)) == []  # an old step
+    assert tutor.rng.bit_generator.state == draws  # judged once: no second draw
 
 
 def test_bearing_and_distance_come_from_the_true_poses():

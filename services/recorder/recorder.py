@@ -84,6 +84,13 @@ BODY_OUTLINE = np.array([(REAR_X, -HALF_W), (FRONT_X, -HALF_W), (FRONT_X, HALF_W
 """the body's corners in the robot frame."""
 Y_UP = (1.0, -1.0, 1.0)
 """Rerun's 2D view draws y down (image convention); the world is drawn y up, as in `report`."""
+REWARD_COLOURS = {
+    "fiducial": [60, 110, 220],
+    "grip": [40, 170, 70],
+    "collision": [200, 40, 40],
+    "tutor": [250, 190, 60],
+}
+"""one colour per reward kind in the Rewards view (the tutor's credited reward lighter than its sent one)."""
 PATH_OLD, PATH_NEW = np.array([190, 215, 250]), np.array([20, 70, 190])
 """the path's colour from its oldest strip to its most recent."""
 
@@ -162,9 +169,19 @@ class Recorder:
         # named series, and sparse events as points rather than lines joining them
         self.rec.log(E.COMMAND, rr.SeriesLines(names=["v (m/s)", "w (rad/s)", "gripper close"]), static=True)
         self.rec.log(E.CHOSEN, rr.SeriesLines(names=["chosen region"]), static=True)
-        self.rec.log(E.TUTOR, rr.SeriesPoints(names=["tutor reward"], marker_sizes=[4.0]), static=True)
-        self.rec.log(E.COLLISION, rr.SeriesPoints(names=["collision"], marker_sizes=[3.0]), static=True)
-        self.rec.log(E.SPLITS, rr.SeriesPoints(names=["split"], markers=["cross"], marker_sizes=[6.0]), static=True)
+        self.rec.log(
+            E.TUTOR,
+            rr.SeriesPoints(names=["tutor reward (sent)"], colors=[[230, 150, 30]], marker_sizes=[4.0]),
+            static=True,
+        )
+        self.rec.log(
+            E.COLLISION, rr.SeriesPoints(names=["collision"], colors=[[200, 40, 40]], marker_sizes=[3.0]), static=True
+        )
+        self.rec.log(
+            E.SPLITS,
+            rr.SeriesPoints(names=["split"], colors=[[120, 120, 120]], markers=["cross"], marker_sizes=[6.0]),
+            static=True,
+        )
         self.rec.log(E.BODY, rr.LineStrips2D.from_fields(colors=[[230, 150, 30]], radii=[0.02]), static=True)
         self.rec.log(E.PADDLES, rr.LineStrips2D.from_fields(colors=[[200, 60, 60]], radii=[0.025]), static=True)
         self.rec.log(E.CELL, rr.Points2D.from_fields(radii=[0.01], colors=[[230, 150, 30]]), static=True)
@@ -274,7 +291,8 @@ class Recorder:
             entity = f"{E.REWARD_EVENTS}/{ev.kind}"
             if entity not in self._styled:
                 self._styled.add(entity)
-                self.rec.log(entity, rr.SeriesPoints(names=[ev.kind], marker_sizes=[3.0]), static=True)
+                colour = REWARD_COLOURS.get(ev.kind, [150, 150, 150])
+                self.rec.log(entity, rr.SeriesPoints(names=[ev.kind], colors=[colour], marker_sizes=[3.0]), static=True)
             self._add(entity, "scalars", msg.t, (ev.value,))
 
     def on_motor(self, msg: m.Motor) -> None:

@@ -27,16 +27,32 @@ import numpy as np
 from services.rewards.history import RewardHistory
 from shared.config import RewardsConfig, WorldConfig
 from shared.layout import normalise_motor
-from shared.messages import Learning, Motor, Percept, RewardEvent, Rewards, RewardTerm, Split, TutorAck, TutorReward
+from shared.messages import (
+    Learning,
+    Motor,
+    Percept,
+    RewardEvent,
+    Rewards,
+    RewardTerm,
+    Split,
+    TutorAck,
+    TutorReward,
+    TutorSeen,
+)
 
 Key = tuple[int, int, str]
 """(region, motor bin, reward kind)."""
 
 
 class RewardsCore:
-    def __init__(self, cfg: RewardsConfig, world: WorldConfig | None = None) -> None:
+    def __init__(self, cfg: RewardsConfig, world: WorldConfig | None = None, judged: bool = False) -> None:
+        """``judged``: a scripted tutor judges every step (``TutorSeen``); step t is joined only
+        with its verdict on raw(t). The tutor publishes a step's reward before its verdict,
+        from one session, and zenoh delivers one session's messages of a priority in order."""
         self.cfg = cfg
         self.world = world or WorldConfig()
+        self.judged = judged
+        self._verdict: TutorSeen | None = None
         self.histories: dict[Key, RewardHistory] = {}
         self._percepts: dict[int, Percept] = {}
         self._learning: dict[int, Learning] = {}
@@ -75,6 +91,11 @@ class RewardsCore:
             msg.translational, msg.rotational, msg.gripper, w.max_translational, w.max_rotational
         )
         return []
+
+    def on_tutor_seen(self, msg: TutorSeen) -> list[Rewards | TutorAck]:
+        if self._verdict is None or msg.t > self._verdict.t:
+            self._verdict = msg
+        return self._join_pending() if self.judged else []
 
     def on_tutor(self, msg: TutorReward) -> list[TutorAck]:
         """Check a tutor reward; credit it, queue it, or refuse it with a reason."""
@@ -150,7 +171,7 @@ class RewardsCore:
             self._percepts.pop(t, None)
             self._learning.pop(t, None)
             return [self._last]
-        if t not in self._percepts or t not in self._learning:
+        if t not in self._percepts or t not in self._learning or not self._judged_up_to(t):
             return []
         percept, learning = self._percepts.pop(t), self._learning.pop(t)
         for store in (self._percepts, self._learning):
@@ -161,6 +182,17 @@ class RewardsCore:
         acks = [self._credit(w) for w in self._waiting if w.about <= t]
         self._waiting = [w for w in self._waiting if w.about > t]
         return [out, *acks]
+
+    def _join_pending(self) -> list[Rewards | TutorAck]:
+        """Join the oldest step whose percept and learning are both in (the verdict may have
+        been all it lacked)."""
+        ready = [t for t in self._percepts if t in self._learning and (self._last is None or t > self._last.t)]
+        return self._join(min(ready)) if ready else []
+
+    def _judged_up_to(self, t: int) -> bool:
+        if not self.judged:
+            return True
+        return self._verdict is not None and self._verdict.t >= t
 
     def _fiducial(self, x: float, y: float) -> RewardEvent | None:
         last, self._last_fiducial = self._last_fiducial, (x, y)

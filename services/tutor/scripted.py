@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.config import TutorConfig
-from shared.messages import Raw, TutorReward
+from shared.messages import Raw, TutorReward, TutorSeen
 
 NEAR = 0.3
 """m: closer than this, turning is not judged (the object is in reach)."""
@@ -64,8 +64,18 @@ class ScriptedTutor:
         self.rng = np.random.default_rng(seed)
         self._seen: deque[Seen] = deque(maxlen=cfg.delay + 2)
         self._sent = 0
+        self._last_t = -1
 
-    def on_raw(self, raw: Raw) -> list[TutorReward]:
+    def on_raw(self, raw: Raw) -> list[TutorReward | TutorSeen]:
+        """This step's reward (if the tutor is watching and something happened), then the
+        verdict ``TutorSeen(t)``. A re-published raw(t) is not judged twice: only its verdict
+        is repeated (the hub may be waiting for it)."""
+        if raw.t <= self._last_t:
+            return [TutorSeen(raw.t, self.sender, self._sent)] if raw.t == self._last_t else []
+        self._last_t = raw.t
+        return [*self._judge_step(raw), TutorSeen(raw.t, self.sender, self._sent)]
+
+    def _judge_step(self, raw: Raw) -> list[TutorReward]:
         self._seen.append(seen(raw))
         watching = self.rng.random() < self.cfg.attention
         if not watching or len(self._seen) < self.cfg.delay + 2:
