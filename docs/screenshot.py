@@ -57,7 +57,11 @@ class Chromium:
         self.proc = subprocess.Popen(
             # close_fds=False: fd 3 and 4 are made in preexec_fn, after which the default would close
             # them; every other descriptor here is close-on-exec anyway (PEP 446)
-            [binary, *flags], preexec_fn=fds, close_fds=False, stdout=log, stderr=log
+            [binary, *flags],
+            preexec_fn=fds,
+            close_fds=False,
+            stdout=log,
+            stderr=log,
         )
         os.close(to_browser)
         os.close(from_browser)
