@@ -14,6 +14,7 @@ from pathlib import Path
 
 from curiobot import services
 from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
+from shared.bus import STEP_WINDOW
 from shared.config import load_run_config
 
 
@@ -49,6 +50,8 @@ def cmd_service(args: argparse.Namespace) -> int:
     spec = services.spec(args.name)
     cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
     bus = open_bus(args, args.robot or cfg.robot, wait=20.0) if spec.needs_bus else None
+    if bus is not None:
+        bus.ahead = STEP_WINDOW[args.mode]
     service = spec.build(cfg, services.seeds_for(cfg)) if spec.build is not None else None
     ctx = services.NodeContext(
         cfg,

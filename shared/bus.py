@@ -157,6 +157,13 @@ def zenoh_config(
     return conf
 
 
+STEP_WINDOW = {"lockstep": 2, "realtime": 200}
+"""how far ahead of a service's newest step a message may be, by world clock: in lock-step
+nothing is ever more than one step ahead; in real time a slow consumer whose inbox overflowed
+may see a gap. Further ahead, a message is refused (it would make the service drop every real
+step as stale until the world got there)."""
+
+
 class ZenohBus:
     """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
 
@@ -172,6 +179,10 @@ class ZenohBus:
         self._watchers: list[Callable[[str, bool], None]] = []
         self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
         self._closed = False
+        self.ahead: int | None = None
+        """refuse a message whose step is more than this many steps ahead of the newest step
+        this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
+        self._newest = -1
 
     # --- pub/sub ---------------------------------------------------------------
     def publish(self, msg: object) -> None:
@@ -235,10 +246,25 @@ class ZenohBus:
             if count <= 10 or count % 1000 == 0:
                 log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, exc)
             return 0
+        t = msg.t
+        if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
+            self._refuse(cls, "step_ahead", f"step {t} is more than {self.ahead} steps ahead of step {self._newest}")
+            return 0
+        if t > self._newest:
+            self._newest = t
         self.stats["received"] += 1
         for h in self._handlers.get(cls, ()):
             h(msg)
         return 1
+
+    def _refuse(self, cls: type, reason: str, detail: str) -> None:
+        """Count a well-formed message refused for ``reason`` and log it (the first 10, then
+        every 1000th of that reason): the service keeps running."""
+        key = f"refused_{reason}"
+        self.stats[key] += 1
+        count = self.stats[key]
+        if count <= 10 or count % 1000 == 0:
+            log.warning("refused a message on %s (%d so far): %s", self.keys.for_type(cls), count, detail)
 
     # --- queries and liveliness ---------------------------------------------------
     def serve(self, cls: type, answer: Callable[[], object]) -> None:

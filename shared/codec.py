@@ -4,7 +4,8 @@ Wire format: a msgpack map ``{"_type": <class name>, <field>: <value>, ...}``; n
 messages are maps without ``_type``. ``decode(cls, data)`` either returns a valid
 ``cls`` or raises ``DecodeError`` with one line saying what was wrong: garbage bytes,
 wrong type tag, missing or unknown field, wrong value type, wrong vector length, a
-non-finite float where none is allowed, a string outside its choices.
+non-finite float where none is allowed, a string outside its choices, an integer
+outside its range (steps, regions, bins and dimensions: ``messages.INT_BOUNDS``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from functools import cache
 from typing import Any, TypeVar
 
 import msgpack
+
+from shared import messages as m
 
 T = TypeVar("T")
 
@@ -159,7 +162,8 @@ def _field_checker(hint: Any, f: dataclasses.Field[Any] | None) -> Checker:
     if hint is bool:
         return _exact(bool)
     if hint is int:
-        return _int_checker
+        bounds = m.INT_BOUNDS.get(f.name, INT64) if f is not None else INT64
+        return _int_checker(int(meta.get("min", bounds[0])), int(meta.get("max", bounds[1])))
     if hint is str:
         return _str_checker(meta.get("choices"))
     raise TypeError(f"codec cannot validate {hint!r}")
@@ -199,10 +203,18 @@ def _float_checker(nonfinite: bool) -> Checker:
     return check
 
 
-def _int_checker(v: Any) -> int:
-    if type(v) is not int:
-        raise _Invalid(f"expected an integer, got {type(v).__name__}")
-    return v
+INT64 = (-(2**63), 2**63 - 1)
+
+
+def _int_checker(low: int, high: int) -> Checker:
+    def check(v: Any) -> int:
+        if type(v) is not int:
+            raise _Invalid(f"expected an integer, got {type(v).__name__}")
+        if not low <= v <= high:
+            raise _Invalid(f"{v} is outside [{low}, {high}]")
+        return v
+
+    return check
 
 
 def _exact(kind: type) -> Checker:

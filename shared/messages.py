@@ -1,10 +1,12 @@
 """One typed, frozen message class per key; every message carries the step ``t``.
 
 Field metadata drives the codec's validation: ``length`` (exact vector length),
-``max_length``, ``choices`` (allowed strings) and ``nonfinite`` (a float that may be
-NaN or infinite; all others must be finite). Cross-field rules live in a
-``check()`` method that raises ``ValueError``; the codec calls it on decode (the
-in-process bus skips it: messages built by cores are trusted).
+``max_length``, ``choices`` (allowed strings), ``nonfinite`` (a float that may be
+NaN or infinite; all others must be finite) and ``min``/``max`` (an integer's range).
+An integer field without ``min``/``max`` takes its range from ``INT_BOUNDS`` by name
+(every step, region, bin and dimension is bounded by the layout), else int64's.
+Cross-field rules live in a ``check()`` method that raises ``ValueError``; the codec
+calls it on decode (the in-process bus skips it: messages built by cores are trusted).
 """
 
 from __future__ import annotations
@@ -12,7 +14,34 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from shared.layout import GRIPPER_COMMANDS, SENSOR_DIM
+from shared.layout import GRIPPER_COMMANDS, SENSOR_DIM, SM_DIM
+
+MAX_STEP = 2**30
+"""the largest step a message may carry (~3.4 years at 10 steps/s). Far beyond it the
+recorder's sim_time in nanoseconds would overflow int64."""
+MAX_INDEX = 2**20
+"""the largest region id or motor bin a message may carry."""
+MAX_BINS = 4096
+INT_BOUNDS: dict[str, tuple[int, int]] = {
+    "t": (0, MAX_STEP),
+    "about": (-1, MAX_STEP),
+    "region": (-1, MAX_INDEX),
+    "bin": (-1, MAX_INDEX),
+    "parent": (0, MAX_INDEX),
+    "low": (0, MAX_INDEX),
+    "high": (0, MAX_INDEX),
+    "region_count": (1, MAX_INDEX),
+    "dim": (0, SM_DIM - 1),
+    "sm_dim": (SM_DIM, SM_DIM),
+    "bins": (1, MAX_BINS),
+    "count": (0, 2**53),
+    "sent": (0, 2**53),
+}
+"""integer fields by name -> the range the codec accepts (a field's own min/max wins)."""
+
+
+UNSET_STEP = {"min": -1, "max": MAX_STEP}
+"""metadata of a step field that may be -1: the sender does not know the step yet."""
 
 REWARD_KINDS = ("collision", "grip", "fiducial", "tutor")
 CONTROL_COMMANDS = ("reset", "pause", "resume", "stop")
@@ -123,6 +152,11 @@ class Learning:
     bin: int = 0
     """motor bin of M(t-1) (shared/bins.py)."""
 
+    def check(self) -> None:
+        sp = self.split
+        if sp is not None and len({sp.parent, sp.low, sp.high}) != 3:
+            raise ValueError("a split's parent and children are three different regions")
+
 
 @dataclass(frozen=True)
 class RegionInfo:
@@ -150,13 +184,16 @@ class RegionInfo:
 class RegionTable:
     """``regions``: the whole leaf table (answer to a query; for late joiners)."""
 
-    t: int
+    t: int = field(metadata=UNSET_STEP)
+    """the learner's step (-1: before its first exemplar)."""
     sm_dim: int
     regions: tuple[RegionInfo, ...] = vec()
     bins: int = 1
     """motor bins per region; every region lists that many bin values."""
 
     def check(self) -> None:
+        if not self.regions:
+            raise ValueError("a region table holds at least one region (the root)")
         if any(len(r.lower) != self.sm_dim for r in self.regions):
             raise ValueError("region box length differs from sm_dim")
         if any(len(r.bin_lp) != self.bins for r in self.regions):
@@ -216,7 +253,8 @@ class TutorReward:
     ``value`` may arrive non-finite so the reward hub can refuse it with a reason.
     """
 
-    t: int
+    t: int = field(metadata=UNSET_STEP)
+    """the step on the sender's screen (-1: it has seen none yet)."""
     value: float = field(metadata={"nonfinite": True})
     note: str = ""
     sender: str = "tutor"
@@ -244,7 +282,8 @@ class TutorSeen:
 class TutorAck:
     """``tutor/ack``: the reward hub's answer to one tutor reward."""
 
-    t: int
+    t: int = field(metadata=UNSET_STEP)
+    """the hub's step (-1: it has joined none yet)."""
     sender: str
     id: int
     accepted: bool

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from shared import messages as m
+from shared.layout import SM_DIM
 
 EXAMPLES = [
     m.Raw(
@@ -45,9 +46,13 @@ EXAMPLES = [
     m.Learning(t=4, region=5, error=0.2, mean_error=0.25, lp=-0.01, region_count=5, split=None),
     m.RegionTable(
         t=3,
-        sm_dim=2,
+        sm_dim=SM_DIM,
         bins=2,
-        regions=(m.RegionInfo(0, (0.0, 0.0), (1.0, 0.5), 10, 0.1, 0.0, bin_mean_error=(0.1, 0.2), bin_lp=(0.0, 0.01)),),
+        regions=(
+            m.RegionInfo(
+                0, (0.0,) * SM_DIM, (1.0,) * SM_DIM, 10, 0.1, 0.0, bin_mean_error=(0.1, 0.2), bin_lp=(0.0, 0.01)
+            ),
+        ),
     ),
     m.Rewards(t=3, region=4, events=(m.RewardEvent("collision", -1.0),), terms=(m.RewardTerm(4, "collision", -1.0),)),
     m.Motor(t=3, translational=0.2, rotational=-0.1, gripper="close", region=4, greedy=True, expected=0.5),

@@ -108,6 +108,26 @@ def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
 
 
 @pytest.mark.integration
+def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_on(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with (
+        ZenohBus(Keys("t3"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(Keys("t3"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
+        rx.ahead = 2
+        got = []
+        rx.subscribe(m.Motor, got.append)
+        time.sleep(0.5)
+        for t in (5, 10**6, 7, 8, 11, 9):  # 10**6 and 11 are more than 2 ahead of the newest
+            tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
+        deadline = time.monotonic() + 10
+        while rx.stats["received"] + rx.stats["refused_step_ahead"] < 6 and time.monotonic() < deadline:
+            rx.process(timeout=0.1)
+        assert [g.t for g in got] == [5, 7, 8, 9]
+        assert rx.stats["refused_step_ahead"] == 2
+
+
+@pytest.mark.integration
 def test_zenoh_bus_between_two_processes(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     keys = Keys("t3")

@@ -131,3 +131,44 @@ def test_specific_errors_say_what_is_wrong():
             codec.decode(m.Percept, msgpack.packb(body))
     with pytest.raises(codec.DecodeError, match="not msgpack"):
         codec.decode(m.Percept, b"\xc1\xc1\xc1")
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda e: type(e).__name__)
+def test_well_formed_absurd_integers_are_refused_message_by_message(msg):
+    """Every step, region, bin and dimension has a range (messages.INT_BOUNDS); every other
+    integer at least int64's. Just outside the range is refused, its edge accepted."""
+    body = msgpack.unpackb(codec.encode(msg))
+    cls = type(msg)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    checked = 0
+    for key, value in body.items():
+        if type(value) is not int or key not in fields:
+            continue
+        meta = fields[key].metadata
+        low, high = m.INT_BOUNDS.get(key, codec.INT64)
+        low, high = meta.get("min", low), meta.get("max", high)
+        for bad in (low - 1, high + 1, -(2**63) if low > -(2**63) else None, 10**12 if high < 10**12 else None):
+            if bad is None or not -(2**63) <= bad < 2**64:  # msgpack cannot carry it at all
+                continue
+            with pytest.raises(codec.DecodeError, match="outside"):
+                codec.decode(cls, msgpack.packb({**body, key: bad}))
+        for edge in (low, high):
+            if -(2**63) <= edge < 2**63:
+                try:
+                    codec.decode(cls, msgpack.packb({**body, key: edge}))
+                except codec.DecodeError as exc:
+                    assert "outside" not in str(exc), exc  # refused for another (cross-field) reason only
+        checked += 1
+    assert checked > 0 or not any(type(v) is int for v in body.values())
+
+
+def test_a_split_on_a_dimension_outside_the_layout_and_an_empty_region_table_are_refused():
+    learning = next(e for e in EXAMPLES if isinstance(e, m.Learning) and e.split is not None)
+    body = msgpack.unpackb(codec.encode(learning))
+    with pytest.raises(codec.DecodeError, match="split.dim"):
+        codec.decode(m.Learning, msgpack.packb({**body, "split": {**body["split"], "dim": 10**6}}))
+    with pytest.raises(codec.DecodeError, match="three different regions"):
+        codec.decode(m.Learning, msgpack.packb({**body, "split": {**body["split"], "low": body["split"]["parent"]}}))
+    table = next(e for e in EXAMPLES if isinstance(e, m.RegionTable))
+    with pytest.raises(codec.DecodeError, match="at least one region"):
+        codec.decode(m.RegionTable, msgpack.packb({**msgpack.unpackb(codec.encode(table)), "regions": []}))

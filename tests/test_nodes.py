@@ -6,6 +6,8 @@ due, ``LocalBus.process`` delivers.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from curiobot.services import build
@@ -75,6 +77,31 @@ def test_realtime_world_steps_on_its_period_and_stops_on_a_stale_command():
     moved = [abs(b - a) > 1e-9 for a, b in zip(poses, poses[1:])]
     # command from step 0 drives steps 1-3; from step 4 on it is more than 3 steps old: stop
     assert moved[:2] == [True, True] and not any(moved[3:])
+
+
+def test_realtime_world_takes_no_command_from_its_future():
+    bus = LocalBus()
+    world, clock, raws = world_on(bus, Realtime(period=0.5, deadman=3))
+    world.start()
+    bus.publish(m.Motor(t=10**6, translational=0.5, rotational=0.0))  # would drive the robot for ever
+    bus.process()
+    for _ in range(3):
+        clock.now += 0.5
+        world.node.tick()
+        bus.process()
+    assert len({r.pose for r in raws}) == 1  # it never moved
+
+
+def test_the_world_decides_the_goal_on_its_own_state_not_on_a_percept():
+    bus = LocalBus()
+    world, clock, raws = world_on(bus, Lockstep(), scenario="full")
+    world.start()
+    bus.publish(m.Percept(t=0, s=(0.5,) * 25, goal_reached=True))  # anyone may publish this
+    bus.process()
+    assert not world.goal and not world.finished()
+    gripped = dataclasses.replace(world.last_raw, t=1, gripped=True)
+    world.publish_step(gripped)
+    assert world.goal and world.finished()  # full ends at the goal: the world's own grip
 
 
 def test_world_ends_the_run_after_its_steps_with_a_stop():

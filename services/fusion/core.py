@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared.config import WorldConfig
+from shared.events import goal_reached
 from shared.messages import Percept, Raw
 
 _PRIORITY = ("wall", "obstacle", "goal")
@@ -65,10 +66,7 @@ class FusionCore:
             s.extend((0.0, 0.5))
         collision = raw.stall or any(raw.bumpers)
         with_what = next((k for k in _PRIORITY if k in raw.contacts), "wall") if collision else ""
-        if self.cfg.goal_event == "beam":
-            reached = inner or outer
-        else:
-            reached = raw.gripped
+        reached = goal_reached(raw, self.cfg.goal_event)
         return Percept(
             t=raw.t,
             s=tuple(s),

@@ -143,6 +143,8 @@ class Recorder:
         self._region_count = -1
         self._poses: dict[int, tuple[float, float]] = {}
         self._goal_logged = False
+        self._percept_steps: set[int] = set()
+        self._percept_floor = -1
         self._bins = motor_bins(cfg.motivation)
         self._closed = False
         self._static_world()
@@ -254,6 +256,14 @@ class Recorder:
             self.rec.log(E.PATH, rr.LineStrips2D(strips, colors=colours, radii=[0.015]))
 
     def on_percept(self, p: m.Percept) -> None:
+        # one percept a step: a second one for a step (a re-publish, or a forged one about an
+        # old step) is not recorded. The set is pruned far behind the newest step.
+        if p.t in self._percept_steps or p.t <= self._percept_floor:
+            return
+        self._percept_steps.add(p.t)
+        if len(self._percept_steps) > 256:
+            self._percept_floor = sorted(self._percept_steps)[-128]
+            self._percept_steps = {t for t in self._percept_steps if t > self._percept_floor}
         self._add(E.SENSORS, "scalars", p.t, p.s)
         if p.collision:
             self._add(E.COLLISION, "scalars", p.t, (1.0,))

@@ -21,6 +21,7 @@ from typing import Protocol, TextIO
 from shared import messages as m
 from shared.bus import Bus
 from shared.config import RunConfig
+from shared.events import goal_reached
 from shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
@@ -110,7 +111,7 @@ class Lockstep:
             return
         self.held = None
         for raw in world.core.on_motor(msg):
-            world.publish(raw)
+            world.publish_step(raw)
 
     def on_peers(self, world: WorldNode) -> None:
         if self.held is not None and not world.missing:
@@ -134,7 +135,8 @@ class Realtime:
         world.node.every(self.period, lambda: self._step(world))
 
     def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
-        if msg.t >= self.latest.t:
+        # motor(t) answers raw(t): one from the world's future is forged or stale-clocked
+        if self.latest.t <= msg.t <= world.core.t:
             self.latest = msg
 
     def on_peers(self, world: WorldNode) -> None:
@@ -144,7 +146,7 @@ class Realtime:
         if world.finished():
             return
         cmd = self.latest if self.latest.t >= world.core.t - self.deadman else STOP
-        world.publish(world.core.step(cmd.translational, cmd.rotational, cmd.gripper))
+        world.publish_step(world.core.step(cmd.translational, cmd.rotational, cmd.gripper))
 
 
 def clock_for(mode: str, cfg: RunConfig) -> WorldClock:
@@ -184,7 +186,6 @@ class WorldNode:
         self.missing: set[str] = set()
         """peers the world waited for at the start whose token is gone now."""
         bus.subscribe(m.Motor, lambda msg: clock.on_motor(self, msg))
-        bus.subscribe(m.Percept, self.on_percept)
         clock.attach(self)
         self.node.every(0.05, self._check_done)
 
@@ -242,10 +243,13 @@ class WorldNode:
     def finished(self) -> bool:
         return (self.steps is not None and self.core.t >= self.steps) or (self.goal and self.cfg.scenario.end_at_goal)
 
-    def on_percept(self, msg: m.Percept) -> None:
-        if msg.goal_reached and not self.goal:
-            log.info("goal reached at step %d", msg.t)
+    def publish_step(self, raw: m.Raw) -> None:
+        """Publish a new step's raw reading; the goal is decided here, on the world's own state
+        (the rule fusion reports it by), never by a message anyone could publish."""
+        if not self.goal and goal_reached(raw, self.cfg.scenario.goal_event):
+            log.info("goal reached at step %d", raw.t)
             self.goal = True
+        self.publish(raw)
 
     def _check_done(self) -> None:
         if self.finished() and not self._done:

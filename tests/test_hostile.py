@@ -1,0 +1,80 @@
+"""A running set against well-formed messages with absurd values, over real zenoh.
+
+Each message below once broke a running set (issue 13): a step far in the future froze
+fusion or motivation, a ``percept`` with ``goal_reached`` ended the run, a future ``motor``
+took over the robot, a split on dimension 10^6 or an empty region table crashed action, a
+huge or negative step crashed the recorder or made it drop a batch. Now each is refused
+(by the codec's ranges or by the bus's step window), counted and logged, and the lock-step
+run goes on to the same end as the in-process run with the same seed.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from shared import messages as m
+from shared.layout import SENSOR_DIM, SM_DIM
+from tests.conftest import client_bus, run_cli
+from tests.procset import ProcessSet, leftover_processes
+
+pytestmark = pytest.mark.integration
+
+FAR = 10**6
+
+
+def absurd(now: int) -> list[object]:
+    s = (0.5,) * SENSOR_DIM
+    split = m.Split(parent=0, dim=10**6, value=0.5, low=1, high=2)
+    region = m.RegionInfo(0, (0.0,) * SM_DIM, (1.0,) * SM_DIM, bin_mean_error=(0.1,), bin_lp=(0.0,))
+    return [
+        m.Raw(t=now + FAR, sim_time=0.0, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0)),
+        m.Percept(t=now + FAR, s=s),
+        m.Percept(t=now + FAR, s=s, goal_reached=True),
+        m.Percept(t=3, s=s, goal_reached=True),  # an old step: stale for every consumer
+        m.Motor(t=now + FAR, translational=0.3, rotational=0.5),
+        m.Motor(t=2**62, translational=0.3, rotational=0.5),
+        m.Learning(t=now + 1, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=3, split=split),
+        m.Learning(t=now + FAR, region=10**9, error=0.1, mean_error=0.1, lp=0.0, region_count=1),
+        m.RegionTable(t=now, sm_dim=SM_DIM, regions=()),
+        m.RegionTable(t=now + FAR, sm_dim=SM_DIM, regions=(region,)),
+        m.Rewards(t=10**12, region=0, terms=(m.RewardTerm(0, "grip", 1.0),)),
+        m.Rewards(t=now + FAR, region=0, terms=(m.RewardTerm(0, "grip", 1.0),)),
+        m.Raw(t=2**40, sim_time=0.0, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0)),
+        m.Raw(t=-(2**63), sim_time=0.0, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0)),
+        m.TutorReward(t=now, value=1.0, about=10**12),
+        m.Control(t=-(2**63), command="pause"),
+    ]
+
+
+def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_process(tmp_path):
+    args = ("--steps", "400", "--seed", "4", "--scenario", "full", "--condition", "extrinsic")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
+    try:
+        ps.wait_step(60)
+        bus = client_bus(ps.endpoint)
+        try:
+            for _ in range(3):  # at several steps of the run
+                for msg in absurd(ps.step()):
+                    bus.publish(msg)
+                time.sleep(0.3)
+        finally:
+            bus.close()
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    inproc = json.loads(run_cli("run", *args, "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert world["t"] == 400
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert summary["steps"] == 400 and summary["goal_reached"] == inproc["goal_reached"]
+    assert summary["collisions"] == inproc["collisions"]
+    logs = {p.stem: p.read_text() for p in (ps.run_dir / "logs").glob("*.log")}
+    for name in ("fusion", "motivation", "rewards", "action", "recorder"):
+        assert "refused a message" in logs[name] or "dropped malformed" in logs[name], name
+        assert "Traceback" not in logs[name], logs[name][-3000:]
+    assert "not expected" not in logs["supervisord"] and "terminated by" not in logs["supervisord"]  # no crash
+    assert leftover_processes(str(ps.run_dir)) == []
