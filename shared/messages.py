@@ -35,7 +35,7 @@ INT_BOUNDS: dict[str, tuple[int, int]] = {
     "sm_dim": (SM_DIM, SM_DIM),
     "bins": (1, MAX_BINS),
     "count": (0, 2**53),
-    "sent": (0, 2**53),
+    "reward": (0, 2**53),
 }
 """integer fields by name -> the range the codec accepts (a field's own min/max wins)."""
 
@@ -266,16 +266,18 @@ class TutorReward:
 
 @dataclass(frozen=True)
 class TutorSeen:
-    """``tutor/seen``: the scripted tutor has judged raw(t) and sent ``sent`` rewards in all.
+    """``tutor/seen``: the scripted tutor has judged raw(t); ``reward`` is the id of the reward
+    it sent on that step (0: none).
 
-    Published after that step's reward, if any. With a scripted tutor in the loop the hub
-    joins step t only once it has this, so a process set credits every reward at the same
-    step as the in-process loop (same seed, same run); a person's rewards come as they come.
+    With a scripted tutor in the loop the hub joins step t only once it has this verdict and
+    that reward (zenoh may hand the two over in either order), so a process set credits every
+    reward at the same step as the in-process loop (same seed, same run); a person's rewards
+    come as they come.
     """
 
     t: int
     sender: str = "scripted"
-    sent: int = 0
+    reward: int = 0
 
 
 @dataclass(frozen=True)

@@ -205,7 +205,7 @@ def test_a_tutor_reward_about_a_step_the_hub_has_not_reached_waits_for_it():
     assert ack.accepted and (ack.region, ack.bin, ack.about) == (8, 2, 6)
 
 
-def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_includes_its_reward():
+def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_the_reward_it_names():
     from shared.messages import Rewards, TutorSeen
 
     core = RewardsCore(RewardsConfig(), judged=True)
@@ -213,13 +213,14 @@ def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_includes_its_rewa
     [out] = core.on_tutor_seen(TutorSeen(1, "scripted", 0))
     assert isinstance(out, Rewards) and out.t == 1
     assert core.on_percept(percept(2)) == [] and core.on_learning(learning(2, region=0)) == []
-    # the tutor's reward on raw(2) (about step 1) comes before its verdict: step 2 includes it
-    [ack] = core.on_tutor(TutorReward(t=2, value=1.0, sender="scripted", id=1, about=1))
-    assert ack.accepted
-    [out] = core.on_tutor_seen(TutorSeen(2, "scripted", 1))
-    assert out.t == 2 and [(e.kind, e.value) for e in out.events] == []
+    # the verdict on step 2 names reward 3, which zenoh happens to hand over after it
+    assert core.on_tutor_seen(TutorSeen(2, "scripted", 3)) == []
+    ack, out = core.on_tutor(TutorReward(t=2, value=1.0, sender="scripted", id=3, about=1))
+    assert ack.accepted and out.t == 2
     assert core.term(0, "tutor", 2) == pytest.approx(0.99)  # credited at step 1, one step discounted
-    assert core.on_tutor_seen(TutorSeen(2, "scripted", 1)) == []  # a repeated verdict: nothing new
+    assert core.on_tutor_seen(TutorSeen(2, "scripted", 3)) == []  # a repeated verdict: nothing new
+    assert core.on_tutor(TutorReward(t=2, value=1.0, sender="scripted", id=3, about=1)) == []  # taken once
+    assert core.term(0, "tutor", 2) == pytest.approx(0.99)
 
 
 def test_without_a_judging_tutor_the_hub_does_not_wait():

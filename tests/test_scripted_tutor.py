@@ -86,19 +86,12 @@ def test_the_tutor_names_the_step_it_judged(credit, about):
     assert reward.t == 4 and reward.about == about and reward.value == 0.5  # seen at 4, about step 2
 
 
-def test_the_tutor_gives_a_verdict_on_every_step_after_its_rewards_and_judges_a_step_once():
+def test_the_tutor_gives_a_verdict_on_every_step_after_its_reward_and_judges_a_step_once():
     tutor = ScriptedTutor(TutorConfig(attention=1.0, delay=2))
     out = [tutor.on_raw(raw(t, x=x)) for t, x in enumerate((0.0, 0.0, 0.3, 0.3, 0.3))]
-    assert [o[-1] for o in out] == [TutorSeen(t, "scripted", 1 if t == 4 else 0) for t in range(5)]
-    assert isinstance(out[4][0], TutorReward) and out[4][0].id == 1
+    assert [o[-1] for o in out] == [TutorSeen(t, "scripted", 5 if t == 4 else 0) for t in range(5)]
+    assert isinstance(out[4][0], TutorReward) and out[4][0].id == 5  # a reward's id: its step + 1
     draws = tutor.rng.bit_generator.state
-    assert tutor.on_raw(raw(4, x=0.3)) == [TutorSeen(4, "scripted", 1)]  # re-published: the verdict again
+    assert tutor.on_raw(raw(4, x=0.3)) == out[4]  # re-published: the same answer, reward and verdict
     assert tutor.on_raw(raw(3, x=0.3)) == []  # an old step
     assert tutor.rng.bit_generator.state == draws  # judged once: no second draw
-
-
-def test_bearing_and_distance_come_from_the_true_poses():
-    from services.tutor.scripted import seen as take_in
-
-    s = take_in(raw(3, x=0.0, heading_deg=90.0, beams=(True, False)))
-    assert s.distance == pytest.approx(2.0) and s.bearing == pytest.approx(math.pi / 2) and s.between

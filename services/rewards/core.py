@@ -21,6 +21,7 @@ split the children inherit the parent's histories, bin by bin.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -47,12 +48,15 @@ Key = tuple[int, int, str]
 class RewardsCore:
     def __init__(self, cfg: RewardsConfig, world: WorldConfig | None = None, judged: bool = False) -> None:
         """``judged``: a scripted tutor judges every step (``TutorSeen``); step t is joined only
-        with its verdict on raw(t). The tutor publishes a step's reward before its verdict,
-        from one session, and zenoh delivers one session's messages of a priority in order."""
+        with its verdict on raw(t) and the reward that verdict names (zenoh's subscriber
+        threads may hand the two over in either order)."""
         self.cfg = cfg
         self.world = world or WorldConfig()
         self.judged = judged
-        self._verdict: TutorSeen | None = None
+        self._verdicts: dict[int, TutorSeen] = {}
+        """step -> the tutor's verdict on it, until the step is joined."""
+        self._heard: dict[str, deque[int]] = {}
+        """sender -> the ids of its last rewards (a repeated one is taken once)."""
         self.histories: dict[Key, RewardHistory] = {}
         self._percepts: dict[int, Percept] = {}
         self._learning: dict[int, Learning] = {}
@@ -93,12 +97,24 @@ class RewardsCore:
         return []
 
     def on_tutor_seen(self, msg: TutorSeen) -> list[Rewards | TutorAck]:
-        if self._verdict is None or msg.t > self._verdict.t:
-            self._verdict = msg
-        return self._join_pending() if self.judged else []
+        if not self.judged or (self._last is not None and msg.t <= self._last.t):
+            return []
+        self._verdicts[msg.t] = msg
+        return self._join_pending()
 
-    def on_tutor(self, msg: TutorReward) -> list[TutorAck]:
-        """Check a tutor reward; credit it, queue it, or refuse it with a reason."""
+    def on_tutor(self, msg: TutorReward) -> list[Rewards | TutorAck]:
+        """Check a tutor reward; credit it, queue it, or refuse it with a reason. A reward id
+        heard before from the same sender (a repeated answer) is taken once. With a judging
+        tutor, the reward may be what a step's join was waiting for."""
+        if msg.id > 0:
+            heard = self._heard.setdefault(msg.sender, deque(maxlen=1024))
+            if msg.id in heard:
+                return []
+            heard.append(msg.id)
+        acks: list[Rewards | TutorAck] = list(self._check_tutor(msg))
+        return [*acks, *self._join_pending()] if self.judged else acks
+
+    def _check_tutor(self, msg: TutorReward) -> list[TutorAck]:
         reason = self.refusal(msg.value) or self._refuse_about(msg.about)
         if reason is not None:
             return [self._ack(msg, reason)]
@@ -174,6 +190,8 @@ class RewardsCore:
         if t not in self._percepts or t not in self._learning or not self._judged_up_to(t):
             return []
         percept, learning = self._percepts.pop(t), self._learning.pop(t)
+        for old in [k for k in self._verdicts if k <= t]:
+            del self._verdicts[old]
         for store in (self._percepts, self._learning):
             for old in [k for k in store if k < t]:
                 del store[old]
@@ -192,7 +210,8 @@ class RewardsCore:
     def _judged_up_to(self, t: int) -> bool:
         if not self.judged:
             return True
-        return self._verdict is not None and self._verdict.t >= t
+        v = self._verdicts.get(t)
+        return v is not None and (v.reward == 0 or v.reward in self._heard.get(v.sender, ()))
 
     def _fiducial(self, x: float, y: float) -> RewardEvent | None:
         last, self._last_fiducial = self._last_fiducial, (x, y)

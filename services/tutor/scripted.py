@@ -63,17 +63,20 @@ class ScriptedTutor:
         self.cfg, self.sender = cfg, sender
         self.rng = np.random.default_rng(seed)
         self._seen: deque[Seen] = deque(maxlen=cfg.delay + 2)
-        self._sent = 0
         self._last_t = -1
+        self._last_out: list[TutorReward | TutorSeen] = []
 
     def on_raw(self, raw: Raw) -> list[TutorReward | TutorSeen]:
         """This step's reward (if the tutor is watching and something happened), then the
-        verdict ``TutorSeen(t)``. A re-published raw(t) is not judged twice: only its verdict
-        is repeated (the hub may be waiting for it)."""
+        verdict ``TutorSeen(t)``. A re-published raw(t) is not judged twice: the same answer is
+        repeated (a restarted hub may be waiting for it; the hub takes a reward id once). A
+        reward's id is its step + 1, so a restarted tutor sends no id twice for two rewards."""
         if raw.t <= self._last_t:
-            return [TutorSeen(raw.t, self.sender, self._sent)] if raw.t == self._last_t else []
+            return list(self._last_out) if raw.t == self._last_t else []
         self._last_t = raw.t
-        return [*self._judge_step(raw), TutorSeen(raw.t, self.sender, self._sent)]
+        rewards = self._judge_step(raw)
+        self._last_out = [*rewards, TutorSeen(raw.t, self.sender, rewards[0].id if rewards else 0)]
+        return list(self._last_out)
 
     def _judge_step(self, raw: Raw) -> list[TutorReward]:
         self._seen.append(seen(raw))
@@ -85,9 +88,8 @@ class ScriptedTutor:
         if judged is None:
             return []
         value, note = judged
-        self._sent += 1
         about = now.t if self.cfg.credit_step else -1
-        return [TutorReward(t=raw.t, value=value, note=note, sender=self.sender, id=self._sent, about=about)]
+        return [TutorReward(t=raw.t, value=value, note=note, sender=self.sender, id=raw.t + 1, about=about)]
 
     def judge(self, before: Seen, now: Seen) -> tuple[float, str] | None:
         """The reward for the motion from ``before`` to ``now`` (one step), or None."""
