@@ -16,6 +16,7 @@ from curiobot import services
 from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
 from shared.bus import STEP_WINDOW
 from shared.config import load_run_config
+from shared.journal import Journal
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,6 +54,12 @@ def cmd_service(args: argparse.Namespace) -> int:
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
     service = spec.build(cfg, services.seeds_for(cfg)) if spec.build is not None else None
+    journal = None
+    if bus is not None and args.run_dir and spec.journals:
+        # every input is journalled before it is handled; a restart replays the journal first
+        journal = bus.journal = Journal(Path(args.run_dir) / "journal" / f"{spec.name}.bin")
+        bus.journal_arrivals = spec.journals_arrivals
+    resumed = journal is not None and journal.path.stat().st_size > 0
     ctx = services.NodeContext(
         cfg,
         bus,
@@ -63,5 +70,10 @@ def cmd_service(args: argparse.Namespace) -> int:
         args.zenoh,
         tuple(args.listen) if args.listen else None,
         args.live_port,
+        resumed,
     )
-    return spec.node(service, ctx).run()
+    node = spec.node(service, ctx)
+    if resumed and bus is not None:
+        n = bus.replay()
+        logging.getLogger("curiobot.service").info("%s: resumed from its journal (%d messages)", spec.name, n)
+    return node.run()

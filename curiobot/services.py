@@ -58,6 +58,8 @@ class NodeContext:
     listen: tuple[str, ...] | None = None
     live_port: int | None = None
     """serve the recording live on 127.0.0.1:live_port (the service that ``serves_live``)."""
+    resumed: bool = False
+    """a restart: the service's journal will be replayed into it before it runs."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,15 @@ class ServiceSpec:
     """opens a client session of the router (the router itself does not)."""
     serves_live: bool = False
     """streams what it records to live viewers (``up --view``)."""
+    journals: bool = True
+    """journals every input in a process set and replays the journal on restart
+    (``shared.journal``); the world checkpoints its own state instead."""
+    acks_steps: bool = False
+    """publishes ``recorded(t)``; a lock-step world that waited for it at the start steps past
+    t only with it (the recorder: no step lost to a kill)."""
+    journals_arrivals: bool = False
+    """journals a message as it arrives, not as it is handled: an observer that needs no
+    order and whose inbox backlog must outlive a kill (the recorder)."""
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)
@@ -176,7 +187,10 @@ def _generic(service: Service | None, ctx: NodeContext) -> Runnable:
 
 def _world_node(service: Service | None, ctx: NodeContext) -> Runnable:
     assert service is not None
-    world = WorldNode(service.core, ctx.cfg, _bus(ctx), CLOCKS[ctx.mode](ctx.cfg), ctx.steps, ctx.run_dir)
+    clock = CLOCKS[ctx.mode](ctx.cfg)
+    if isinstance(clock, Lockstep):
+        clock.await_recorded = any(spec(name).acks_steps for name in ctx.wait_for if name in BY_NAME)
+    world = WorldNode(service.core, ctx.cfg, _bus(ctx), clock, ctx.steps, ctx.run_dir)
     wait_for = ctx.wait_for
 
     class Started:
@@ -197,19 +211,32 @@ def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
 SPECS: tuple[ServiceSpec, ...] = (
     ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False),
     ServiceSpec(
-        "world", _world_node, _world, priority=20, seeded=True, in_loop=True, drives_loop=True, waits_for_peers=True
+        "world",
+        _world_node,
+        _world,
+        priority=20,
+        seeded=True,
+        in_loop=True,
+        drives_loop=True,
+        waits_for_peers=True,
+        journals=False,
     ),
     ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True),
     ServiceSpec(
         "motivation",
-        lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir),
+        lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir, resume_file=not ctx.resumed),
         _motivation,
         seeded=True,
         in_loop=True,
     ),
     ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True),
     ServiceSpec(
-        "action", lambda s, ctx: action_node(_core(s), _bus(ctx)), _action, priority=12, seeded=True, in_loop=True
+        "action",
+        lambda s, ctx: action_node(_core(s), _bus(ctx), ask=not ctx.resumed),
+        _action,
+        priority=12,
+        seeded=True,
+        in_loop=True,
     ),
     ServiceSpec(
         "tutor",
@@ -223,10 +250,14 @@ SPECS: tuple[ServiceSpec, ...] = (
     ),
     ServiceSpec(
         "recorder",
-        lambda s, ctx: recorder_node(ctx.cfg, _bus(ctx), ctx.run_dir, ctx.live_port),
+        lambda s, ctx: recorder_node(
+            ctx.cfg, _bus(ctx), ctx.run_dir, ctx.live_port, fresh=ctx.resumed, acks=ctx.mode == "lockstep"
+        ),
         priority=5,
         nice=True,
         serves_live=True,
+        journals_arrivals=True,
+        acks_steps=True,
     ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}

@@ -21,6 +21,7 @@ import zenoh
 
 from shared import codec
 from shared.config import DEPLOY, ConfigError
+from shared.journal import Journal
 from shared.keys import Keys
 
 log = logging.getLogger("curiobot.bus")
@@ -36,6 +37,11 @@ class Bus(Protocol):
 
     def publish(self, msg: object) -> None:
         """Send ``msg`` on the key of its type."""
+
+    def inject(self, msg: object) -> None:
+        """Hand ``msg`` to this bus's own handlers now, as if it had arrived (a query's answer
+        a service must handle like an input: journalled where the bus journals)."""
+        ...
 
     def subscribe(self, cls: type, handler: Handler) -> None:
         """Call ``handler(msg)`` from ``process`` for every message of type ``cls``."""
@@ -88,6 +94,10 @@ class LocalBus:
 
     def subscribe(self, cls: type, handler: Handler) -> None:
         self._handlers.setdefault(cls, []).append(handler)
+
+    def inject(self, msg: object) -> None:
+        for h in self._handlers.get(type(msg), ()):
+            h(msg)
 
     def process(self, timeout: float | None = 0.0) -> int:
         n = 0
@@ -164,6 +174,10 @@ may see a gap. Further ahead, a message is refused (it would make the service dr
 step as stale until the world got there)."""
 
 
+RESYNC = 8
+"""refused steps in a row, each near the one before, after which the window follows them."""
+
+
 class ZenohBus:
     """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
 
@@ -179,10 +193,16 @@ class ZenohBus:
         self._watchers: list[Callable[[str, bool], None]] = []
         self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
         self._closed = False
+        self.journal: Journal | None = None
+        """every message this bus delivers is appended here first (``shared.journal``)."""
+        self.journal_arrivals = False
+        """journal each message as it arrives (zenoh's thread), not as it is handled: an
+        observer whose backlog must outlive a kill (the recorder) and that needs no order."""
         self.ahead: int | None = None
         """refuse a message whose step is more than this many steps ahead of the newest step
         this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
         self._newest = -1
+        self._ahead_run: list[int] = []
 
     # --- pub/sub ---------------------------------------------------------------
     def publish(self, msg: object) -> None:
@@ -209,8 +229,11 @@ class ZenohBus:
 
     def _enqueue(self, cls: type, sample: Any) -> None:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
+        payload = sample.payload.to_bytes()
+        if self.journal_arrivals and self.journal is not None:
+            self.journal.append_bytes(cls, payload)
         try:
-            self._inbox.put_nowait(("msg", cls, sample.payload.to_bytes()))
+            self._inbox.put_nowait(("msg", cls, payload))
         except queue.Full:
             self.stats["dropped_overflow"] += 1
 
@@ -248,14 +271,57 @@ class ZenohBus:
             return 0
         t = msg.t
         if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
-            self._refuse(cls, "step_ahead", f"step {t} is more than {self.ahead} steps ahead of step {self._newest}")
-            return 0
+            if not self._moved_on(t):
+                self._refuse(
+                    cls, "step_ahead", f"step {t} is more than {self.ahead} steps ahead of step {self._newest}"
+                )
+                return 0
         if t > self._newest:
             self._newest = t
         self.stats["received"] += 1
-        for h in self._handlers.get(cls, ()):
-            h(msg)
+        self.inject(msg)
         return 1
+
+    def inject(self, msg: object) -> None:
+        if self.journal is not None and not self.journal_arrivals:
+            self.journal.append(msg)
+        for h in self._handlers.get(type(msg), ()):
+            h(msg)
+
+    def replay(self) -> int:
+        """Hand every journalled message to the handlers again, in order (a restarted service
+        rebuilding its state; what they publish meanwhile is dropped: it was sent before).
+        Returns how many."""
+        if self.journal is None:
+            return 0
+        n = 0
+        self.publish = lambda msg: None  # type: ignore[method-assign]
+        try:
+            for msg in self.journal.messages():
+                self._newest = max(self._newest, getattr(msg, "t", -1))
+                for h in self._handlers.get(type(msg), ()):
+                    h(msg)
+                n += 1
+        finally:
+            del self.publish  # the class's own method again
+        self.stats["replayed"] = n
+        return n
+
+    def _moved_on(self, t: int) -> bool:
+        """Whether the loop moved on while this service was away (a restart, a gap): RESYNC
+        refused messages in a row, each within the window of the one before, are a stream,
+        not a stray absurd value; the window then follows them."""
+        run = self._ahead_run
+        if run and abs(t - run[-1]) <= (self.ahead or 0):
+            run.append(t)
+        else:
+            run[:] = [t]
+        if len(run) < RESYNC:
+            return False
+        log.warning("steps %d..%d in a row beyond the window: following them (the loop moved on)", run[0], t)
+        self._newest = min(run)
+        run.clear()
+        return True
 
     def _refuse(self, cls: type, reason: str, detail: str) -> None:
         """Count a well-formed message refused for ``reason`` and log it (the first 10, then
@@ -333,6 +399,8 @@ class ZenohBus:
                 pass
         self._keep.clear()
         self.session.close()
+        if self.journal is not None:
+            self.journal.close()
 
     def __enter__(self) -> ZenohBus:
         return self

@@ -24,6 +24,7 @@ TOPICS: dict[str, type] = {
     "tutor/reward": m.TutorReward,
     "tutor/seen": m.TutorSeen,
     "tutor/ack": m.TutorAck,
+    "recorded": m.Recorded,
     "control": m.Control,
 }
 SUFFIX_OF: dict[type, str] = {cls: suffix for suffix, cls in TOPICS.items()}

@@ -300,6 +300,15 @@ class TutorAck:
 
 
 @dataclass(frozen=True)
+class Recorded:
+    """``recorded``: the recorder holds every message of step t (journalled on arrival). In
+    lock-step the world steps past t only once it has this too, so a killed recorder loses
+    no step."""
+
+    t: int
+
+
+@dataclass(frozen=True)
 class Control:
     """``control``: commands from the CLI to every service."""
 

@@ -58,6 +58,7 @@ EXAMPLES = [
     m.Motor(t=3, translational=0.2, rotational=-0.1, gripper="close", region=4, greedy=True, expected=0.5),
     m.TutorReward(t=3, value=1.0, note="good", sender="ana", id=7),
     m.TutorSeen(t=3, sender="scripted", reward=4),
+    m.Recorded(t=3),
     m.TutorAck(t=3, sender="ana", id=7, accepted=False, reason="nan is not a finite number", value=float("nan")),
     m.Control(t=0, command="pause", scenario="full"),
 ]

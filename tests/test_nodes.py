@@ -222,7 +222,11 @@ def test_lockstep_world_holds_the_loop_while_a_peer_is_gone_and_goes_on_when_it_
     assert world.core.t == 0 and world.missing == {"recorder"}
     bus.declare_alive("recorder")  # restarted
     bus.process()
-    assert world.core.t == 1 and [r.t for r in raws] == [0, 1]
+    # raw(0) again, so that every service repeats step 0 for the restarted one; then on
+    assert world.core.t == 0 and [r.t for r in raws] == [0, 0]
+    bus.publish(m.Motor(t=0, translational=0.2, rotational=0.0))
+    bus.process()
+    assert world.core.t == 1 and [r.t for r in raws] == [0, 0, 1]
 
 
 def test_realtime_world_does_not_wait_for_a_missing_peer():

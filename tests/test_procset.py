@@ -101,26 +101,39 @@ def test_lockstep_with_the_scripted_tutor_is_the_in_process_run(tmp_path):
     assert summary["tutor_rewards_received"] == inproc["tutor_rewards"]
 
 
-@pytest.mark.parametrize("victim", ["world", "fusion", "motivation", "rewards", "action", "tutor", "recorder"])
-def test_kill_9_of_a_service_is_survived(tmp_path, victim):
+VICTIMS = ["world", "fusion", "motivation", "rewards", "action", "tutor", "recorder"]
+
+
+@pytest.mark.parametrize("victim", VICTIMS)
+def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
+    """Killed at a seeded random step, every service comes back in the state of a never-killed
+    one (the world from its checkpoint, the others by replaying their input journal), so the
+    lock-step run ends exactly as the in-process run with the same seed, and the recording
+    holds each step once."""
     import os
 
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "900", "--seed", "2")
+    import numpy as np
+
+    at = int(np.random.default_rng(VICTIMS.index(victim)).integers(100, 500))
+    args = ("--steps", "700", "--seed", "2", "--scenario", "full", "--condition", "interactive")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
     try:
-        ps.wait_step(250)
+        ps.wait_step(at)
         os.kill(ps.pid_of(victim), signal.SIGKILL)
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
-    # the run completes: its 900 steps, or earlier at the goal (a restarted action node draws
-    # from a fresh generator, so after the kill the trajectory is not the uninterrupted one)
-    world_log = (ps.run_dir / "logs" / "world.log").read_text()
-    assert ps.step() == 900 or f"run complete at step {ps.step()} (goal True)" in world_log, world_log[-2000:]
     sup_log = (ps.run_dir / "logs" / "supervisord.log").read_text()
     assert f"exited: {victim} (terminated by SIGKILL" in sup_log
+    inproc = json.loads(run_cli("run", *args, "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert world["t"] == inproc["steps"]
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"], f"killed at step {at}"
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
-    assert summary["steps"] >= ps.step() - 50  # a killed recorder misses its unflushed batch (<= 25 steps)
+    assert summary["steps"] == inproc["steps"]
+    # each step once: a lost step would lower these counts, a doubled one raise them
+    assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
     assert leftover_processes(str(ps.run_dir)) == []
 
 

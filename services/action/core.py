@@ -60,9 +60,13 @@ class ActionCore:
         if self._last is not None and t < self._last.t:
             return []
         got = self._inputs.setdefault(t, {})
+        repeated = kind in got
         got[kind] = msg
         if len(got) < 3:
-            return []
+            # An input of step t again: the world re-published raw(t), so step t is stuck, maybe
+            # because a restarted service never got motor(t-1). Say it again (all take it once).
+            last = self._last
+            return [last] if repeated and last is not None and last.t == t - 1 else []
         for old in [k for k in self._inputs if k <= t]:
             del self._inputs[old]
         self._last = self.decide(t, got["percept"].s)

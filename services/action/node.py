@@ -18,10 +18,12 @@ from shared.node import Clock, Node, Service
 log = logging.getLogger("curiobot.action")
 
 
-def action_node(service: Service, bus: Bus, clock: Clock = time.monotonic) -> Node:
+def action_node(service: Service, bus: Bus, clock: Clock = time.monotonic, ask: bool = True) -> Node:
+    """``ask``: load the table on start (not when the journal's replay restores the mirror)."""
     node = Node(service.name, bus, service, clock=clock)
     core: ActionCore = service.core
-    load_regions(core, bus)
+    if ask:
+        load_regions(core, bus)
 
     def reload_if_stale(msg: m.Learning) -> None:
         # after a motivation restart its region ids may not match the mirror's
@@ -36,6 +38,6 @@ def load_regions(core: ActionCore, bus: Bus) -> bool:
     """Replace the mirror with the motivation node's table; whether one answered."""
     for table in bus.query(m.RegionTable, timeout=1.0):
         log.info("action: loaded %d regions from the motivation node", len(table.regions))
-        core.on_regions(table)
+        bus.inject(table)  # to the core's own input (journalled like one)
         return True
     return False

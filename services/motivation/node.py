@@ -20,16 +20,23 @@ log = logging.getLogger("curiobot.motivation")
 
 
 def motivation_node(
-    service: Service, bus: Bus, run_dir: Path | None, every: float = 2.0, clock: Clock = time.monotonic
+    service: Service,
+    bus: Bus,
+    run_dir: Path | None,
+    every: float = 2.0,
+    clock: Clock = time.monotonic,
+    resume_file: bool = True,
 ) -> Node:
+    """``resume_file``: resume from the learner file (not when the journal's replay restores
+    the whole core, exemplars since the last file included)."""
     node = Node(service.name, bus, service, clock=clock)
     if run_dir is not None:
-        resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", every)
+        resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", every, resume_file)
     return node
 
 
-def resume_and_checkpoint(core: MotivationCore, node: Node, path: Path, every: float) -> None:
-    if path.exists():
+def resume_and_checkpoint(core: MotivationCore, node: Node, path: Path, every: float, resume: bool = True) -> None:
+    if resume and path.exists():
         try:
             core.learner = Learner.load(path)
             log.info("motivation: resumed from %s (%d exemplars)", path, core.learner.exemplar_count)

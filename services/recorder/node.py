@@ -1,8 +1,10 @@
 """The recorder's node: subscribe to everything, write the run's recording.
 
-Each start of the recorder writes a new segment ``recording.part<N>.rrd`` (a
-restarted recorder must not overwrite what its predecessor wrote); ``curiobot up``
-merges the segments into ``recording.rrd`` when the run ends (``finalise``).
+Each start of the recorder writes a new segment ``recording.part<N>.rrd``; ``curiobot up``
+merges the segments into ``recording.rrd`` when the run ends (``finalise``). In a process
+set the recorder journals what it receives, and a restarted one replays its journal into
+a fresh segment (its predecessor's go), so the recording holds every step it received
+exactly once.
 """
 
 from __future__ import annotations
@@ -17,13 +19,26 @@ from shared.config import RunConfig
 from shared.node import Node
 
 
-def recorder_node(cfg: RunConfig, bus: Bus, run_dir: Path | None, live_port: int | None = None) -> Node:
-    """``live_port``: serve the stream live on 127.0.0.1 as well (``curiobot up --view``)."""
+def recorder_node(
+    cfg: RunConfig,
+    bus: Bus,
+    run_dir: Path | None,
+    live_port: int | None = None,
+    fresh: bool = False,
+    acks: bool = False,
+) -> Node:
+    """``live_port``: serve the stream live on 127.0.0.1 as well (``curiobot up --view``).
+    ``fresh``: the journal's replay will record everything again, so earlier segments go
+    (each step is in the recording exactly once). ``acks``: publish ``recorded(t)`` for the
+    lock-step world (``Recorder.attach``)."""
     run_dir = run_dir or Path("runs") / "manual"
+    if fresh:
+        for old in run_dir.glob("recording.part*.rrd"):
+            old.unlink()
     part = len(list(run_dir.glob("recording.part*.rrd")))
     recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd", live_port)
     node = Node("recorder", bus)
-    recorder.attach(bus)
+    recorder.attach(bus, acks=acks)
     node.on_exit.append(recorder.close)
     return node
 

@@ -38,6 +38,9 @@ rr = lazy_import("rerun")  # heavy (~0.3 s): loaded when a recorder starts
 if TYPE_CHECKING:
     import rerun
 
+STEP_MESSAGES = {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
+"""what every step of a running set publishes (motor(t) comes only after the rest; the
+scripted tutor's verdict is one more)."""
 PATH_EVERY = 25
 """steps between re-logging the whole path strip."""
 FLUSH_EVERY = 25
@@ -143,8 +146,9 @@ class Recorder:
         self._region_count = -1
         self._poses: dict[int, tuple[float, float]] = {}
         self._goal_logged = False
-        self._percept_steps: set[int] = set()
-        self._percept_floor = -1
+        self._have: dict[int, set[type]] = {}
+        self._expected: set[type] = set()
+        self._ack_to = None
         self._bins = motor_bins(cfg.motivation)
         self._closed = False
         self._static_world()
@@ -189,7 +193,9 @@ class Recorder:
         self.rec.log(E.CELL, rr.Points2D.from_fields(radii=[0.01], colors=[[230, 150, 30]]), static=True)
         self._styled: set[str] = set()
 
-    def attach(self, bus) -> None:
+    def attach(self, bus, acks: bool = False) -> None:  # noqa: ANN001 (any Bus)
+        """``acks``: publish ``recorded(t)`` once every message of step t is in (a lock-step
+        world waits for it; see ``STEP_MESSAGES``)."""
         for cls, fn in (
             (m.Raw, self.on_raw),
             (m.Percept, self.on_percept),
@@ -198,7 +204,42 @@ class Recorder:
             (m.Motor, self.on_motor),
             (m.TutorReward, self.on_tutor),
         ):
-            bus.subscribe(cls, fn)
+            bus.subscribe(cls, self._once(fn))
+        if acks:
+            self._ack_to = bus
+            judged = self.cfg.condition == "interactive" and self.cfg.tutor.scripted
+            self._expected = STEP_MESSAGES | ({m.TutorSeen} if judged else set())
+            for step_cls in self._expected:
+                bus.subscribe(step_cls, self._arrived)
+
+    def _arrived(self, msg) -> None:  # noqa: ANN001 (a step message)
+        """Count one of step t's messages (a repeat too: the world may be waiting for a lost
+        ``recorded(t)``); once all are in, say so."""
+        have = self._have.setdefault(msg.t, set())
+        have.add(type(msg))
+        if self._expected <= have and self._ack_to is not None:
+            self._ack_to.publish(m.Recorded(msg.t))
+            for old in [k for k in self._have if k < msg.t - 64]:
+                del self._have[old]
+
+    def _once(self, fn):  # noqa: ANN001, ANN202 (a handler)
+        """Record one message per (type, step) — per (sender, id) for tutor rewards: a repeated
+        answer (a re-published step, a journal replayed after a restart, a forged copy of an
+        old step) is not recorded twice. Pruned far behind the newest step."""
+        seen: set[tuple] = set()
+        floor = [-1]
+
+        def handle(msg) -> None:  # noqa: ANN001
+            key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward) else (msg.t,)
+            if key in seen or msg.t <= floor[0]:
+                return
+            seen.add(key)
+            if len(seen) > 512:
+                floor[0] = sorted(k[0] for k in seen)[-256]
+                seen.difference_update([k for k in seen if k[0] <= floor[0]])
+            fn(msg)
+
+        return handle
 
     def _at(self, t: int) -> None:
         """Set the time for a direct ``rr.log`` (text logs, the path strip)."""
@@ -256,14 +297,6 @@ class Recorder:
             self.rec.log(E.PATH, rr.LineStrips2D(strips, colors=colours, radii=[0.015]))
 
     def on_percept(self, p: m.Percept) -> None:
-        # one percept a step: a second one for a step (a re-publish, or a forged one about an
-        # old step) is not recorded. The set is pruned far behind the newest step.
-        if p.t in self._percept_steps or p.t <= self._percept_floor:
-            return
-        self._percept_steps.add(p.t)
-        if len(self._percept_steps) > 256:
-            self._percept_floor = sorted(self._percept_steps)[-128]
-            self._percept_steps = {t for t in self._percept_steps if t > self._percept_floor}
         self._add(E.SENSORS, "scalars", p.t, p.s)
         if p.collision:
             self._add(E.COLLISION, "scalars", p.t, (1.0,))

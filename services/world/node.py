@@ -96,12 +96,24 @@ class Lockstep:
     peer is back, so a restarted service (the recorder above all) misses no step it
     could have seen."""
 
-    def __init__(self, republish: float = 0.5) -> None:
+    def __init__(self, republish: float = 0.5, await_recorded: bool = False) -> None:
+        """``await_recorded``: step past t only once the recorder says ``recorded(t)`` too."""
         self.republish = republish
         self.held: m.Motor | None = None
+        self.await_recorded = await_recorded
+        self.pending: m.Motor | None = None
+        self.recorded = -1
 
     def attach(self, world: WorldNode) -> None:
         world.node.every(0.05, lambda: self._watchdog(world))
+        if self.await_recorded:
+            world.bus.subscribe(m.Recorded, lambda msg: self.on_recorded(world, msg))
+
+    def on_recorded(self, world: WorldNode, msg: m.Recorded) -> None:
+        if world.core.t >= msg.t > self.recorded:
+            self.recorded = msg.t
+            if self.pending is not None:
+                self.on_motor(world, self.pending)
 
     def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
         if msg.t != world.core.t or world.finished():
@@ -109,14 +121,20 @@ class Lockstep:
         if world.missing:
             self.held = msg
             return
-        self.held = None
+        if self.await_recorded and self.recorded < msg.t:
+            self.pending = msg  # applied when recorded(t) comes
+            return
+        self.held = self.pending = None
         for raw in world.core.on_motor(msg):
             world.publish_step(raw)
 
     def on_peers(self, world: WorldNode) -> None:
         if self.held is not None and not world.missing:
-            log.info("every peer is back: applying motor(%d)", self.held.t)
-            self.on_motor(world, self.held)
+            # raw(t) again rather than the held motor(t): every service repeats its answer for
+            # step t, so a restarted one (the recorder above all) gets what it missed of it
+            log.info("every peer is back: re-publishing raw(%d)", world.core.t)
+            self.held = self.pending = None
+            world.publish(world.last_raw)
 
     def _watchdog(self, world: WorldNode) -> None:
         if not world.finished() and world.node.clock() - world.sent_at > self.republish:

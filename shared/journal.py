@@ -1,0 +1,83 @@
+"""An append-only journal of the messages a service has handled, replayed on restart.
+
+Every core is deterministic given its inputs (and its seed), so a service that writes
+each input to its journal before handling it, and on restart hands the journal back to
+its handlers before anything new, is in the state of a never-killed one: no exemplar,
+reward history or random draw is lost on kill -9. A record is a 4-byte little-endian
+length, then the message's type name and its codec bytes; each record is flushed to the
+operating system before the message is handled (a killed process loses nothing written;
+only a power cut could). A torn last record (killed mid-write) is dropped and cut off.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import struct
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+from shared import codec
+from shared.keys import TOPICS
+
+log = logging.getLogger("curiobot.journal")
+_BY_NAME: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}
+_LEN = struct.Struct("<I")
+
+
+class Journal:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._good = self._scan()
+        self._file = open(path, "ab")  # noqa: SIM115 (open for the service's lifetime)
+        if self._file.tell() != self._good:  # a torn record at the end: cut it off
+            self._file.truncate(self._good)
+            self._file.seek(self._good)
+        self.written = 0
+        self._lock = threading.Lock()
+
+    def _scan(self) -> int:
+        """The length of the journal's complete records."""
+        return sum(len(rec) + _LEN.size for rec in self._records()) if self.path.exists() else 0
+
+    def _records(self) -> Iterator[bytes]:
+        if not self.path.exists():
+            return
+        data = self.path.read_bytes()
+        at = 0
+        while at + _LEN.size <= len(data):
+            (n,) = _LEN.unpack_from(data, at)
+            if at + _LEN.size + n > len(data):
+                log.warning("%s: dropped a torn last record (%d bytes)", self.path, len(data) - at)
+                return
+            yield data[at + _LEN.size : at + _LEN.size + n]
+            at += _LEN.size + n
+
+    def messages(self) -> Iterator[object]:
+        """The journal's messages, in order (a record journalled as it arrived and found
+        malformed is skipped: it was dropped then too)."""
+        for rec in self._records():
+            name, _, body = rec.partition(b"\0")
+            try:
+                yield codec.decode(_BY_NAME[name.decode()], body)
+            except (codec.DecodeError, KeyError, UnicodeDecodeError):
+                continue
+
+    def append(self, msg: object) -> None:
+        self.append_bytes(type(msg), codec.encode(msg))
+
+    def append_bytes(self, cls: type, payload: bytes) -> None:
+        """A message's codec bytes as they arrived (from any thread)."""
+        rec = cls.__name__.encode() + b"\0" + payload
+        with self._lock:
+            self._file.write(_LEN.pack(len(rec)) + rec)
+            self._file.flush()
+            self.written += 1
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()

@@ -1,0 +1,38 @@
+"""The input journal: what a service handled, in order, back after a kill -9."""
+
+from __future__ import annotations
+
+from shared import messages as m
+from shared.journal import Journal
+from tests.examples import EXAMPLES
+
+
+def test_every_message_comes_back_in_order(tmp_path):
+    j = Journal(tmp_path / "j.bin")
+    for e in EXAMPLES:
+        j.append(e)
+    j.close()
+    back = list(Journal(tmp_path / "j.bin").messages())
+    assert [type(b) for b in back] == [type(e) for e in EXAMPLES]
+    assert [repr(b) for b in back] == [repr(e) for e in EXAMPLES]  # NaN-safe comparison
+
+
+def test_a_torn_last_record_is_dropped_and_cut_off_and_appending_goes_on(tmp_path):
+    path = tmp_path / "j.bin"
+    j = Journal(path)
+    j.append(m.Motor(t=1, translational=0.1, rotational=0.0))
+    j.append(m.Motor(t=2, translational=0.2, rotational=0.0))
+    j.close()
+    path.write_bytes(path.read_bytes()[:-5])  # killed in the middle of writing the second
+    j = Journal(path)
+    j.append(m.Motor(t=3, translational=0.3, rotational=0.0))
+    j.close()
+    assert [msg.t for msg in Journal(path).messages()] == [1, 3]
+
+
+def test_a_record_is_on_disk_before_the_message_is_handled(tmp_path):
+    path = tmp_path / "j.bin"
+    j = Journal(path)
+    j.append(m.Motor(t=7, translational=0.1, rotational=0.0))
+    # no close: what a kill -9 right after the append leaves
+    assert [msg.t for msg in Journal(path).messages()] == [7]
