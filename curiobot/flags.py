@@ -67,6 +67,24 @@ def robot_id(text: str) -> str:
     return text
 
 
+ENDPOINT_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
+
+
+def endpoint(text: str) -> str:
+    """A zenoh endpoint ``<protocol>/<address>``, e.g. tcp/127.0.0.1:7447."""
+    protocol, _, address = text.partition("/")
+    if protocol not in ENDPOINT_PROTOCOLS or not address:
+        raise argparse.ArgumentTypeError(
+            f"endpoint {text!r} must be <protocol>/<address> with protocol one of "
+            f"{', '.join(ENDPOINT_PROTOCOLS)}, e.g. tcp/127.0.0.1:7447"
+        )
+    if protocol in ("tcp", "udp", "tls", "quic", "ws"):
+        host, _, port = address.rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise argparse.ArgumentTypeError(f"endpoint {text!r} needs host:port with a port in 1..65535")
+    return text
+
+
 def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
 
@@ -88,6 +106,7 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--connect",
         action="append",
+        type=endpoint,
         default=None,
         metavar="ENDPOINT",
         help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)",

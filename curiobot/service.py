@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from curiobot import services
-from curiobot.flags import add_run_flags, add_zenoh_flags, open_bus, port_number
+from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number
 from shared.bus import STEP_WINDOW
 from shared.config import load_run_config
 from shared.journal import Journal
@@ -26,7 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_zenoh_flags(p)
     p.add_argument("--mode", choices=tuple(services.CLOCKS), default="lockstep", help="world clock")
     p.add_argument("--run-dir", default=None, help="run directory (recording, checkpoints)")
-    p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="router: listen endpoint")
+    p.add_argument(
+        "--listen", action="append", type=endpoint, default=None, metavar="ENDPOINT", help="router: listen endpoint"
+    )
     p.add_argument(
         "--wait-for",
         action="append",

@@ -92,9 +92,9 @@ def test_realtime_world_takes_no_command_from_its_future():
     assert len({r.pose for r in raws}) == 1  # it never moved
 
 
-def test_the_world_decides_the_goal_on_its_own_state_not_on_a_percept():
+def test_the_world_decides_the_goal_on_its_own_state_not_on_a_percept(tmp_path):
     bus = LocalBus()
-    world, clock, raws = world_on(bus, Lockstep(), scenario="full")
+    world, clock, raws = world_on(bus, Lockstep(), scenario="full", run_dir=tmp_path)
     world.start()
     bus.publish(m.Percept(t=0, s=(0.5,) * 25, goal_reached=True))  # anyone may publish this
     bus.process()
@@ -102,6 +102,9 @@ def test_the_world_decides_the_goal_on_its_own_state_not_on_a_percept():
     gripped = dataclasses.replace(world.last_raw, t=1, gripped=True)
     world.publish_step(gripped)
     assert world.goal and world.finished()  # full ends at the goal: the world's own grip
+    world.node.close()
+    resumed, _, _ = world_on(LocalBus(), Lockstep(), scenario="full", run_dir=tmp_path)
+    assert resumed.goal and resumed.finished()  # a world killed after the goal stays at its end
 
 
 def test_world_ends_the_run_after_its_steps_with_a_stop():

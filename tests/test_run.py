@@ -97,6 +97,9 @@ def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
         (["tutor", "send", "1", "--timeout", "-1"], "cannot be negative"),
         (["service", "fusion", "--robot", "a/b"], "robot id 'a/b'"),
         (["tutor"], "needs a terminal"),
+        (["status", "--connect", "garbage"], "must be <protocol>/<address>"),
+        (["tutor", "send", "1", "--connect", "tcp/127.0.0.1"], "needs host:port"),
+        (["service", "router", "--listen", "tcp/127.0.0.1:99999"], "port in 1..65535"),
     ],
 )
 def test_bad_command_line_values_are_one_line_errors(args, words):

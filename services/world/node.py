@@ -196,6 +196,7 @@ class WorldNode:
         snap = self._checkpoint.load() if self._checkpoint is not None else None
         if snap is not None:
             self.core.restore(snap)
+            self.goal = bool(snap.get("goal_reached", False))  # a run that ends at the goal stays ended
             self.last_raw = self.core.sense()
             log.info("resumed at step %d from %s", self.core.t, run_dir)
         self.sent_at = 0.0
@@ -254,7 +255,7 @@ class WorldNode:
             # Before the publish: a world killed after publishing raw(t) but before saving it
             # would resume at t-1, while every peer, already at t, ignores raw(t-1) for good.
             # Saved first, a killed world resumes at t and publishes raw(t) again (harmless).
-            self._checkpoint.save(self.core.snapshot())
+            self._checkpoint.save({**self.core.snapshot(), "goal_reached": self.goal})
         self.sent_at = self.node.clock()
         self.bus.publish(raw)
 
