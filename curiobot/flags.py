@@ -93,6 +93,10 @@ def seed_int(text: str) -> int:
     return _whole_number(text, 0, "seed {} must be 0 or more")
 
 
+def count_int(text: str) -> int:
+    return _whole_number(text, 0, "count {} must be 0 or more")
+
+
 def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (default: the scenario's limit)") -> None:
     p.add_argument("--scenario", choices=scenario_names(), default=None, help="scenario file in deploy/scenarios")
     p.add_argument("--condition", choices=CONDITIONS, default=None, help="reward setting or baseline")

@@ -259,3 +259,27 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
     summary = json.loads(run_cli("report", str(rrd), "--json").stdout)
     assert summary["steps"] == ps.step()  # every step, up to the run's end
     assert leftover_processes(str(ps.run_dir)) == []
+
+
+def test_topic_list_echo_and_hz_look_into_a_running_set(tmp_path):
+    ps = fast_realtime_set(tmp_path, "--steps", "100000")
+    try:
+        ps.wait_step(5)
+        where = ("--run-dir", str(ps.run_dir))  # found through the run directory, as status does
+        listed = json.loads(run_cli("topic", "list", "--window", "1.5", "--json", *where, timeout=60).stdout)
+        counts = {row["key"].rsplit("p2dx/", 1)[1]: row["messages"] for row in listed["keys"]}
+        assert all(counts[k] > 0 for k in ("world/raw", "percept", "learning", "rewards", "motor"))
+        assert counts["tutor/reward"] == 0 and "world" in listed["alive"]
+        echo = run_cli("topic", "echo", "motor", "--count", "3", "--timeout", "30", *where, timeout=60)
+        motors = [json.loads(line) for line in echo.stdout.splitlines()]
+        assert len(motors) == 3 and all(mo["_type"] == "Motor" for mo in motors)
+        assert [mo["t"] for mo in motors] == sorted({mo["t"] for mo in motors})
+        hz = json.loads(run_cli("topic", "hz", "world/raw", "--window", "1.5", "--json", *where, timeout=60).stdout)
+        assert hz["messages"] >= 2 and hz["rate"] > 0 and hz["steps"][1] > hz["steps"][0]
+        bad = run_cli("topic", "echo", "bogus", *where, timeout=30)
+        assert bad.returncode == 2 and "unknown key 'bogus'" in bad.stderr
+    finally:
+        run_cli("down", "--run-dir", str(ps.run_dir))
+        ps.wait(30)
+        ps.kill()
+    assert leftover_processes(str(ps.run_dir)) == []
