@@ -10,15 +10,15 @@ UP ?= --scenario gripping --view
 # `curiobot tutor` sees grips within minutes; ARGS="--scenario full" for the arena,
 # ARGS=--no-view without the live view
 
-.PHONY: help up down status test test-fast lint format typecheck bench experiment clean
+.PHONY: help up down status test test-fast lint format typecheck bench experiment lock clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## (.*)/  make \1\t\2/' | expand -t 20
 
-$(STAMP): pyproject.toml setup.py services/world/_raykernel.c
+$(STAMP): pyproject.toml constraints.txt setup.py services/world/_raykernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
 up: $(STAMP)  ## start the process set (gripping, real time, interactive, live view); ARGS='--scenario full', '--no-view'
@@ -52,6 +52,9 @@ bench: $(STAMP)  ## print the benchmark figures
 
 experiment: $(STAMP)  ## the paper's experiment matrix (see README, Results); ARGS='--seeds 20 ...'
 	$(BIN)/curiobot experiment $(ARGS)
+
+lock: $(STAMP)  ## rewrite constraints.txt with the exact versions installed in .venv
+	{ head -2 constraints.txt; $(BIN)/python -m pip freeze --exclude-editable; } > constraints.new && mv constraints.new constraints.txt
 
 clean:  ## remove the virtual environment and build products
 	rm -rf $(VENV) build *.egg-info services/world/*.so
