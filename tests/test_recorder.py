@@ -109,3 +109,21 @@ def test_robust_limits_keep_the_bulk_and_zero_and_leave_out_a_spike():
     low, high = robust_limits(values)
     assert low < -0.09 and 0.09 < high < 1.0
     assert robust_limits(np.array([0.5, 0.6]))[0] < 0.0  # 0 is always in range
+
+
+def test_a_message_is_recorded_once_per_step_and_a_reward_before_any_step_is_kept(tmp_path):
+    from shared import messages as m
+    from shared.bus import LocalBus
+
+    cfg = load_run_config(scenario="gripping", condition="interactive", seed=0)
+    recorder = Recorder(cfg, tmp_path / "r.rrd")
+    bus = LocalBus()
+    recorder.attach(bus)
+    bus.publish(m.TutorReward(t=-1, value=1.0, sender="ana", id=1))  # sent before the screen saw a step
+    for _ in range(3):  # a re-published step: recorded once
+        bus.publish(m.Percept(t=0, s=(0.5,) * 25, collision=True))
+    bus.process()
+    recorder.close()
+    rec = load(tmp_path / "r.rrd")
+    assert len(rec.scalars[E.COLLISION]) == 1
+    assert [text for _, text in rec.texts if text.startswith("tutor ana")] == ["tutor ana: +1"]

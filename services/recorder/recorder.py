@@ -227,7 +227,7 @@ class Recorder:
         answer (a re-published step, a journal replayed after a restart, a forged copy of an
         old step) is not recorded twice. Pruned far behind the newest step."""
         seen: set[tuple] = set()
-        floor = [-1]
+        floor = [-(2**63)]  # nothing pruned yet (a tutor's reward may carry step -1)
 
         def handle(msg) -> None:  # noqa: ANN001
             key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward) else (msg.t,)
