@@ -43,6 +43,8 @@ def _bounds(space: gymnasium.Space, what: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 class CuriosityWrapper(gymnasium.Wrapper):
+    """Any env with bounded 1-d Box spaces, its reward plus the learner's LP (see the module)."""
+
     def __init__(
         self,
         env: gymnasium.Env,
@@ -84,6 +86,8 @@ class CuriosityWrapper(gymnasium.Wrapper):
 
 
 class IACAgent:
+    """The paper's action selection for a ``CuriosityWrapper``ed env: eq. 3, epsilon-greedy."""
+
     def __init__(self, env: CuriosityWrapper, epsilon: float = 0.3, seed: int = 0) -> None:
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError(f"epsilon {epsilon} must lie in [0, 1]")
@@ -91,6 +95,7 @@ class IACAgent:
         self.rng = np.random.default_rng(seed)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        """An action for this observation, within the env's action bounds."""
         env = self.env
         n_obs = len(env.obs_low)
         lo, hi = np.zeros(len(env.act_low)), np.ones(len(env.act_low))

@@ -56,6 +56,8 @@ class Observation:
 
 
 class Learner:
+    """IAC's tree of regions over SM space, an expert per leaf, LP per (leaf, motor bin)."""
+
     def __init__(
         self, sm_dim: int, s_dim: int, cfg: MotivationConfig | None = None, seed: int = 0, bins: MotorBins | None = None
     ) -> None:
@@ -96,6 +98,7 @@ class Learner:
         return predict(self.leaf(q).mem, q, self.cfg.k, self.cfg.distance_weighted, self._default)
 
     def region_of(self, sm: Sequence[float] | np.ndarray) -> int:
+        """The id of the leaf region a point of SM space falls in."""
         return self.leaf(np.asarray(sm, dtype=np.float64)).id
 
     def observe(self, sm: Sequence[float] | np.ndarray, s: Sequence[float] | np.ndarray) -> Observation:

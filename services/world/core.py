@@ -81,6 +81,7 @@ class WorldCore:
         }
 
     def restore(self, snap: dict[str, Any]) -> None:
+        """Put the world back in the state of a ``snapshot`` (a restarted world node)."""
         self.t = int(snap["t"])
         self.x, self.y, self.heading = (float(v) for v in snap["pose"])
         self.closure, self.holding = float(snap["closure"]), bool(snap["holding"])
