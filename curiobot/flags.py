@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from shared.bus import ZenohBus, open_zenoh_bus
-from shared.config import CONDITIONS, scenario_names
+from shared.config import CONDITIONS, is_path, scenario_names
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "runs"
@@ -85,6 +85,20 @@ def endpoint(text: str) -> str:
     return text
 
 
+def scenario_arg(text: str) -> str:
+    """A scenario name of deploy/scenarios, or a path to a scenario file (made absolute)."""
+    if is_path(text):
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise argparse.ArgumentTypeError(f"scenario file {text}: no such file")
+        return str(path.resolve())
+    if text not in scenario_names():
+        raise argparse.ArgumentTypeError(
+            f"unknown scenario {text!r} (choose from {', '.join(scenario_names())}, or a .toml file)"
+        )
+    return text
+
+
 def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
 
@@ -98,7 +112,13 @@ def count_int(text: str) -> int:
 
 
 def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (default: the scenario's limit)") -> None:
-    p.add_argument("--scenario", choices=scenario_names(), default=None, help="scenario file in deploy/scenarios")
+    p.add_argument(
+        "--scenario",
+        type=scenario_arg,
+        default=None,
+        metavar="NAME|FILE",
+        help=f"a scenario of deploy/scenarios ({', '.join(scenario_names())}) or a .toml file of one's own",
+    )
     p.add_argument("--condition", choices=CONDITIONS, default=None, help="reward setting or baseline")
     p.add_argument("--steps", type=positive_int, default=None, help=steps_help)
     p.add_argument("--seed", type=seed_int, default=None, help="run seed (every random draw derives from it)")

@@ -256,7 +256,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         "--mode",
         args.mode,
         "--scenario",
-        cfg.scenario.name,
+        cfg.scenario.source or cfg.scenario.name,
         "--condition",
         cfg.condition,
         "--seed",

@@ -232,6 +232,8 @@ class Scenario:
     """learning steps after which the run ends."""
     motivation: dict[str, Any] = field(default_factory=dict)
     """overrides of the [motivation] section for this scenario."""
+    source: str = ""
+    """the file it came from when not one of deploy/scenarios (services are handed this path)."""
 
 
 @dataclass(frozen=True)
@@ -289,11 +291,31 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in (DEPLOY / "scenarios").glob("*.toml"))
 
 
+def is_path(name: str) -> bool:
+    """A scenario or world given as a file of one's own rather than a name in deploy/."""
+    return name.endswith(".toml") or "/" in name
+
+
 def load_scenario(name: str) -> Scenario:
-    path = DEPLOY / "scenarios" / f"{name}.toml"
-    if not path.exists():
-        raise ConfigError(f"unknown scenario {name!r} (choose from {', '.join(scenario_names())})")
-    scen: Scenario = from_dict(Scenario, _read_toml(path), path.name)
+    """A scenario by name (``deploy/scenarios/<name>.toml``) or from a file of one's own
+    (a path ending in .toml). A world named in such a file by path is found relative to it."""
+    own = is_path(name)
+    if own:
+        path = Path(name).expanduser().resolve()
+        if not path.is_file():
+            raise ConfigError(f"scenario file {name}: no such file")
+    else:
+        path = DEPLOY / "scenarios" / f"{name}.toml"
+        if not path.exists():
+            raise ConfigError(f"unknown scenario {name!r} (choose from {', '.join(scenario_names())}, or a .toml file)")
+    data = _read_toml(path)
+    if own:
+        data.setdefault("name", path.stem)
+        world = data.get("world")
+        if isinstance(world, str) and is_path(world):
+            data["world"] = str((path.parent / world).resolve())
+        data["source"] = str(path)
+    scen: Scenario = from_dict(Scenario, data, path.name)
     return scen
 
 

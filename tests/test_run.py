@@ -41,7 +41,7 @@ def test_same_seed_same_summary_and_another_seed_differs():
         (["--steps", "0"], "must be at least 1"),
         (["--steps", "many"], "is not a whole number"),
         (["--seed", "-3"], "must be 0 or more"),
-        (["--scenario", "moon"], "invalid choice"),
+        (["--scenario", "moon"], "unknown scenario 'moon'"),
         (["--condition", "bored"], "invalid choice"),
     ],
 )
@@ -118,3 +118,45 @@ def test_up_refuses_a_port_in_use_instead_of_joining_that_bus(tmp_path):
         out = run_cli("up", "--port", str(port), "--run-dir", str(tmp_path / "run"), timeout=30)
     assert out.returncode == 2 and "in use" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_a_scenario_and_a_world_of_ones_own_run_by_path_in_process_and_as_a_set(tmp_path):
+    from tests.conftest import ROOT, free_port
+
+    world = (ROOT / "deploy" / "worlds" / "two_rooms.toml").read_text()
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "my_rooms.toml").write_text(world)
+    scenario = (ROOT / "deploy" / "scenarios" / "reach_goal.toml").read_text()
+    scenario = scenario.replace('name = "reach_goal"\n', "").replace(
+        'world = "two_rooms"', 'world = "worlds/my_rooms.toml"'
+    )
+    path = tmp_path / "my_reach.toml"
+    path.write_text(scenario)
+    out = run_cli("run", "--scenario", str(path), "--steps", "40", "--json", "--seed", "2")
+    assert out.returncode == 0, out.stderr
+    mine = json.loads(out.stdout)
+    theirs = json.loads(run_cli("run", "--scenario", "reach_goal", "--steps", "40", "--json", "--seed", "2").stdout)
+    assert mine["scenario"] == "my_reach" and mine["final_pose"] == theirs["final_pose"]  # same world, same run
+    up = run_cli(
+        "up",
+        "--mode",
+        "lockstep",
+        "--steps",
+        "20",
+        "--scenario",
+        str(path),
+        "--condition",
+        "extrinsic",
+        "--port",
+        str(free_port()),
+        "--run-dir",
+        str(tmp_path / "run"),
+        timeout=120,
+    )
+    assert up.returncode == 0, up.stdout[-2000:]
+    assert json.loads((tmp_path / "run" / "world.json").read_text())["t"] == 20
+    missing = run_cli("run", "--scenario", str(tmp_path / "nope.toml"))
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+    (tmp_path / "bad_world.toml").write_text(scenario.replace("worlds/my_rooms.toml", "worlds/nope.toml"))
+    bad = run_cli("run", "--scenario", str(tmp_path / "bad_world.toml"), "--steps", "5")
+    assert bad.returncode == 2 and "world file" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
