@@ -126,9 +126,9 @@ def zenoh_round_trip(port: int, pings: int = 500) -> float:
 def bench_zenoh(args: argparse.Namespace) -> dict:
     """Lock-step steps/s of the real process set, and the zenoh round trip measured in the same run.
 
-    Each step crosses five sequential hops (raw, percept, learning, rewards, motor), each
-    a client -> router -> client leg, i.e. half a measured round trip: the floor is
-    1 / (5 · rtt / 2) steps/s before any computation.
+    Each step crosses six sequential hops (raw, percept, learning, rewards, motor, and the
+    recorder's recorded(t) after motor), each a client -> router -> client leg, i.e. half a
+    measured round trip: the ceiling is 1 / (6 · rtt / 2) steps/s before any computation.
     """
     steps = args.steps or 3000
     port = free_port()
@@ -171,7 +171,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         last = marks[-1][1]
         marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
     rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
-    hops = 5  # raw -> percept -> learning -> rewards -> motor, each through the router
+    hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),

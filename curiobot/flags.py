@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from shared.bus import ZenohBus, open_zenoh_bus
-from shared.config import CONDITIONS, is_path, scenario_names
+from shared.config import CONDITIONS, ConfigError, deploy_file, is_path, scenario_names
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "runs"
@@ -87,16 +87,11 @@ def endpoint(text: str) -> str:
 
 def scenario_arg(text: str) -> str:
     """A scenario name of deploy/scenarios, or a path to a scenario file (made absolute)."""
-    if is_path(text):
-        path = Path(text).expanduser()
-        if not path.is_file():
-            raise argparse.ArgumentTypeError(f"scenario file {text}: no such file")
-        return str(path.resolve())
-    if text not in scenario_names():
-        raise argparse.ArgumentTypeError(
-            f"unknown scenario {text!r} (choose from {', '.join(scenario_names())}, or a .toml file)"
-        )
-    return text
+    try:
+        path = deploy_file(text, "scenarios")
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return str(path) if is_path(text) else text
 
 
 def positive_int(text: str) -> int:

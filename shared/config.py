@@ -296,18 +296,27 @@ def is_path(name: str) -> bool:
     return name.endswith(".toml") or "/" in name
 
 
+def deploy_file(name: str, folder: str) -> Path:
+    """``deploy/<folder>/<name>.toml``, or a file of one's own when ``name`` is a path; a
+    one-line ConfigError when there is no such file or name."""
+    what = folder.rstrip("s")
+    if is_path(name):
+        path = Path(name).expanduser().resolve()
+        if not path.is_file():
+            raise ConfigError(f"{what} file {name}: no such file")
+        return path
+    path = DEPLOY / folder / f"{name}.toml"
+    if not path.exists():
+        known = ", ".join(sorted(p.stem for p in (DEPLOY / folder).glob("*.toml")))
+        raise ConfigError(f"unknown {what} {name!r} (choose from {known}, or a .toml file)")
+    return path
+
+
 def load_scenario(name: str) -> Scenario:
     """A scenario by name (``deploy/scenarios/<name>.toml``) or from a file of one's own
     (a path ending in .toml). A world named in such a file by path is found relative to it."""
     own = is_path(name)
-    if own:
-        path = Path(name).expanduser().resolve()
-        if not path.is_file():
-            raise ConfigError(f"scenario file {name}: no such file")
-    else:
-        path = DEPLOY / "scenarios" / f"{name}.toml"
-        if not path.exists():
-            raise ConfigError(f"unknown scenario {name!r} (choose from {', '.join(scenario_names())}, or a .toml file)")
+    path = deploy_file(name, "scenarios")
     data = _read_toml(path)
     if own:
         data.setdefault("name", path.stem)

@@ -9,10 +9,9 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from shared.config import DEPLOY, ConfigError
+from shared.config import ConfigError, deploy_file
 
 WALL, OBSTACLE, GOAL = "wall", "obstacle", "goal"
 
@@ -75,14 +74,7 @@ class Arena:
 
 def load_arena(name: str) -> Arena:
     """Read ``deploy/worlds/<name>.toml``, or a world file of one's own (a path ending in .toml)."""
-    if name.endswith(".toml") or "/" in name:
-        path = Path(name).expanduser()
-        if not path.is_file():
-            raise ConfigError(f"world file {name}: no such file")
-    else:
-        path = DEPLOY / "worlds" / f"{name}.toml"
-        if not path.exists():
-            raise ConfigError(f"unknown world {name!r}: no {path}")
+    path = deploy_file(name, "worlds")
     try:
         data = tomllib.loads(path.read_text())
         return arena_from_dict(data)

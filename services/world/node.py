@@ -167,13 +167,6 @@ class Realtime:
         world.publish_step(world.core.step(cmd.translational, cmd.rotational, cmd.gripper))
 
 
-def clock_for(mode: str, cfg: RunConfig) -> WorldClock:
-    """The world clock of a ``--mode`` (the one place the mode name is read)."""
-    if mode == "lockstep":
-        return Lockstep()
-    return Realtime(cfg.world.dt * cfg.world.ticks_per_step)
-
-
 class WorldNode:
     """The world core on a bus, driven by a clock; ends the run and checkpoints every step."""
 
