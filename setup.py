@@ -4,6 +4,6 @@ from setuptools import Extension, setup
 
 setup(
     ext_modules=[
-        Extension("services.world._raykernel", ["services/world/_raykernel.c"], extra_compile_args=["-O2"]),
+        Extension("curiobot.services.world._raykernel", ["services/world/_raykernel.c"], extra_compile_args=["-O2"]),
     ]
 )

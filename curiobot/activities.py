@@ -22,13 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.action.conditions import RewardSum
-from services.action.mirror import RegionMirror
-from services.action.select import MotorSpace, select_exact
-from services.motivation.learner import Learner
-from shared.bins import MotorBins
-from shared.config import MotivationConfig, RewardsConfig
-from shared.messages import Learning
+from curiobot.services.action.conditions import RewardSum
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.services.action.select import MotorSpace, select_exact
+from curiobot.services.motivation.learner import Learner
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.config import MotivationConfig, RewardsConfig
+from curiobot.shared.messages import Learning
 
 ACTIVITIES = ("noise", "mastered", "learnable")
 BINS = MotorBins(translational=3, rotational=1, gripper=False, offset=2)

@@ -27,13 +27,13 @@ from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
 from curiobot.processes import free_port
 from curiobot.runner import run
-from services.action.bench import bench_action
-from services.fusion.core import FusionConfig, FusionCore
-from services.motivation.bench import bench_learner
-from services.world.core import WorldCore
-from services.world.node import Checkpoint
-from shared.bus import zenoh_config
-from shared.config import DEPLOY, load_run_config
+from curiobot.services.action.bench import bench_action
+from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.motivation.bench import bench_learner
+from curiobot.services.world.core import WorldCore
+from curiobot.services.world.node import Checkpoint
+from curiobot.shared.bus import zenoh_config
+from curiobot.shared.config import DEPLOY, load_run_config
 
 
 def bench_world(args: argparse.Namespace) -> dict:

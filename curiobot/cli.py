@@ -12,13 +12,13 @@ import sys
 
 from curiobot import bench, processes, report, service, topic, tutor
 from curiobot.experiment import command as experiment
-from curiobot.flags import Parser, add_run_flags
+from curiobot.flags import Parser, add_run_flags, run_config
 from curiobot.runner import run
-from shared.config import ConfigError, load_run_config
+from curiobot.shared.config import ConfigError
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
+    cfg = run_config(args)
     summary = run(cfg, args.steps).summary()
     if args.json:
         print(json.dumps(summary))

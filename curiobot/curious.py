@@ -3,7 +3,7 @@
 ``CuriosityWrapper`` adds the learner's learning progress to the reward: at every step the
 exemplar SM(t-1) = [observation, action] (each normalised to [0, 1] by its space's bounds)
 is asked to predict the next observation, the leaf region's memory-based expert is scored
-and taught (``services.motivation.Learner``, IAC as published: one value per region), and
+and taught (``curiobot.services.motivation.Learner``, IAC as published: one value per region), and
 the LP of that region after the exemplar (eq. 2) is the intrinsic reward; ``info`` says
 the region, the error and the LP.
 
@@ -29,8 +29,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from services.motivation import Learner
-from shared.config import MotivationConfig
+from curiobot.services.motivation import Learner
+from curiobot.shared.config import MotivationConfig
 
 
 def _bounds(space: gymnasium.Space, what: str) -> tuple[np.ndarray, np.ndarray]:

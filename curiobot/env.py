@@ -6,7 +6,7 @@
     obs, info = env.reset(seed=3)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
-- observation: S(t), the 25 sensor values of ``shared.layout`` in [0, 1] (float32);
+- observation: S(t), the 25 sensor values of ``curiobot.shared.layout`` in [0, 1] (float32);
 - action: M(t) as the paper defines it, normalised to [0, 1]³ as the learner sees it —
   v from [-vmax, vmax], w from [-wmax, wmax], and the gripper by thirds: open below 1/3,
   none below 2/3, close above. A dimension the scenario does not let the robot use is
@@ -30,16 +30,16 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from curiobot.services import build
-from services.fusion.core import FusionCore
-from services.recorder.plots import pyplot
-from services.rewards.core import RewardsCore
-from services.world.core import WorldCore
-from shared.config import RunConfig, load_run_config
-from shared.events import goal_reached
-from shared.layout import SENSOR_DIM, denormalise_motor
-from shared.messages import Learning, Percept, Raw
-from shared.worlds import OBSTACLE, load_arena
+from curiobot.registry import build
+from curiobot.services.fusion.core import FusionCore
+from curiobot.services.recorder.plots import pyplot
+from curiobot.services.rewards.core import RewardsCore
+from curiobot.services.world.core import WorldCore
+from curiobot.shared.config import RunConfig, load_run_config
+from curiobot.shared.events import goal_reached
+from curiobot.shared.layout import SENSOR_DIM, denormalise_motor
+from curiobot.shared.messages import Learning, Percept, Raw
+from curiobot.shared.worlds import OBSTACLE, load_arena
 
 ENV_ID = "curiobot/Pioneer-v0"
 REWARDS = ("extrinsic", "none")
@@ -168,9 +168,9 @@ def draw(arena: Any, path: list[tuple[float, float]], world: WorldCore | None, c
 
 
 def register() -> None:
-    """Register ``curiobot/Pioneer-v0`` (on import of this module: Gymnasium 1.x loads no plugin
-    entry points, and importing gymnasium in ``curiobot/__init__`` would cost every command
-    ~0.1 s)."""
+    """Register ``curiobot/Pioneer-v0`` (on import of this module; ``curiobot/__init__`` does
+    it too when gymnasium came first: Gymnasium 1.x loads no plugin entry points, and
+    importing gymnasium there would cost every command ~0.1 s)."""
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(ENV_ID, entry_point="curiobot.env:PioneerEnv")
 

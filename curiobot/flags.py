@@ -7,22 +7,76 @@ exit status 2.
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
+from typing import Any
 
-from shared.bus import ZenohBus, open_zenoh_bus
-from shared.config import CONDITIONS, ConfigError, deploy_file, is_path, scenario_names
+from curiobot.shared.bus import ZenohBus, open_zenoh_bus
+from curiobot.shared.config import (
+    CONDITIONS,
+    ConfigError,
+    RunConfig,
+    deploy_file,
+    is_path,
+    load_run_config,
+    parse_setting,
+    scenario_names,
+)
 
-ROOT = Path(__file__).resolve().parent.parent
-RUNS = ROOT / "runs"
-"""where ``curiobot up`` puts its run directories; ``runs/current`` is the latest."""
+RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")
+"""where ``curiobot up`` puts its run directories (``runs/`` where the command is run, or
+``$CURIOBOT_RUNS``); ``runs/current`` is the latest."""
 ENDPOINT_FILE = "endpoint"
 """in a run directory: the router endpoint of the running set (written by ``up``)."""
 
 CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
 
 
-def add_config_flag(p: argparse.ArgumentParser) -> None:
+def add_config_flag(p: argparse.ArgumentParser, sweep: bool = False) -> None:
     p.add_argument("--config", action="append", metavar="FILE", help=CONFIG_HELP)
+    p.add_argument(
+        "--set",
+        action="append",
+        type=setting_arg,
+        default=None,
+        metavar="SECTION.NAME=" + ("V1,V2,..." if sweep else "VALUE"),
+        help=(
+            "one setting, wins over every file, e.g. motivation.theta=15 (repeatable)"
+            if not sweep
+            else "a setting swept over its values, each a cell of the matrix, e.g. motivation.theta=15,25,35 "
+            "(repeatable: the cells are every combination)"
+        ),
+    )
+
+
+def setting_arg(text: str) -> tuple[str, list[Any]]:
+    try:
+        return parse_setting(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def settings_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--set`` values of a command that runs one configuration (one value each)."""
+    out: dict[str, Any] = {}
+    for key, values in getattr(args, "set", None) or ():
+        if len(values) != 1:
+            raise ConfigError(f"--set {key}: one value here (several values sweep, in `curiobot experiment`)")
+        out[key] = values[0]
+    return out
+
+
+def run_config(args: argparse.Namespace, condition: str | None = None) -> RunConfig:
+    """The run configuration of a command's flags: --config, --scenario, --world, --set,
+    --condition (else ``condition``), --seed."""
+    return load_run_config(
+        args.config,
+        scenario=args.scenario,
+        condition=args.condition or condition,
+        seed=args.seed,
+        world=getattr(args, "world", None),
+        settings=settings_of(args),
+    )
 
 
 class Parser(argparse.ArgumentParser):
@@ -94,6 +148,15 @@ def scenario_arg(text: str) -> str:
     return str(path) if is_path(text) else text
 
 
+def world_arg(text: str) -> str:
+    """A world name of deploy/worlds, or a path to a world file (made absolute)."""
+    try:
+        path = deploy_file(text, "worlds")
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return str(path) if is_path(text) else text
+
+
 def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
 
@@ -113,6 +176,13 @@ def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (de
         default=None,
         metavar="NAME|FILE",
         help=f"a scenario of deploy/scenarios ({', '.join(scenario_names())}) or a .toml file of one's own",
+    )
+    p.add_argument(
+        "--world",
+        type=world_arg,
+        default=None,
+        metavar="NAME|FILE",
+        help="the world instead of the scenario's: a world of deploy/worlds or a .toml file of one's own",
     )
     p.add_argument("--condition", choices=CONDITIONS, default=None, help="reward setting or baseline")
     p.add_argument("--steps", type=positive_int, default=None, help=steps_help)
@@ -153,7 +223,7 @@ def running_set_endpoint(run_dir: str | Path | None) -> list[str] | None:
 
 
 def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False) -> ZenohBus:
-    """A client session from the zenoh flags (see ``shared.bus.open_zenoh_bus``); with
+    """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
     ``discover``, and neither --connect nor --zenoh, the running set's own endpoint."""
     connect = args.connect
     if discover and not connect and not args.zenoh:

@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import shlex
 import signal
 import socket
 import subprocess
@@ -36,15 +37,15 @@ from curiobot.flags import (
     add_zenoh_flags,
     open_bus,
     port_number,
+    run_config,
     seconds,
+    settings_of,
 )
-from curiobot.services import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from curiobot.services.recorder.node import finalise
+from curiobot.shared import messages as m
+from curiobot.shared.config import ConfigError, RunConfig, toml_value
 from curiobot.watch import RunWatch
-from services.recorder.node import finalise
-from shared import messages as m
-from shared.config import ConfigError, RunConfig, load_run_config
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -182,7 +183,7 @@ def supervisor_conf(
         lines += [
             f"[program:{spec.name}]",
             f"command={cmd}",
-            f"directory={ROOT}",
+            f"directory={Path.cwd()}",
             f"priority={spec.priority}",
             "autostart=true",
             "autorestart=unexpected",
@@ -241,9 +242,7 @@ class _OutputThatMayClose:
 def cmd_up(args: argparse.Namespace) -> int:
     sys.stdout = _OutputThatMayClose(sys.stdout)
     # The default process set is the one a person can tutor: the interactive condition.
-    cfg = load_run_config(
-        args.config, scenario=args.scenario, condition=args.condition or "interactive", seed=args.seed
-    )
+    cfg = run_config(args, condition="interactive")
     if not port_free(args.port):
         raise ConfigError(f"port {args.port} on 127.0.0.1 is in use (another process set? `curiobot down`, or --port)")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
@@ -264,8 +263,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     ]
     if args.steps:
         service_args += ["--steps", str(args.steps)]
+    if args.world:
+        service_args += ["--world", args.world]
     for overlay in args.config or ():
         service_args += ["--config", str(Path(overlay).resolve())]
+    for key, value in settings_of(args).items():
+        service_args += ["--set", shlex.quote(f"{key}={toml_value(value)}")]
     if cfg.condition == "interactive" and tutor == "person":
         # the hub takes a person's rewards as they come (no scripted verdict to wait for)
         person = run_dir / "person-tutor.toml"
@@ -296,7 +299,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     # and `up` stops the services itself, in parallel phases (supervisord's own shutdown
     # stops one program a tick, ~1 s each)
     sup = subprocess.Popen(
-        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=ROOT, start_new_session=True
+        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=Path.cwd(), start_new_session=True
     )
     watch = RunWatch(f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every)
     try:

@@ -7,8 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from services.recorder import plots
-from services.recorder.reader import RecordingError, load, summarise
+from curiobot.services.recorder import plots
+from curiobot.services.recorder.reader import RecordingError, load, summarise
 
 
 def register(sub: argparse._SubParsersAction) -> None:

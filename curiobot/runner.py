@@ -12,14 +12,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from curiobot.services import loop_specs, seeds_for
-from shared import messages as m
-from shared.bus import LocalBus
-from shared.config import RunConfig
-from shared.keys import Keys
-from shared.layout import SENSOR_DIM
-from shared.node import Service, bind
-from shared.worlds import Room
+from curiobot.registry import loop_specs, seeds_for
+from curiobot.shared import messages as m
+from curiobot.shared.bus import LocalBus
+from curiobot.shared.config import RunConfig
+from curiobot.shared.keys import Keys
+from curiobot.shared.layout import SENSOR_DIM
+from curiobot.shared.node import Service, bind
+from curiobot.shared.worlds import Room
 
 
 @dataclass

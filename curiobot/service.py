@@ -1,6 +1,6 @@
 """``curiobot service NAME``: run one service of the registry as its own process over zenoh.
 
-NAME is any service of ``curiobot.services`` (router, world, fusion, motivation,
+NAME is any service of ``curiobot.registry`` (router, world, fusion, motivation,
 rewards, action, tutor, recorder). The router is a plain zenoh session in router mode
 (there is no zenohd on PyPI) that the others connect to; see deploy/zenoh/.
 """
@@ -12,19 +12,18 @@ import logging
 import sys
 from pathlib import Path
 
-from curiobot import services
-from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number
-from shared.bus import STEP_WINDOW
-from shared.config import load_run_config
-from shared.journal import Journal
+from curiobot import registry
+from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
+from curiobot.shared.bus import STEP_WINDOW
+from curiobot.shared.journal import Journal
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("service", help="run one service as a process over zenoh")
-    p.add_argument("name", choices=services.NAMES)
+    p.add_argument("name", choices=registry.NAMES)
     add_run_flags(p, steps_help="world: end the run after this many steps")
     add_zenoh_flags(p)
-    p.add_argument("--mode", choices=tuple(services.CLOCKS), default="lockstep", help="world clock")
+    p.add_argument("--mode", choices=tuple(registry.CLOCKS), default="lockstep", help="world clock")
     p.add_argument("--run-dir", default=None, help="run directory (recording, checkpoints)")
     p.add_argument(
         "--listen", action="append", type=endpoint, default=None, metavar="ENDPOINT", help="router: listen endpoint"
@@ -50,19 +49,19 @@ def cmd_service(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=logging.INFO, format=f"%(asctime)s {args.name} %(levelname)s %(message)s", stream=sys.stdout
     )
-    spec = services.spec(args.name)
-    cfg = load_run_config(args.config, scenario=args.scenario, condition=args.condition, seed=args.seed)
+    spec = registry.spec(args.name)
+    cfg = run_config(args)
     bus = open_bus(args, args.robot or cfg.robot, wait=20.0) if spec.needs_bus else None
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
-    service = spec.build(cfg, services.seeds_for(cfg)) if spec.build is not None else None
+    service = spec.build(cfg, registry.seeds_for(cfg)) if spec.build is not None else None
     journal = None
     if bus is not None and args.run_dir and spec.journals:
         # every input is journalled before it is handled; a restart replays the journal first
         journal = bus.journal = Journal(Path(args.run_dir) / "journal" / f"{spec.name}.bin")
         bus.journal_arrivals = spec.journals_arrivals
     resumed = journal is not None and journal.path.stat().st_size > 0
-    ctx = services.NodeContext(
+    ctx = registry.NodeContext(
         cfg,
         bus,
         Path(args.run_dir) if args.run_dir else None,

@@ -21,8 +21,8 @@ import time
 from typing import Any
 
 from curiobot.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, seconds
-from shared.config import ConfigError
-from shared.keys import PREFIX, TOPICS
+from curiobot.shared.config import ConfigError
+from curiobot.shared.keys import PREFIX, TOPICS
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -7,12 +7,12 @@ import logging
 import sys
 import time
 
-from curiobot import services
+from curiobot import registry
 from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, seconds
-from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
-from services.tutor.screen import TutorScreen
-from shared.bins import motor_bins
-from shared.config import load_run_config
+from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
+from curiobot.services.tutor.screen import TutorScreen
+from curiobot.shared.bins import motor_bins
+from curiobot.shared.config import load_run_config
 
 
 def _common(suppress: bool) -> argparse.ArgumentParser:
@@ -63,8 +63,8 @@ def cmd_tutor(args: argparse.Namespace) -> int:
     with open_bus(args, args.robot or cfg.robot, discover=True) as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
-            spec = services.spec("tutor")
-            return spec.node(services.build("tutor", cfg), services.NodeContext(cfg, bus)).run()
+            spec = registry.spec("tutor")
+            return spec.node(registry.build("tutor", cfg), registry.NodeContext(cfg, bus)).run()
         period = cfg.world.dt * cfg.world.ticks_per_step
         client = TutorClient(bus, args.sender, reaction_steps=round(cfg.tutor.reaction_time / period))
         if args.action == "send":

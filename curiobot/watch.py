@@ -12,9 +12,9 @@ from __future__ import annotations
 import time
 
 from curiobot.runner import Tally
-from shared import messages as m
-from shared.bus import ZenohBus, open_zenoh_bus
-from shared.config import ConfigError
+from curiobot.shared import messages as m
+from curiobot.shared.bus import ZenohBus, open_zenoh_bus
+from curiobot.shared.config import ConfigError
 
 
 class RunWatch:

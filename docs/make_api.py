@@ -15,8 +15,8 @@ ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "api.md"
 
 API: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("services.motivation.learner", "Learner", ("observe", "region_of", "regions", "save", "load")),
-    ("services.world.core", "WorldCore", ("reset", "step", "sense", "snapshot", "restore")),
+    ("curiobot.services.motivation.learner", "Learner", ("observe", "region_of", "regions", "save", "load")),
+    ("curiobot.services.world.core", "WorldCore", ("reset", "step", "sense", "snapshot", "restore")),
     ("curiobot.runner", "run", ()),
     ("curiobot.env", "PioneerEnv", ("reset", "step", "render")),
     ("curiobot.curious", "CuriosityWrapper", ("reset", "step")),

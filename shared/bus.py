@@ -1,6 +1,6 @@
 """The Bus: how cores' messages travel. ``LocalBus`` in one process, ``ZenohBus`` between processes.
 
-Both route a message by its type (one type per key, see ``shared.keys``) and deliver in
+Both route a message by its type (one type per key, see ``curiobot.shared.keys``) and deliver in
 the caller's thread from ``process()``: zenoh callbacks only hand bytes to a bounded
 queue, never call zenoh or a core. A malformed message is dropped, counted in
 ``stats`` and logged; it never reaches a handler.
@@ -19,10 +19,10 @@ from typing import Any, Protocol
 
 import zenoh
 
-from shared import codec
-from shared.config import DEPLOY, ConfigError
-from shared.journal import Journal
-from shared.keys import Keys
+from curiobot.shared import codec
+from curiobot.shared.config import DEPLOY, ConfigError
+from curiobot.shared.journal import Journal
+from curiobot.shared.keys import Keys
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]
@@ -194,7 +194,7 @@ class ZenohBus:
         self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
         self._closed = False
         self.journal: Journal | None = None
-        """every message this bus delivers is appended here first (``shared.journal``)."""
+        """every message this bus delivers is appended here first (``curiobot.shared.journal``)."""
         self.journal_arrivals = False
         """journal each message as it arrives (zenoh's thread), not as it is handled: an
         observer whose backlog must outlive a kill (the recorder) and that needs no order."""

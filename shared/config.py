@@ -10,15 +10,18 @@ the resulting ``RunConfig`` is passed down explicitly.
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import tomllib
 import typing
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-DEPLOY = Path(__file__).resolve().parent.parent / "deploy"
+DEPLOY = Path(str(importlib.resources.files("curiobot") / "deploy"))
+"""the shipped configuration: ``deploy/`` of the checkout, package data of an installed
+wheel (pip installs a wheel unzipped, so the resource is a directory)."""
 CONDITIONS = ("intrinsic", "extrinsic", "interactive", "random", "max_error")
 T = TypeVar("T")
 
@@ -364,12 +367,16 @@ def load_run_config(
     scenario: str | None = None,
     condition: str | None = None,
     seed: int | None = None,
+    world: str | None = None,
+    settings: Mapping[str, Any] | None = None,
 ) -> RunConfig:
     """``deploy/curiobot.toml`` with each file of ``paths`` stacked on it (a later file's
     settings win, section by section), then the scenario and the CLI values.
 
     An overlay needs only the settings it changes, e.g. ``[motivation]
-    split_on_change = true``; every ablation stays one ``--config`` away."""
+    split_on_change = true``; every ablation stays one ``--config`` away. ``world`` (a
+    name in deploy/worlds or a file) replaces the scenario's world; ``settings`` maps
+    ``"section.name"`` to a value (``--set``) and wins over files and scenario."""
     run: dict[str, Any] = {}
     sections: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
     for path in _stack(paths):
@@ -379,11 +386,24 @@ def load_run_config(
             sections[name].update(data.pop(name, {}))
         if data:
             raise ConfigError(f"{path}: unknown section [{sorted(data)[0]}] (known: run, {', '.join(SECTIONS)})")
+    given: dict[str, dict[str, Any]] = {}
+    for key, value in (settings or {}).items():
+        section, _, name = key.partition(".")
+        if section not in ("run", *SECTIONS) or not name:
+            raise ConfigError(f"--set {key}: expected SECTION.NAME with a section of run, {', '.join(SECTIONS)}")
+        given.setdefault(section, {})[name] = value
+    run.update(given.pop("run", {}))
     unknown = set(run) - {"scenario", "condition", "seed", "robot"}
     if unknown:
         raise ConfigError(f"[run]: unknown setting {sorted(unknown)[0]!r} (known: condition, robot, scenario, seed)")
     scen = load_scenario(scenario or run.get("scenario", "full"))
+    if world is not None:
+        scen = dataclasses.replace(scen, world=str(deploy_file(world, "worlds")) if is_path(world) else world)
+    if not is_path(scen.world):
+        deploy_file(scen.world, "worlds")  # an unknown world name fails here, in one line
     sections["motivation"] = {**sections["motivation"], **scen.motivation}
+    for name, values in given.items():
+        sections[name] = {**sections[name], **values}
     cond = condition or run.get("condition", "intrinsic")
     if cond not in CONDITIONS:
         raise ConfigError(f"unknown condition {cond!r} (choose from {', '.join(CONDITIONS)})")
@@ -398,3 +418,53 @@ def load_run_config(
         scenario=scen,
         **{name: from_dict(hints[name], sections[name], f"[{name}]") for name in SECTIONS},
     )
+
+
+def parse_setting(text: str) -> tuple[str, list[Any]]:
+    """``SECTION.NAME=V1,V2,...`` (``--set``): the key and its values, each read as a TOML
+    value (``15``, ``0.5``, ``true``, ``"text"``; a bare word is a string)."""
+    key, eq, rest = text.partition("=")
+    key = key.strip()
+    if not eq or "." not in key or not rest.strip():
+        raise ConfigError(f"--set {text!r}: expected SECTION.NAME=VALUE[,VALUE...], e.g. motivation.theta=15,25")
+    values: list[Any] = []
+    for item in _split_values(rest):
+        try:
+            values.append(tomllib.loads(f"v = {item}")["v"])
+        except tomllib.TOMLDecodeError:
+            values.append(item)
+    return key, values
+
+
+def toml_value(value: Any) -> str:
+    """A setting's value as ``--set`` and TOML read it back (the inverse of parse_setting)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def _split_values(text: str) -> list[str]:
+    """Split on commas outside brackets and quotes (``robot=[1,2,3]`` stays one value)."""
+    out, depth, quote, cur = [], 0, "", ""
+    for c in text:
+        if quote:
+            quote = "" if c == quote else quote
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth += 1
+        elif c in "]}":
+            depth -= 1
+        elif c == "," and depth == 0:
+            out.append(cur.strip())
+            cur = ""
+            continue
+        cur += c
+    out.append(cur.strip())
+    if any(not v for v in out):
+        raise ConfigError(f"--set: empty value in {text!r}")
+    return out

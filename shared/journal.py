@@ -18,8 +18,8 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from shared import codec
-from shared.keys import TOPICS
+from curiobot.shared import codec
+from curiobot.shared.keys import TOPICS
 
 log = logging.getLogger("curiobot.journal")
 _BY_NAME: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import zenoh
 
-from shared.bus import zenoh_config
-from shared.config import DEPLOY
+from curiobot.shared.bus import zenoh_config
+from curiobot.shared.config import DEPLOY
 
 log = logging.getLogger("curiobot.router")
 

@@ -1,7 +1,7 @@
 """Per-service random generators derived from one run seed (SeedSequence.spawn).
 
 The order of the names decides which child each service gets; the program passes its
-registry's order (``curiobot.services.SEEDED``), so a run seed means the same draws
+registry's order (``curiobot.registry.SEEDED``), so a run seed means the same draws
 in every entry point.
 """
 

@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-from shared.config import ConfigError, deploy_file
+from curiobot.shared.config import ConfigError, deploy_file
 
 WALL, OBSTACLE, GOAL = "wall", "obstacle", "goal"
 

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from services.world.core import WorldCore
-from shared.config import Scenario, WorldConfig
-from shared.worlds import arena_from_dict
+from curiobot.services.world.core import WorldCore
+from curiobot.shared.config import Scenario, WorldConfig
+from curiobot.shared.worlds import arena_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 CURIOBOT = [sys.executable, "-m", "curiobot"]
@@ -69,8 +69,8 @@ def client_bus(endpoint: str, wait: float = 15.0):
     """A client ZenohBus on ``endpoint``, retrying while the router process starts."""
     import time
 
-    from shared.bus import ZenohBus, zenoh_config
-    from shared.keys import Keys
+    from curiobot.shared.bus import ZenohBus, zenoh_config
+    from curiobot.shared.keys import Keys
 
     deadline = time.monotonic() + wait
     while True:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from shared import messages as m
-from shared.layout import SM_DIM
+from curiobot.shared import messages as m
+from curiobot.shared.layout import SM_DIM
 
 EXAMPLES = [
     m.Raw(

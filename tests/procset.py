@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from curiobot.processes import rpc
-from services.world.node import Checkpoint
+from curiobot.services.world.node import Checkpoint
 from tests.conftest import CURIOBOT, ROOT, free_port
 
 

@@ -7,15 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from services.action.conditions import condition
-from services.action.core import ActionCore
-from services.action.mirror import RegionMirror
-from services.action.safety import safe_translational, speed_bound
-from services.action.select import MotorSpace, select_exact, select_sampled
-from shared.bins import MotorBins
-from shared.config import ActionConfig, WorldConfig, load_run_config
-from shared.layout import FRONT_SONARS as FRONT
-from shared.messages import Learning, Percept, Rewards, RewardTerm, Split
+from curiobot.services.action.conditions import condition
+from curiobot.services.action.core import ActionCore
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.services.action.safety import safe_translational, speed_bound
+from curiobot.services.action.select import MotorSpace, select_exact, select_sampled
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.config import ActionConfig, WorldConfig, load_run_config
+from curiobot.shared.layout import FRONT_SONARS as FRONT
+from curiobot.shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 
 
@@ -61,7 +61,7 @@ def test_mirror_follows_splits():
 
 
 def test_mirror_flags_what_it_cannot_place_and_a_table_clears_it():
-    from shared.messages import RegionInfo, RegionTable
+    from curiobot.shared.messages import RegionInfo, RegionTable
 
     mirror = mirror_with_splits()
     again = Learning(
@@ -179,7 +179,7 @@ def test_safety_filter_bounds_forward_and_backward_speed():
 
 
 def test_safety_filter_in_closed_loop_never_approaches_a_wall_faster_than_its_bound():
-    from services.fusion.core import FusionConfig, FusionCore
+    from curiobot.services.fusion.core import FusionConfig, FusionCore
 
     world = world_with(walls=[(3.0, -3.0, 3.0, 3.0)])
     fusion = FusionCore(FusionConfig(world.cfg))

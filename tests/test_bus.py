@@ -8,10 +8,10 @@ import time
 
 import pytest
 
-from shared import codec
-from shared import messages as m
-from shared.bus import LocalBus, ZenohBus, zenoh_config
-from shared.keys import Keys
+from curiobot.shared import codec
+from curiobot.shared import messages as m
+from curiobot.shared.bus import LocalBus, ZenohBus, zenoh_config
+from curiobot.shared.keys import Keys
 from tests.conftest import ROOT
 from tests.examples import EXAMPLES
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from shared.config import ConfigError, load_run_config
+from curiobot.shared.config import ConfigError, load_run_config
 
 
 def test_an_overlay_changes_only_what_it_names(tmp_path):

@@ -13,11 +13,11 @@ import zenoh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from curiobot.services import build, loop_specs
-from shared import codec
-from shared import messages as m
-from shared.config import load_run_config
-from shared.keys import SUFFIX_OF, TOPICS, Keys
+from curiobot.registry import build, loop_specs
+from curiobot.shared import codec
+from curiobot.shared import messages as m
+from curiobot.shared.config import load_run_config
+from curiobot.shared.keys import SUFFIX_OF, TOPICS, Keys
 from tests.examples import EXAMPLES
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from curiobot.activities import run
-from services.motivation import Learner
-from services.motivation.progress import ErrorHistory, PaperLP, RobustLP
-from shared.bins import MotorBins
-from shared.config import ConfigError, MotivationConfig
+from curiobot.services.motivation import Learner
+from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.config import ConfigError, MotivationConfig
 
 
 def history(errors) -> ErrorHistory:

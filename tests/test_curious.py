@@ -8,8 +8,8 @@ import pytest
 
 from curiobot.curious import CuriosityWrapper, IACAgent
 from curiobot.env import PioneerEnv
-from services.motivation import Learner
-from shared.config import MotivationConfig
+from curiobot.services.motivation import Learner
+from curiobot.shared.config import MotivationConfig
 
 
 def test_the_wrappers_reward_is_the_learners_lp_for_the_same_stream():

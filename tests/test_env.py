@@ -9,9 +9,9 @@ from gymnasium.utils.env_checker import check_env
 
 import curiobot.env  # noqa: F401 (registers the id)
 from curiobot.env import ENV_ID, PioneerEnv, gripper_of
-from curiobot.services import build
-from shared.config import load_run_config
-from shared.layout import denormalise_motor
+from curiobot.registry import build
+from curiobot.shared.config import load_run_config
+from curiobot.shared.layout import denormalise_motor
 
 
 @pytest.mark.parametrize("scenario", ["full", "gripping", "reach_goal"])

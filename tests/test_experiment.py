@@ -18,10 +18,6 @@ def rows_of(path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def untimed(rows: list[dict]) -> list[dict]:
-    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rows]
-
-
 @pytest.fixture(scope="module")
 def small_matrix(tmp_path_factory):
     outs = []
@@ -78,8 +74,80 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
 
 def test_the_same_command_twice_gives_identical_results(small_matrix):
     (a, _), (b, _) = small_matrix
-    assert untimed(rows_of(a / "results.csv")) == untimed(rows_of(b / "results.csv"))
+    # results.csv holds what the runs decide, byte for byte; what the machine did is in timings.csv
+    assert (a / "results.csv").read_bytes() == (b / "results.csv").read_bytes()
     assert (a / "summary.md").read_text() == (b / "summary.md").read_text()
+    assert "wall_seconds" not in rows_of(a / "results.csv")[0]
+    timings = rows_of(a / "timings.csv")
+    assert [(r["scenario"], r["condition"], r["seed"]) for r in timings] == [
+        (r["scenario"], r["condition"], r["seed"]) for r in rows_of(a / "results.csv")
+    ]
+    assert all(float(r["wall_seconds"]) > 0 for r in timings)
+
+
+def test_a_sweep_makes_each_combination_of_settings_a_cell(tmp_path):
+    done = run_cli(
+        "experiment",
+        "--scenarios",
+        "reach_goal",
+        "--conditions",
+        "intrinsic",
+        "--seeds",
+        "2",
+        "--set",
+        "motivation.theta=15,35",
+        "--set",
+        "motivation.k=3,5",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = rows_of(tmp_path / "results.csv")
+    cells = [(r["settings"], r["seed"]) for r in rows]
+    variants = ["motivation.theta=15;motivation.k=3", "motivation.theta=15;motivation.k=5"]
+    variants += ["motivation.theta=35;motivation.k=3", "motivation.theta=35;motivation.k=5"]
+    assert cells == [(v, seed) for v in variants for seed in ("0", "1")]
+    # each cell really ran its settings: the same seed with one run of `curiobot run --set`
+    one = run_cli(
+        "run",
+        "--scenario",
+        "reach_goal",
+        "--seed",
+        "1",
+        "--set",
+        "motivation.theta=35",
+        "--set",
+        "motivation.k=5",
+        "--json",
+    )
+    assert one.returncode == 0, one.stderr
+    mine = json.loads(one.stdout)
+    row = rows[-1]
+    assert (int(row["collisions"]), int(row["splits"])) == (mine["collisions"], mine["splits"])
+    summary = (tmp_path / "summary.md").read_text()
+    for v in variants:
+        assert f"| intrinsic [{v}] | 2 |" in summary
+    assert "intrinsic [motivation.theta=35;motivation.k=5] vs intrinsic [motivation.theta=15;motivation.k=3]" in summary
+    made = json.loads((tmp_path / "experiment.json").read_text())
+    assert made["sweep"] == {"motivation.theta": [15, 35], "motivation.k": [3, 5]}
+    assert "--set motivation.theta=15,35 --set motivation.k=3,5" in made["command"]
+    assert set(json.loads((tmp_path / "cells.json").read_text())) == {f"reach_goal/intrinsic [{v}]" for v in variants}
+
+
+def test_a_bad_sweep_is_a_one_line_error(tmp_path):
+    for bad, said in (
+        ("motivation.nope=1,2", "unknown setting 'nope'"),
+        ("theta=1", "expected SECTION.NAME"),
+        ("motivation.k=0,3", "k"),
+        ("motivation.k=3,", "empty value"),
+    ):
+        out = run_cli("experiment", "--seeds", "1", "--set", bad, "--out", str(tmp_path), "--quiet")
+        assert out.returncode == 2 and said in out.stderr, (bad, out.stderr)
+        assert "Traceback" not in out.stderr
+    twice = run_cli("experiment", "--set", "motivation.k=3", "--set", "motivation.k=5", "--out", str(tmp_path))
+    assert twice.returncode == 2 and "given twice" in twice.stderr
 
 
 def test_bad_experiment_flags_are_one_line_errors(tmp_path):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.fusion.core import FusionConfig, FusionCore
-from services.world.core import WorldCore
-from shared.config import WorldConfig, load_run_config
-from shared.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
-from shared.messages import Blob, Fiducial, Raw
+from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.world.core import WorldCore
+from curiobot.shared.config import WorldConfig, load_run_config
+from curiobot.shared.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
+from curiobot.shared.messages import Blob, Fiducial, Raw
 
 
 def raw(**kw) -> Raw:

@@ -15,8 +15,8 @@ import time
 
 import pytest
 
-from shared import messages as m
-from shared.layout import SENSOR_DIM, SM_DIM
+from curiobot.shared import messages as m
+from curiobot.shared.layout import SENSOR_DIM, SM_DIM
 from tests.conftest import client_bus, run_cli
 from tests.procset import ProcessSet, leftover_processes
 

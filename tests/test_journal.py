@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from shared import messages as m
-from shared.journal import Journal
+from curiobot.shared import messages as m
+from curiobot.shared.journal import Journal
 from tests.examples import EXAMPLES
 
 

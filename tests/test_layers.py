@@ -10,21 +10,33 @@ import ast
 from collections import defaultdict
 from pathlib import Path
 
-from curiobot import services as registry
+from curiobot import registry
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("curiobot", "shared", "services")
-HEAVY = {"matplotlib", "matplotlib.pyplot", "matplotlib.collections", "scipy.spatial", "rerun.chunk"}
+FLOORS = {"curiobot.shared": ROOT / "shared", "curiobot.services": ROOT / "services", "curiobot": ROOT / "curiobot"}
+"""import name -> folder: shared/ and services/ are top-level folders imported as
+curiobot.shared and curiobot.services (through the symlinks in curiobot/)."""
+HEAVY = {"matplotlib", "matplotlib.pyplot", "matplotlib.collections", "scipy.spatial", "rerun.chunk", "distributed"}
 """heavy optional dependencies that may be imported inside a function (each with a reason)."""
+
+
+def floor(module: str) -> str:
+    """shared, services or program (the curiobot package minus the two lower floors)."""
+    for name in ("shared", "services"):
+        if module == f"curiobot.{name}" or module.startswith(f"curiobot.{name}."):
+            return name
+    return "program" if module.split(".")[0] == "curiobot" else "outside"
 
 
 def modules() -> dict[str, Path]:
     out = {}
-    for pkg in PACKAGES:
-        for path in (ROOT / pkg).rglob("*.py"):
-            parts = path.relative_to(ROOT).with_suffix("").parts
-            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-            out[name] = path
+    for pkg, folder in FLOORS.items():
+        for path in folder.rglob("*.py"):
+            parts = path.relative_to(folder).with_suffix("").parts
+            if pkg == "curiobot" and parts[0] in ("shared", "services"):
+                continue  # the symlinked floors, named above
+            parts = tuple(pkg.split(".")) + (parts[:-1] if parts[-1] == "__init__" else parts)
+            out[".".join(parts)] = path
     return out
 
 
@@ -61,9 +73,9 @@ def test_shared_imports_no_service_and_not_the_program():
     offenders = [
         (name, target)
         for name, targets in internal_graph().items()
-        if name.startswith("shared")
+        if floor(name) == "shared"
         for target in targets
-        if target.split(".")[0] in ("services", "curiobot")
+        if floor(target) in ("services", "program")
     ]
     assert offenders == []
 
@@ -71,16 +83,38 @@ def test_shared_imports_no_service_and_not_the_program():
 def test_no_service_imports_another_service_or_the_program():
     offenders = []
     for name, targets in internal_graph().items():
-        if not name.startswith("services."):
+        if floor(name) != "services" or name == "curiobot.services":
             continue
-        own = name.split(".")[1]
+        own = name.split(".")[2]
         for target in targets:
-            top = target.split(".")
-            if top[0] == "curiobot":
+            if floor(target) == "program":
                 offenders.append((name, target))
-            elif top[0] == "services" and len(top) > 1 and top[1] != own:
+            elif floor(target) == "services" and target != "curiobot.services" and target.split(".")[2] != own:
                 offenders.append((name, target))
     assert offenders == []
+
+
+def test_nothing_imports_the_folders_by_their_old_top_level_names():
+    """`shared` and `services` are importable from a checkout's root, and a second name for a
+    module is a second module (two Message classes, two registries): curiobot.* only."""
+    offenders = [
+        f"{name} imports {target}"
+        for name, path in modules().items()
+        for target, _, _ in imports_of(path)
+        if target.split(".")[0] in ("shared", "services")
+    ]
+    tests = [
+        f"{path.name} imports {target}"
+        for path in (ROOT / "tests").glob("*.py")
+        for target, _, _ in imports_of(path)
+        if target.split(".")[0] in ("shared", "services")
+    ]
+    assert offenders + tests == []
+
+
+def test_the_package_root_imports_nothing_but_sys():
+    """Every service imports curiobot/__init__.py on its way to curiobot.shared: it stays light."""
+    assert [target for target, _, _ in imports_of(ROOT / "curiobot" / "__init__.py")] == ["sys"]
 
 
 def test_the_import_graph_has_no_cycle():
@@ -124,7 +158,7 @@ def test_only_the_registry_lists_the_services():
     names = [s.name for s in registry.SPECS]
     offenders = []
     for name, path in modules().items():
-        if name == "curiobot.services":
+        if name == "curiobot.registry":
             continue
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.motivation import Learner, LearnerFileError
-from services.motivation.core import MotivationCore
-from services.motivation.expert import Memory, predict
-from services.motivation.progress import ErrorHistory
-from shared.bins import MotorBins
-from shared.config import MotivationConfig, WorldConfig
-from shared.messages import Motor, Percept
+from curiobot.services.motivation import Learner, LearnerFileError
+from curiobot.services.motivation.core import MotivationCore
+from curiobot.services.motivation.expert import Memory, predict
+from curiobot.services.motivation.progress import ErrorHistory
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.config import MotivationConfig, WorldConfig
+from curiobot.shared.messages import Motor, Percept
 
 
 def test_knn_expert_with_literal_exemplars():

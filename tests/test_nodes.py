@@ -10,15 +10,15 @@ import dataclasses
 
 import numpy as np
 
-from curiobot.services import build
-from services.action.node import action_node
-from services.motivation.node import motivation_node
-from services.world.node import Lockstep, Realtime, WorldNode
-from shared import messages as m
-from shared.bus import LocalBus
-from shared.config import load_run_config
-from shared.layout import SENSOR_DIM, SM_DIM
-from shared.node import Node
+from curiobot.registry import build
+from curiobot.services.action.node import action_node
+from curiobot.services.motivation.node import motivation_node
+from curiobot.services.world.node import Lockstep, Realtime, WorldNode
+from curiobot.shared import messages as m
+from curiobot.shared.bus import LocalBus
+from curiobot.shared.config import load_run_config
+from curiobot.shared.layout import SENSOR_DIM, SM_DIM
+from curiobot.shared.node import Node
 
 
 class FakeClock:

@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from services.world.node import Checkpoint
-from shared import messages as m
+from curiobot.services.world.node import Checkpoint
+from curiobot.shared import messages as m
 from tests.conftest import ROOT, client_bus, free_port, run_cli
 from tests.procset import (
     ProcessSet,
@@ -34,6 +34,10 @@ def rerun_verify(path) -> subprocess.CompletedProcess:
 
 
 def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
+    # a world file of one's own and a --set reach every service of the set
+    world_file = tmp_path / "my_world.toml"
+    world_file.write_text((ROOT / "deploy" / "worlds" / "two_rooms.toml").read_text())
+    own = ("--world", str(world_file), "--set", "motivation.k=5")
     ps = ProcessSet(
         tmp_path,
         "--mode",
@@ -48,6 +52,7 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
         "intrinsic",
         "--progress-every",
         "0.5",
+        *own,
     )
     try:
         assert ps.wait(120) == 0, ps.output()
@@ -65,9 +70,17 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     # the same seed in one process: the same trajectory, step for step at the end
     inproc = json.loads(
         run_cli(
+            "run", "--steps", "300", "--seed", "5", "--scenario", "full", "--condition", "intrinsic", "--json", *own
+        ).stdout
+    )
+    default = json.loads(
+        run_cli(
             "run", "--steps", "300", "--seed", "5", "--scenario", "full", "--condition", "intrinsic", "--json"
         ).stdout
     )
+    assert default["final_pose"] != inproc["final_pose"]  # k = 5 makes a difference the set must reproduce
+    conf = (ps.run_dir / "supervisord.conf").read_text()
+    assert f"--world {world_file}" in conf and "--set motivation.k=5" in conf
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == 300
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
@@ -223,7 +236,7 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
 
     from curiobot.processes import rerun_binary
-    from services.recorder.reader import load
+    from curiobot.services.recorder.reader import load
     from tests.conftest import free_port
 
     ps = fast_realtime_set(tmp_path, "--view")

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from curiobot.runner import run
-from services.recorder import entities as E
-from services.recorder.reader import load, splits_at, summarise
-from services.recorder.recorder import Recorder
-from shared.config import load_run_config
+from curiobot.services.recorder import entities as E
+from curiobot.services.recorder.reader import load, splits_at, summarise
+from curiobot.services.recorder.recorder import Recorder
+from curiobot.shared.config import load_run_config
 from tests.conftest import run_cli
 
 
@@ -103,7 +103,7 @@ def test_report_names_leaf_regions_apart_from_regions_with_history_and_plots_fro
 
 
 def test_robust_limits_keep_the_bulk_and_zero_and_leave_out_a_spike():
-    from services.recorder.plots import robust_limits
+    from curiobot.services.recorder.plots import robust_limits
 
     values = np.r_[np.linspace(-0.1, 0.1, 1000), 50.0]
     low, high = robust_limits(values)
@@ -112,8 +112,8 @@ def test_robust_limits_keep_the_bulk_and_zero_and_leave_out_a_spike():
 
 
 def test_a_message_is_recorded_once_per_step_and_a_reward_before_any_step_is_kept(tmp_path):
-    from shared import messages as m
-    from shared.bus import LocalBus
+    from curiobot.shared import messages as m
+    from curiobot.shared.bus import LocalBus
 
     cfg = load_run_config(scenario="gripping", condition="interactive", seed=0)
     recorder = Recorder(cfg, tmp_path / "r.rrd")

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from services.rewards.core import RewardsCore
-from services.rewards.history import RewardHistory
-from shared.config import RewardsConfig
-from shared.messages import Learning, Percept, Split, TutorReward
+from curiobot.services.rewards.core import RewardsCore
+from curiobot.services.rewards.history import RewardHistory
+from curiobot.shared.config import RewardsConfig
+from curiobot.shared.messages import Learning, Percept, Split, TutorReward
 
 
 def percept(t, **kw) -> Percept:
@@ -148,7 +148,7 @@ def test_histories_are_kept_per_motor_bin_and_inherited_bin_by_bin_on_a_split():
 
 def steps_with_motor(core, steps, region=0, b=0):
     """Steps 1..steps with S(t-1) and M(t-1) known, so the hub can follow later splits."""
-    from shared.messages import Motor
+    from curiobot.shared.messages import Motor
 
     step(core, 0, region=-1)
     for t in range(1, steps + 1):
@@ -169,7 +169,7 @@ def test_a_tutor_reward_about_step_k_lands_in_the_region_and_bin_of_step_k():
 
 
 def test_a_tutor_reward_about_a_step_whose_region_split_since_goes_to_the_child_holding_the_exemplar():
-    from shared.messages import Motor
+    from curiobot.shared.messages import Motor
 
     core = RewardsCore(RewardsConfig())
     fast, slow = Motor(t=0, translational=0.4, rotational=0.0), Motor(t=1, translational=-0.4, rotational=0.0)
@@ -206,7 +206,7 @@ def test_a_tutor_reward_about_a_step_the_hub_has_not_reached_waits_for_it():
 
 
 def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_the_reward_it_names():
-    from shared.messages import Rewards, TutorSeen
+    from curiobot.shared.messages import Rewards, TutorSeen
 
     core = RewardsCore(RewardsConfig(), judged=True)
     assert core.on_percept(percept(1)) == [] and core.on_learning(learning(1, region=0)) == []  # no verdict yet

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from services.tutor.scripted import ScriptedTutor, Seen
-from shared.config import TutorConfig
-from shared.messages import Raw, TutorReward, TutorSeen
+from curiobot.services.tutor.scripted import ScriptedTutor, Seen
+from curiobot.shared.config import TutorConfig
+from curiobot.shared.messages import Raw, TutorReward, TutorSeen
 
 GOAL = (2.0, 0.0)
 

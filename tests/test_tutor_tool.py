@@ -14,8 +14,8 @@ import time
 import pyte
 import pytest
 
-from services.tutor.client import TutorInputError, parse_entry
-from shared import messages as m
+from curiobot.services.tutor.client import TutorInputError, parse_entry
+from curiobot.shared import messages as m
 from tests.conftest import CURIOBOT, ROOT, client_bus, start_router
 
 ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")

@@ -8,12 +8,12 @@ import numpy as np
 import pymunk
 import pytest
 
-from services.world import robot as rb
-from services.world.arena import build_space, ray_segments
-from services.world.collide import Collider, PymunkCollider
-from services.world.raycast import RayCaster, cast_numpy
-from shared.config import WorldConfig
-from shared.worlds import arena_from_dict, load_arena
+from curiobot.services.world import robot as rb
+from curiobot.services.world.arena import build_space, ray_segments
+from curiobot.services.world.collide import Collider, PymunkCollider
+from curiobot.services.world.raycast import RayCaster, cast_numpy
+from curiobot.shared.config import WorldConfig
+from curiobot.shared.worlds import arena_from_dict, load_arena
 from tests.conftest import world_with
 
 
@@ -78,7 +78,7 @@ def test_driving_into_a_wall_stalls_without_passing_through():
 
 
 def test_full_speed_into_a_thin_wall_does_not_tunnel():
-    from services.world.core import WorldCore
+    from curiobot.services.world.core import WorldCore
 
     cfg = WorldConfig(dt=0.5)  # 0.25 m per step against a wall 1 cm thick
     data_world = world_with(cfg=cfg)

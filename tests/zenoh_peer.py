@@ -11,8 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-from shared.bus import ZenohBus, zenoh_config
-from shared.keys import Keys
+from curiobot.shared.bus import ZenohBus, zenoh_config
+from curiobot.shared.keys import Keys
 from tests.examples import EXAMPLES
 
 

@@ -5,15 +5,18 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import importlib.metadata
+import itertools
 import json
+import shlex
 import subprocess
 import sys
 from pathlib import Path
 
 from curiobot.experiment import plots, tables
-from curiobot.experiment.matrix import RESULT_FIELDS, Job, run_matrix
+from curiobot.experiment.matrix import RESULT_FIELDS, TIMING_FIELDS, Job, run_matrix
 from curiobot.flags import add_config_flag, positive_int, seed_int
-from shared.config import CONDITIONS, load_run_config, scenario_names
+from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
 
 
 def _names(allowed: list[str] | tuple[str, ...], what: str):
@@ -48,7 +51,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/experiment", help="output folder (default out/experiment)")
     p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--record", action="store_true", help="also write an .rrd per run under OUT/recordings")
-    add_config_flag(p)
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on this Dask distributed cluster (e.g. tcp://10.0.0.5:8786; its workers need curiobot "
+        "installed) instead of local processes; the same results.csv",
+    )
+    add_config_flag(p, sweep=True)
     p.add_argument(
         "--plot-condition",
         choices=CONDITIONS,
@@ -59,8 +69,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_experiment)
 
 
+def variants(sets: list[tuple[str, list[object]]] | None) -> list[tuple[tuple[str, object], ...]]:
+    """Every combination of the ``--set`` values, in the order given: the sweep's cells."""
+    if not sets:
+        return [()]
+    keys = [k for k, _ in sets]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"--set {next(k for k in keys if keys.count(k) > 1)} is given twice")
+    return [tuple(zip(keys, combo)) for combo in itertools.product(*(values for _, values in sets))]
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
-    load_run_config(args.config)  # a bad config file fails here, once, with one line
+    cells_of_sweep = variants(args.set)
+    for v in cells_of_sweep:  # a bad config file or setting fails here, once, with one line
+        load_run_config(args.config, settings=dict(v))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     record = str(out / "recordings") if args.record else None
@@ -74,12 +96,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             s,
             c,
             seed,
-            trace=(s, c) in traced and (seed == args.first_seed or s == "gripping"),
+            trace=(s, c) in traced and i == 0 and (seed == args.first_seed or s == "gripping"),
             record_dir=record,
             config=tuple(args.config or ()),
+            settings=v,
         )
         for s in args.scenarios
         for c in args.conditions
+        for i, v in enumerate(cells_of_sweep)
         for seed in seeds
     ]
     if args.seeds < MIN_SEEDS:
@@ -88,15 +112,19 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             "is not worth much (--seeds 20 for the README's tables)",
             file=sys.stderr,
         )
-    results = run_matrix(jobs, args.jobs, progress=not args.quiet)
+    results = run_matrix(jobs, args.jobs, progress=not args.quiet, scheduler=args.scheduler)
     rows = [row for row, _ in results]
-    with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=RESULT_FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-    summary = tables.markdown(rows, args.scenarios, args.conditions, command=_command(args))
+    for name, fields in (("results.csv", RESULT_FIELDS), ("timings.csv", TIMING_FIELDS)):
+        with open(out / name, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(rows)
+    names = tuple(Job("", "", 0, settings=v).variant for v in cells_of_sweep)
+    shown_rows = tables.labelled(rows)
+    labels = [tables.label(c, v) for c in args.conditions for v in names]
+    summary = tables.markdown(shown_rows, args.scenarios, args.conditions, command=_command(args), variants=names)
     (out / "summary.md").write_text(summary)
-    made = [plots.plot_steps_to_goal(rows, args.scenarios, args.conditions, out)]
+    made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
     gripping = [trace for job, (_, trace) in zip(jobs, results) if trace is not None and job.scenario == "gripping"]
     if gripping:
         made.append(
@@ -113,7 +141,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if job.scenario == "full":
             scen = load_run_config(scenario="full").scenario
             made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
-    (out / "cells.json").write_text(json.dumps(tables.cells(rows, args.scenarios, args.conditions), indent=1))
+    (out / "cells.json").write_text(json.dumps(tables.cells(shown_rows, args.scenarios, labels), indent=1))
     (out / "experiment.json").write_text(json.dumps(provenance(args), indent=1, default=str) + "\n")
     print(summary)
     for p in made:
@@ -129,12 +157,24 @@ MIN_SEEDS = 10
 def provenance(args: argparse.Namespace) -> dict[str, object]:
     """What made these results: the git commit, the exact command, every resolved setting."""
     root = Path(__file__).resolve().parent.parent.parent
-    git = lambda *a: subprocess.run(["git", *a], cwd=root, capture_output=True, text=True).stdout.strip()  # noqa: E731
+
+    def git(*a: str) -> str:
+        # an installed wheel has no checkout: then its version is the provenance
+        if not (root / ".git").exists():
+            return ""
+        try:
+            return subprocess.run(["git", *a], cwd=root, capture_output=True, text=True).stdout.strip()
+        except OSError:
+            return ""
+
     return {
+        "version": importlib.metadata.version("curiobot"),
         "commit": git("rev-parse", "HEAD") or None,
         "uncommitted_changes": bool(git("status", "--porcelain", "--untracked-files=no")),
         "command": _command(args) + f" --out {args.out}",
+        "scheduler": args.scheduler,
         "configuration": {s: dataclasses.asdict(load_run_config(args.config, scenario=s)) for s in args.scenarios},
+        "sweep": {k: values for k, values in args.set or ()},
     }
 
 
@@ -147,6 +187,9 @@ def _settings(config: list[str] | None, scenario: str) -> dict[str, object]:
 
 def _command(args: argparse.Namespace) -> str:
     config = "".join(f" --config {c}" for c in args.config or ())
+    config += "".join(
+        " --set " + shlex.quote(f"{k}={','.join(toml_value(v) for v in values)}") for k, values in args.set or ()
+    )
     return (
         f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
         f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}"

@@ -9,21 +9,24 @@ plots (learning progress per region, gripper closing, the path) and an .rrd.
 
 from __future__ import annotations
 
+import importlib.metadata
 import multiprocessing as mp
 import os
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from curiobot.runner import run
-from services.recorder.recorder import Recorder
-from shared import messages as m
-from shared.config import load_run_config
+from curiobot.services.recorder.recorder import Recorder
+from curiobot.shared import messages as m
+from curiobot.shared.config import ConfigError, load_run_config, toml_value
 
 RESULT_FIELDS = (
     "scenario",
     "condition",
+    "settings",
     "seed",
     "goal_reached",
     "goal_step",
@@ -38,8 +41,10 @@ RESULT_FIELDS = (
     "stalled_steps",
     "min_goal_distance",
     "goal_room_step",
-    "wall_seconds",
 )
+"""the columns of results.csv: everything a run decides, nothing a machine does (the same
+command gives the same bytes, locally or on a Dask cluster); wall times go to timings.csv."""
+TIMING_FIELDS = ("scenario", "condition", "settings", "seed", "wall_seconds")
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,13 @@ class Job:
     record_dir: str | None = None
     config: tuple[str, ...] = ()
     """overlays stacked on deploy/curiobot.toml."""
+    settings: tuple[tuple[str, Any], ...] = ()
+    """``--set`` values of this cell, ("section.name", value), over every file."""
+
+    @property
+    def variant(self) -> str:
+        """The settings as results.csv spells them: ``motivation.theta=15;...`` ("" for none)."""
+        return ";".join(f"{k}={toml_value(v)}" for k, v in self.settings)
 
 
 @dataclass
@@ -83,7 +95,9 @@ class Trace:
 
 
 def run_job(job: Job) -> tuple[dict, Trace | None]:
-    cfg = load_run_config(job.config, scenario=job.scenario, condition=job.condition, seed=job.seed)
+    cfg = load_run_config(
+        job.config, scenario=job.scenario, condition=job.condition, seed=job.seed, settings=dict(job.settings)
+    )
     trace = Trace() if job.trace else None
     observers = [trace.attach] if trace else []
     recorder = None
@@ -96,13 +110,20 @@ def run_job(job: Job) -> tuple[dict, Trace | None]:
     s = result.summary()
     row = {k: s[k] for k in RESULT_FIELDS if k in s}
     row["step_limit"] = cfg.scenario.step_limit
+    row["settings"] = job.variant
+    row["wall_seconds"] = s["wall_seconds"]
     return row, trace
 
 
-def run_matrix(jobs: list[Job], workers: int | None = None, progress: bool = True) -> list[tuple[dict, Trace | None]]:
-    """All jobs, in parallel, results in job order."""
-    workers = workers or os.cpu_count() or 1
+def run_matrix(
+    jobs: list[Job], workers: int | None = None, progress: bool = True, scheduler: str | None = None
+) -> list[tuple[dict, Trace | None]]:
+    """All jobs, in parallel, results in job order: in local worker processes, or on the
+    Dask distributed cluster whose scheduler is at ``scheduler``."""
     bar = Progress(len(jobs), enabled=progress)
+    if scheduler is not None:
+        return _on_dask(jobs, scheduler, bar)
+    workers = workers or os.cpu_count() or 1
     if workers == 1:
         out = []
         for job in jobs:
@@ -143,3 +164,42 @@ class Progress:
         elif (decile := 10 * self.done // self.total) != self._last_decile:
             self._last_decile = decile
             print(line, file=sys.stderr, flush=True)
+
+
+class SchedulerError(ConfigError):
+    """The Dask cluster cannot take the runs; the message is one line for the user."""
+
+
+def _worker_version() -> str:
+    return importlib.metadata.version("curiobot")
+
+
+def _on_dask(jobs: list[Job], address: str, bar: Progress) -> list[tuple[dict, Trace | None]]:
+    """The jobs as Dask tasks, one per run (each is a pure function of its job: the results
+    are the same whichever worker runs which); results in job order."""
+    try:
+        import distributed  # heavy optional: only --scheduler needs it (pip install 'curiobot[dask]')
+    except ImportError:
+        raise SchedulerError("--scheduler needs dask.distributed: pip install 'curiobot[dask]'") from None
+    try:
+        client = distributed.Client(address, timeout=10, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    with client:
+        try:
+            versions = client.run(_worker_version)
+        except Exception as exc:  # a worker without curiobot cannot even unpickle the question
+            raise SchedulerError(f"the Dask workers at {address} cannot run curiobot: {exc}") from None
+        if not versions:
+            raise SchedulerError(f"the Dask scheduler at {address} has no worker")
+        ours = _worker_version()
+        wrong = sorted(f"{w} has {v}" for w, v in versions.items() if v != ours)
+        if wrong:
+            raise SchedulerError(f"workers must run curiobot {ours}: {'; '.join(wrong)}")
+        # pure=False: a task per job even when two jobs are equal; retries=0: a run that
+        # fails is an error to see, not to hide
+        futures = client.map(run_job, jobs, pure=False)
+        for _ in distributed.as_completed(futures, loop=client.loop):
+            bar.tick()
+        results: list[tuple[dict, Trace | None]] = client.gather(futures)
+    return results

@@ -8,8 +8,8 @@ import numpy as np
 
 from curiobot.experiment.matrix import Trace
 from curiobot.experiment.stats import steps_to_goal
-from services.recorder.plots import pyplot, save_figure
-from shared.worlds import load_arena
+from curiobot.services.recorder.plots import pyplot, save_figure
+from curiobot.shared.worlds import load_arena
 
 
 def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[str], out: Path) -> Path:

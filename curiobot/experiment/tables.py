@@ -21,7 +21,20 @@ def cells(rows: list[dict], scenarios: list[str], conditions: list[str]) -> dict
     return out
 
 
-def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], command: str) -> str:
+def label(condition: str, variant: str) -> str:
+    """A cell's name in the tables: the condition, and the ``--set`` values of a sweep."""
+    return f"{condition} [{variant}]" if variant else condition
+
+
+def labelled(rows: list[dict]) -> list[dict]:
+    """The rows with each condition named by its cell label (for tables and plots)."""
+    return [{**r, "condition": label(r["condition"], r.get("settings") or "")} for r in rows]
+
+
+def markdown(
+    rows: list[dict], scenarios: list[str], conditions: list[str], command: str, variants: tuple[str, ...] = ("",)
+) -> str:
+    """The tables of ``labelled`` rows: a line per condition and ``--set`` variant."""
     lines = [
         f"Command: `{command}`",
         "",
@@ -36,7 +49,7 @@ def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], comm
             "| in goal room: runs, median step | min distance (m), median | stalled steps a run | grips a run | paper |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
-        for c in conditions:
+        for c in (label(c, v) for c in conditions for v in variants):
             sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
             if not sel:
                 continue
@@ -48,7 +61,7 @@ def markdown(rows: list[dict], scenarios: list[str], conditions: list[str], comm
                 f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
                 f"{splits:.1f} ({motor:.1f}) | {_exploration(sel)} | {PAPER.get(s, {}).get(c, '')} |"
             )
-        lines += [""] + _answers(rows, s, conditions) + [""]
+        lines += [""] + _answers(rows, s, conditions, variants) + [""]
     return "\n".join(lines)
 
 
@@ -73,10 +86,17 @@ def _exploration(sel: list[dict]) -> str:
     return f"{room_text} | {_median(dist):.2f} | {mean(stalled):.0f} | {mean(grips):.1f}"
 
 
-def _answers(rows: list[dict], scenario: str, conditions: list[str]) -> list[str]:
-    """Does adding extrinsic rewards, then the tutor, cut the steps to the goal beyond the spread?"""
+def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: tuple[str, ...] = ("",)) -> list[str]:
+    """Does adding extrinsic rewards, then the tutor, cut the steps to the goal beyond the
+    spread (within each variant)? In a sweep: does each variant differ from the first?"""
+    pairs = [
+        (label(base, v), label(more, v))
+        for v in variants
+        for base, more in (("intrinsic", "extrinsic"), ("extrinsic", "interactive"), ("random", "intrinsic"))
+    ]
+    pairs += [(label(c, variants[0]), label(c, v)) for c in conditions for v in variants[1:]]
     out = []
-    for base, more in (("intrinsic", "extrinsic"), ("extrinsic", "interactive"), ("random", "intrinsic")):
+    for base, more in pairs:
         a = [r for r in rows if r["scenario"] == scenario and r["condition"] == base]
         b = [r for r in rows if r["scenario"] == scenario and r["condition"] == more]
         if not a or not b:

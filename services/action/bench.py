@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from services.action.mirror import RegionMirror
-from services.action.select import MotorSpace, select_exact, select_sampled
-from shared.bins import MotorBins
-from shared.messages import Learning, Split
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.services.action.select import MotorSpace, select_exact, select_sampled
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.messages import Learning, Split
 
 
 class _LP:

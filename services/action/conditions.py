@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol
 
-from services.action.mirror import RegionMirror
-from shared.config import RewardsConfig
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.shared.config import RewardsConfig
 
 
 @dataclass(frozen=True)

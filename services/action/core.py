@@ -11,14 +11,14 @@ from typing import Any
 
 import numpy as np
 
-from services.action.conditions import Valuation
-from services.action.mirror import RegionMirror
-from services.action.safety import safe_translational
-from services.action.select import MotorSpace, select_exact
-from shared.bins import MotorBins
-from shared.config import ActionConfig, Scenario, WorldConfig
-from shared.layout import denormalise_motor
-from shared.messages import Learning, Motor, Percept, RegionTable, Rewards
+from curiobot.services.action.conditions import Valuation
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.services.action.safety import safe_translational
+from curiobot.services.action.select import MotorSpace, select_exact
+from curiobot.shared.bins import MotorBins
+from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
+from curiobot.shared.layout import denormalise_motor
+from curiobot.shared.messages import Learning, Motor, Percept, RegionTable, Rewards
 
 
 class ActionCore:

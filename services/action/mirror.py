@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.bins import MotorBins, one_bin
-from shared.layout import MOTOR_DIM, SM_DIM
-from shared.messages import Learning, RegionTable, Rewards
+from curiobot.shared.bins import MotorBins, one_bin
+from curiobot.shared.layout import MOTOR_DIM, SM_DIM
+from curiobot.shared.messages import Learning, RegionTable, Rewards
 
 Pair = tuple[int, int]
 """(region id, motor bin)."""

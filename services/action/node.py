@@ -10,10 +10,10 @@ from __future__ import annotations
 import logging
 import time
 
-from services.action.core import ActionCore
-from shared import messages as m
-from shared.bus import Bus
-from shared.node import Clock, Node, Service
+from curiobot.services.action.core import ActionCore
+from curiobot.shared import messages as m
+from curiobot.shared.bus import Bus
+from curiobot.shared.node import Clock, Node, Service
 
 log = logging.getLogger("curiobot.action")
 

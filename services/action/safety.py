@@ -8,8 +8,8 @@ see as an obstacle.
 
 from __future__ import annotations
 
-from shared.config import ActionConfig, WorldConfig
-from shared.layout import FRONT_SONARS, REAR_SONARS
+from curiobot.shared.config import ActionConfig, WorldConfig
+from curiobot.shared.layout import FRONT_SONARS, REAR_SONARS
 
 
 def speed_bound(clearance: float, cfg: ActionConfig) -> float:

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.action.conditions import Valuation
-from services.action.mirror import RegionMirror
-from shared.layout import LEVELS
+from curiobot.services.action.conditions import Valuation
+from curiobot.services.action.mirror import RegionMirror
+from curiobot.shared.layout import LEVELS
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from shared.config import WorldConfig
-from shared.events import goal_reached
-from shared.messages import Percept, Raw
+from curiobot.shared.config import WorldConfig
+from curiobot.shared.events import goal_reached
+from curiobot.shared.messages import Percept, Raw
 
 _PRIORITY = ("wall", "obstacle", "goal")
 """what a collision is 'with' when several things touch: the goal only if alone."""

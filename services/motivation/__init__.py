@@ -1,5 +1,5 @@
 """The intrinsic motivation system: regions, memory-based experts, learning progress (IAC)."""
 
-from services.motivation.learner import Learner, LearnerFileError, Observation
+from curiobot.services.motivation.learner import Learner, LearnerFileError, Observation
 
 __all__ = ["Learner", "LearnerFileError", "Observation"]

@@ -13,10 +13,10 @@ import tracemalloc
 
 import numpy as np
 
-from services.motivation.expert import predict
-from services.motivation.learner import Learner
-from shared.bins import motor_bins
-from shared.config import MotivationConfig
+from curiobot.services.motivation.expert import predict
+from curiobot.services.motivation.learner import Learner
+from curiobot.shared.bins import motor_bins
+from curiobot.shared.config import MotivationConfig
 
 
 def synthetic(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:

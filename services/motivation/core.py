@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.motivation.learner import Learner
-from shared.bins import motor_bins
-from shared.config import MotivationConfig, WorldConfig
-from shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
-from shared.messages import Learning, Motor, Percept, RegionTable
+from curiobot.services.motivation.learner import Learner
+from curiobot.shared.bins import motor_bins
+from curiobot.shared.config import MotivationConfig, WorldConfig
+from curiobot.shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
+from curiobot.shared.messages import Learning, Motor, Percept, RegionTable
 
 
 class MotivationCore:

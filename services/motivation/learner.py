@@ -1,6 +1,6 @@
 """The learner: IAC's regions with a memory-based expert each, usable without zenoh.
 
-    from services.motivation import Learner
+    from curiobot.services.motivation import Learner
     learner = Learner(sm_dim=28, s_dim=25, seed=0, bins=MotorBins(offset=25))
     obs = learner.observe(sm, s)   # predict s from sm, then learn; region, bin, error, LP
     learner.region_of(sm)          # which leaf a point falls in
@@ -8,7 +8,7 @@
     learner.save("state.npz"); Learner.load("state.npz")
 
 All inputs are expected normalised to [0, 1]. Learning progress is kept per (leaf,
-motor bin) (``shared.bins``; one bin by default, IAC as published): the error of an
+motor bin) (``curiobot.shared.bins``; one bin by default, IAC as published): the error of an
 exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
 split hands every history to both children. Everything is deterministic: the seed is
 kept in the state for callers that derive their own generators from it.
@@ -26,12 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from services.motivation.expert import Memory, predict
-from services.motivation.progress import ErrorHistory, progress_for
-from services.motivation.regions import Region, best_cut, split
-from shared.bins import MotorBins, one_bin
-from shared.config import MotivationConfig
-from shared.messages import RegionInfo, Split
+from curiobot.services.motivation.expert import Memory, predict
+from curiobot.services.motivation.progress import ErrorHistory, progress_for
+from curiobot.services.motivation.regions import Region, best_cut, split
+from curiobot.shared.bins import MotorBins, one_bin
+from curiobot.shared.config import MotivationConfig
+from curiobot.shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
 VERSION = 2

@@ -11,10 +11,10 @@ import logging
 import time
 from pathlib import Path
 
-from services.motivation.core import MotivationCore
-from services.motivation.learner import Learner, LearnerFileError
-from shared.bus import Bus
-from shared.node import Clock, Node, Service
+from curiobot.services.motivation.core import MotivationCore
+from curiobot.services.motivation.learner import Learner, LearnerFileError
+from curiobot.shared.bus import Bus
+from curiobot.shared.node import Clock, Node, Service
 
 log = logging.getLogger("curiobot.motivation")
 

@@ -28,7 +28,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Protocol
 
-from shared.config import MotivationConfig
+from curiobot.shared.config import MotivationConfig
 
 
 class ErrorHistory:

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.motivation.expert import Memory
-from services.motivation.progress import ErrorHistory
+from curiobot.services.motivation.expert import Memory
+from curiobot.services.motivation.progress import ErrorHistory
 
 
 @dataclass

@@ -13,10 +13,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from services.recorder.recorder import Recorder
-from shared.bus import Bus
-from shared.config import RunConfig
-from shared.node import Node
+from curiobot.services.recorder.recorder import Recorder
+from curiobot.shared.bus import Bus
+from curiobot.shared.config import RunConfig
+from curiobot.shared.node import Node
 
 
 def recorder_node(

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from services.recorder import entities as E
-from services.recorder.reader import Recording, splits_at
+from curiobot.services.recorder import entities as E
+from curiobot.services.recorder.reader import Recording, splits_at
 
 
 def pyplot():  # noqa: ANN201 (matplotlib.pyplot)

@@ -11,7 +11,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from services.recorder import entities as E
+from curiobot.services.recorder import entities as E
 
 _COMPONENTS = ("scalars", "positions", "text", "strips")
 

@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from services.recorder import entities as E
-from shared import messages as m
-from shared.bins import motor_bins
-from shared.config import RunConfig
-from shared.layout import (
+from curiobot.services.recorder import entities as E
+from curiobot.shared import messages as m
+from curiobot.shared.bins import motor_bins
+from curiobot.shared.config import RunConfig
+from curiobot.shared.layout import (
     FRONT_X,
     GRIPPER_TIP_X,
     HALF_W,
@@ -31,8 +31,8 @@ from shared.layout import (
     SONAR_ANGLE,
     SONAR_XY,
 )
-from shared.lazy import lazy_import
-from shared.worlds import OBSTACLE, load_arena
+from curiobot.shared.lazy import lazy_import
+from curiobot.shared.worlds import OBSTACLE, load_arena
 
 rr = lazy_import("rerun")  # heavy (~0.3 s): loaded when a recorder starts
 if TYPE_CHECKING:

@@ -25,10 +25,10 @@ from collections import deque
 
 import numpy as np
 
-from services.rewards.history import RewardHistory
-from shared.config import RewardsConfig, WorldConfig
-from shared.layout import normalise_motor
-from shared.messages import (
+from curiobot.services.rewards.history import RewardHistory
+from curiobot.shared.config import RewardsConfig, WorldConfig
+from curiobot.shared.layout import normalise_motor
+from curiobot.shared.messages import (
     Learning,
     Motor,
     Percept,

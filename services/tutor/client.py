@@ -13,8 +13,8 @@ import os
 import time
 from dataclasses import dataclass
 
-from shared import messages as m
-from shared.bus import Bus
+from curiobot.shared import messages as m
+from curiobot.shared.bus import Bus
 
 
 class TutorInputError(ValueError):

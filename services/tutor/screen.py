@@ -24,8 +24,8 @@ from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.layout import HSplit, Layout, Window
 from prompt_toolkit.layout.controls import BufferControl, FormattedTextControl
 
-from services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
-from shared.bins import MotorBins
+from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
+from curiobot.shared.bins import MotorBins
 
 GOOD, BAD = 1.0, -1.0
 

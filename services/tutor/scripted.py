@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shared.config import TutorConfig
-from shared.messages import Raw, TutorReward, TutorSeen
+from curiobot.shared.config import TutorConfig
+from curiobot.shared.messages import Raw, TutorReward, TutorSeen
 
 NEAR = 0.3
 """m: closer than this, turning is not judged (the object is in reach)."""

@@ -1,6 +1,6 @@
 """The arena in pymunk: a fresh space per reset and the ray caster's edge list.
 
-``build_space`` turns an ``Arena`` (``shared.worlds``) into a fresh pymunk space (one
+``build_space`` turns an ``Arena`` (``curiobot.shared.worlds``) into a fresh pymunk space (one
 per reset, so no hidden solver state survives between runs) and ``ray_segments`` into
 the edge list the batched ray caster uses; both describe the same shapes.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from shared.worlds import GOAL, OBSTACLE, WALL, Arena
+from curiobot.shared.worlds import GOAL, OBSTACLE, WALL, Arena
 
 # collision categories; the robot's footprint is queried with a mask of all three.
 CATEGORY = {WALL: 0b001, OBSTACLE: 0b010, GOAL: 0b100}

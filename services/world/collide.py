@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from services.world.arena import CATEGORY
-from shared.worlds import GOAL, Arena
+from curiobot.services.world.arena import CATEGORY
+from curiobot.shared.worlds import GOAL, Arena
 
 try:
-    from services.world import _raykernel
+    from curiobot.services.world import _raykernel
 except ImportError:  # pragma: no cover
     _raykernel = None  # type: ignore[assignment]
 

@@ -13,14 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from services.world import robot as rb
-from services.world.arena import build_space, ray_segments
-from services.world.collide import kinds, make_collider
-from services.world.raycast import RayCaster, place_rays
-from shared.config import Scenario, WorldConfig
-from shared.layout import SONAR_ANGLE, SONAR_XY
-from shared.messages import Blob, Fiducial, Motor, Raw
-from shared.worlds import Arena, load_arena
+from curiobot.services.world import robot as rb
+from curiobot.services.world.arena import build_space, ray_segments
+from curiobot.services.world.collide import kinds, make_collider
+from curiobot.services.world.raycast import RayCaster, place_rays
+from curiobot.shared.config import Scenario, WorldConfig
+from curiobot.shared.layout import SONAR_ANGLE, SONAR_XY
+from curiobot.shared.messages import Blob, Fiducial, Motor, Raw
+from curiobot.shared.worlds import Arena, load_arena
 
 _BLOB_VFOV = math.radians(45.0)
 

@@ -18,11 +18,11 @@ import time
 from pathlib import Path
 from typing import Protocol, TextIO
 
-from shared import messages as m
-from shared.bus import Bus
-from shared.config import RunConfig
-from shared.events import goal_reached
-from shared.node import Clock, Node
+from curiobot.shared import messages as m
+from curiobot.shared.bus import Bus
+from curiobot.shared.config import RunConfig
+from curiobot.shared.events import goal_reached
+from curiobot.shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
 STOP = m.Motor(t=-1, translational=0.0, rotational=0.0, gripper="none")

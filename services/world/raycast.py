@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 try:
-    from services.world import _raykernel
+    from curiobot.services.world import _raykernel
 except ImportError:  # pragma: no cover - exercised only where the kernel is not built
     _raykernel = None  # type: ignore[assignment]
 

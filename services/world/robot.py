@@ -1,7 +1,7 @@
 """The Pioneer P2-DX's geometry in its own frame (x forward, y left), Stage's numbers.
 
 Body 0.44 x 0.38 m with Stage's origin offset of -0.04 m (the body, gripper and the 16
-sonar poses of ``pioneer.inc`` live in ``shared.layout``, which the recorder reads too),
+sonar poses of ``pioneer.inc`` live in ``curiobot.shared.layout``, which the recorder reads too),
 three bumper strips (left, right, front) just outside the body, and a
 gripper in front of the body: two paddles 0.10 m either side of the axis and two break
 beams (inner, outer) across the gap.
@@ -12,14 +12,14 @@ from __future__ import annotations
 import math
 
 # re-exported (``X as X``): the world's modules read the geometry here
-from shared.layout import BODY_LENGTH as BODY_LENGTH
-from shared.layout import BODY_WIDTH as BODY_WIDTH
-from shared.layout import FRONT_X as FRONT_X
-from shared.layout import GRIPPER_TIP_X as GRIPPER_TIP_X
-from shared.layout import HALF_W as HALF_W
-from shared.layout import ORIGIN_X as ORIGIN_X
-from shared.layout import PADDLE_GAP as PADDLE_GAP
-from shared.layout import REAR_X as REAR_X
+from curiobot.shared.layout import BODY_LENGTH as BODY_LENGTH
+from curiobot.shared.layout import BODY_WIDTH as BODY_WIDTH
+from curiobot.shared.layout import FRONT_X as FRONT_X
+from curiobot.shared.layout import GRIPPER_TIP_X as GRIPPER_TIP_X
+from curiobot.shared.layout import HALF_W as HALF_W
+from curiobot.shared.layout import ORIGIN_X as ORIGIN_X
+from curiobot.shared.layout import PADDLE_GAP as PADDLE_GAP
+from curiobot.shared.layout import REAR_X as REAR_X
 
 BUMPER_DEPTH = 0.01
 """bumper strips reach this far beyond the body: contact within 1 cm presses them."""

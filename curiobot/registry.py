@@ -17,25 +17,25 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from services.action.conditions import condition
-from services.action.core import ActionCore
-from services.action.node import action_node
-from services.fusion.core import FusionConfig, FusionCore
-from services.motivation.core import MotivationCore
-from services.motivation.node import motivation_node
-from services.motivation.progress import progress_for
-from services.recorder.node import recorder_node
-from services.rewards.core import RewardsCore
-from services.tutor.scripted import ScriptedTutor
-from services.world.core import WorldCore
-from services.world.node import Lockstep, Realtime, WorldClock, WorldNode
-from shared import messages as m
-from shared.bins import motor_bins
-from shared.bus import Bus
-from shared.config import ConfigError, RunConfig
-from shared.node import Node, Service
-from shared.router import run_router
-from shared.seeding import service_seeds
+from curiobot.services.action.conditions import condition
+from curiobot.services.action.core import ActionCore
+from curiobot.services.action.node import action_node
+from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.motivation.core import MotivationCore
+from curiobot.services.motivation.node import motivation_node
+from curiobot.services.motivation.progress import progress_for
+from curiobot.services.recorder.node import recorder_node
+from curiobot.services.rewards.core import RewardsCore
+from curiobot.services.tutor.scripted import ScriptedTutor
+from curiobot.services.world.core import WorldCore
+from curiobot.services.world.node import Lockstep, Realtime, WorldClock, WorldNode
+from curiobot.shared import messages as m
+from curiobot.shared.bins import motor_bins
+from curiobot.shared.bus import Bus
+from curiobot.shared.config import ConfigError, RunConfig
+from curiobot.shared.node import Node, Service
+from curiobot.shared.router import run_router
+from curiobot.shared.seeding import service_seeds
 
 Seeds = dict[str, np.random.SeedSequence]
 
@@ -95,7 +95,7 @@ class ServiceSpec:
     """streams what it records to live viewers (``up --view``)."""
     journals: bool = True
     """journals every input in a process set and replays the journal on restart
-    (``shared.journal``); the world checkpoints its own state instead."""
+    (``curiobot.shared.journal``); the world checkpoints its own state instead."""
     acks_steps: bool = False
     """publishes ``recorded(t)``; a lock-step world that waited for it at the start steps past
     t only with it (the recorder: no step lost to a kill)."""
