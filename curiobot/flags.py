@@ -22,12 +22,15 @@ from curiobot.shared.config import (
     parse_setting,
     scenario_names,
 )
+from curiobot.shared.secure import OBSERVER
 
 RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")
 """where ``curiobot up`` puts its run directories (``runs/`` where the command is run, or
 ``$CURIOBOT_RUNS``); ``runs/current`` is the latest."""
 ENDPOINT_FILE = "endpoint"
 """in a run directory: the router endpoint of the running set (written by ``up``)."""
+SECURE_FILE = "secure"
+"""in a run directory of ``up --secure``: the path of the secure directory the set uses."""
 
 CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
 
@@ -201,6 +204,13 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
         help="zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the file)",
     )
     p.add_argument("--robot", type=robot_id, default=None, help="robot id: the key segment after curiobot/")
+    p.add_argument(
+        "--secure",
+        metavar="DIR",
+        default=None,
+        help="log in to a secured set with the credentials in DIR (`curiobot secure init`); "
+        "a set started with `up --secure` is found through its run directory",
+    )
 
 
 def add_run_dir_flag(p: argparse.ArgumentParser) -> None:
@@ -222,10 +232,25 @@ def running_set_endpoint(run_dir: str | Path | None) -> list[str] | None:
     return [text] if text else None
 
 
-def open_bus(args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False) -> ZenohBus:
+def running_set_secure(run_dir: str | Path | None) -> str | None:
+    """The secure directory of a running set started with ``up --secure``, if it is one."""
+    path = Path(run_dir) if run_dir else RUNS / "current"
+    try:
+        text = (path / SECURE_FILE).read_text().strip()
+    except OSError:
+        return None
+    return text or None
+
+
+def open_bus(
+    args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False, user: str = OBSERVER
+) -> ZenohBus:
     """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
-    ``discover``, and neither --connect nor --zenoh, the running set's own endpoint."""
+    ``discover``, and neither --connect nor --zenoh, the running set's own endpoint (and its
+    credentials, when it is secured). In a secured set the session logs in as ``user``."""
     connect = args.connect
+    secure = getattr(args, "secure", None)
     if discover and not connect and not args.zenoh:
         connect = running_set_endpoint(getattr(args, "run_dir", None))
-    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait)
+        secure = secure or running_set_secure(getattr(args, "run_dir", None))
+    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user)

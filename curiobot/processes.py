@@ -32,6 +32,7 @@ from supervisor.xmlrpc import SupervisorTransport
 from curiobot.flags import (
     ENDPOINT_FILE,
     RUNS,
+    SECURE_FILE,
     add_run_dir_flag,
     add_run_flags,
     add_zenoh_flags,
@@ -42,9 +43,11 @@ from curiobot.flags import (
     settings_of,
 )
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from curiobot.secure import secure_init
 from curiobot.services.recorder.node import finalise
 from curiobot.shared import messages as m
 from curiobot.shared.config import ConfigError, RunConfig, toml_value
+from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.watch import RunWatch
 
 
@@ -60,6 +63,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="interactive condition: a person with `curiobot tutor` (realtime default) "
         "or the scripted tutor (lockstep default)",
+    )
+    p.add_argument(
+        "--secure",
+        nargs="?",
+        const="secure",
+        default=None,
+        metavar="DIR",
+        help="a secured set: every session logs in with the credentials in DIR (default ./secure, "
+        "made on first use as by `curiobot secure init`), and each service may put only on its own keys",
     )
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.add_argument("--progress-every", type=seconds, default=5.0, help="seconds between progress lines (default 5)")
@@ -140,7 +152,12 @@ def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
 
 
 def supervisor_conf(
-    run_dir: Path, specs: list[ServiceSpec], service_args: list[str], port: int, live_port: int | None = None
+    run_dir: Path,
+    specs: list[ServiceSpec],
+    service_args: list[str],
+    port: int,
+    live_port: int | None = None,
+    secure: Path | None = None,
 ) -> str:
     sock = _socket_for(run_dir)
     endpoint = f"tcp/127.0.0.1:{port}"
@@ -172,6 +189,8 @@ def supervisor_conf(
         else:
             # --run-dir names the set on its command line too (leftover checks, cleanup)
             cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint} --run-dir {run_dir}"
+        if secure is not None:
+            cmd += f" --secure {shlex.quote(str(secure))}"
         if spec.waits_for_peers:
             cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
         if spec.serves_live and live_port is not None:
@@ -274,9 +293,17 @@ def cmd_up(args: argparse.Namespace) -> int:
         person = run_dir / "person-tutor.toml"
         person.write_text("# written by `curiobot up --tutor person`\n[tutor]\nscripted = false\n")
         service_args += ["--config", str(person)]
+    secure = None
+    if args.secure is not None:
+        secure = Path(args.secure).resolve()
+        if not (secure / CREDENTIALS).exists():
+            made = secure_init(secure, ["127.0.0.1", "localhost"])
+            print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
+        read_credentials(secure)  # a malformed file fails here, before anything starts
+        (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
     conf = run_dir / "supervisord.conf"
     live_port = free_port() if args.view else None
-    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port))
+    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port, secure))
     (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
     _point_current(run_dir)
     print(
@@ -301,7 +328,9 @@ def cmd_up(args: argparse.Namespace) -> int:
     sup = subprocess.Popen(
         [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=Path.cwd(), start_new_session=True
     )
-    watch = RunWatch(f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every)
+    watch = RunWatch(
+        f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every, secure=str(secure) if secure else None
+    )
     try:
         return _watch(sup, run_dir, specs, watch)
     finally:

@@ -35,6 +35,7 @@ from curiobot.shared.bus import Bus
 from curiobot.shared.config import ConfigError, RunConfig
 from curiobot.shared.node import Node, Service
 from curiobot.shared.router import run_router
+from curiobot.shared.secure import OBSERVER, access_control
 from curiobot.shared.seeding import service_seeds
 
 Seeds = dict[str, np.random.SeedSequence]
@@ -60,6 +61,8 @@ class NodeContext:
     """serve the recording live on 127.0.0.1:live_port (the service that ``serves_live``)."""
     resumed: bool = False
     """a restart: the service's journal will be replayed into it before it runs."""
+    secure: Path | None = None
+    """a secured deployment's directory (``curiobot secure init``): logins, ACL, TLS."""
 
 
 @dataclass(frozen=True)
@@ -102,6 +105,11 @@ class ServiceSpec:
     journals_arrivals: bool = False
     """journals a message as it arrives, not as it is handled: an observer that needs no
     order and whose inbox backlog must outlive a kill (the recorder)."""
+    publishes: tuple[str, ...] = ()
+    """the key suffixes (``curiobot.shared.keys.TOPICS``) it puts on: in a secured set the
+    router's access-control list lets its user put there and nowhere else."""
+    answers_on: tuple[str, ...] = ()
+    """the key suffixes it answers queries on (declares a queryable, replies)."""
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)
@@ -203,7 +211,9 @@ def _world_node(service: Service | None, ctx: NodeContext) -> Runnable:
 def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
     class Router:
         def run(self) -> int:
-            return run_router(ctx.zenoh_file, list(ctx.listen) if ctx.listen else None)
+            return run_router(
+                ctx.zenoh_file, list(ctx.listen) if ctx.listen else None, secure=ctx.secure, acl=access_list()
+            )
 
     return Router()
 
@@ -220,16 +230,19 @@ SPECS: tuple[ServiceSpec, ...] = (
         drives_loop=True,
         waits_for_peers=True,
         journals=False,
+        publishes=("world/raw", "control"),
     ),
-    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True),
+    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True, publishes=("percept",)),
     ServiceSpec(
         "motivation",
         lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir, resume_file=not ctx.resumed),
         _motivation,
         seeded=True,
         in_loop=True,
+        publishes=("learning", "regions"),
+        answers_on=("regions",),
     ),
-    ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True),
+    ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True, publishes=("rewards", "tutor/ack")),
     ServiceSpec(
         "action",
         lambda s, ctx: action_node(_core(s), _bus(ctx), ask=not ctx.resumed),
@@ -237,6 +250,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         priority=12,
         seeded=True,
         in_loop=True,
+        publishes=("motor",),
     ),
     ServiceSpec(
         "tutor",
@@ -247,6 +261,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         in_loop=True,
         when=lambda cfg: cfg.condition == "interactive",
         person_may_replace=True,
+        publishes=("tutor/reward", "tutor/seen"),
     ),
     ServiceSpec(
         "recorder",
@@ -258,6 +273,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         serves_live=True,
         journals_arrivals=True,
         acks_steps=True,
+        publishes=("recorded",),
     ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
@@ -265,6 +281,19 @@ NAMES: tuple[str, ...] = tuple(BY_NAME)
 SEEDED: tuple[str, ...] = tuple(s.name for s in SPECS if s.seeded)
 ALWAYS_ALIVE: tuple[str, ...] = tuple(s.name for s in SPECS if s.holds_token and s.when is None)
 """the services every running set has, each holding its liveliness token."""
+
+
+USERS: tuple[str, ...] = ("router", *(s.name for s in SPECS if s.needs_bus), OBSERVER)
+"""the users of a secured set: the router, one per service (a person at ``curiobot tutor``
+logs in as ``tutor``), and ``observer`` for the tools that only look."""
+
+
+def access_list() -> dict[str, Any]:
+    """The router's access-control list of a secured set, from what each service publishes."""
+    return access_control(
+        {s.name: s.publishes for s in SPECS if s.needs_bus} | {OBSERVER: ()},
+        {s.name: s.answers_on for s in SPECS if s.answers_on},
+    )
 
 
 def spec(name: str) -> ServiceSpec:

@@ -51,7 +51,7 @@ def cmd_service(args: argparse.Namespace) -> int:
     )
     spec = registry.spec(args.name)
     cfg = run_config(args)
-    bus = open_bus(args, args.robot or cfg.robot, wait=20.0) if spec.needs_bus else None
+    bus = open_bus(args, args.robot or cfg.robot, wait=20.0, user=spec.name) if spec.needs_bus else None
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
     service = spec.build(cfg, registry.seeds_for(cfg)) if spec.build is not None else None
@@ -72,6 +72,7 @@ def cmd_service(args: argparse.Namespace) -> int:
         tuple(args.listen) if args.listen else None,
         args.live_port,
         resumed,
+        Path(args.secure) if args.secure else None,
     )
     node = spec.node(service, ctx)
     if resumed and bus is not None:

@@ -60,7 +60,7 @@ def cmd_tutor(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    with open_bus(args, args.robot or cfg.robot, discover=True) as bus:
+    with open_bus(args, args.robot or cfg.robot, discover=True, user="tutor") as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
             spec = registry.spec("tutor")

@@ -18,8 +18,9 @@ from curiobot.shared.config import ConfigError
 
 
 class RunWatch:
-    def __init__(self, endpoint: str, robot: str, every: float = 5.0, out=print) -> None:  # noqa: ANN001
+    def __init__(self, endpoint: str, robot: str, every: float = 5.0, out=print, secure: str | None = None) -> None:  # noqa: ANN001
         self.endpoint, self.robot, self.every, self.out = endpoint, robot, every, out
+        self.secure = secure
         self.bus: ZenohBus | None = None
         self.tally = Tally()
         self._marks: list[tuple[float, int]] = []
@@ -27,7 +28,7 @@ class RunWatch:
 
     def _open(self) -> None:
         try:
-            self.bus = open_zenoh_bus(self.robot, connect=[self.endpoint], inbox=100_000)
+            self.bus = open_zenoh_bus(self.robot, connect=[self.endpoint], inbox=100_000, secure=self.secure)
         except ConfigError:
             return  # the router is not up yet: try at the next poll
         t = self.tally

@@ -23,6 +23,7 @@ from curiobot.shared import codec
 from curiobot.shared.config import DEPLOY, ConfigError
 from curiobot.shared.journal import Journal
 from curiobot.shared.keys import Keys
+from curiobot.shared.secure import CREDENTIALS, login_refused, secure_client
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]
@@ -415,21 +416,34 @@ def open_zenoh_bus(
     connect: list[str] | None = None,
     wait: float = 0.0,
     inbox: int = 200_000,
+    secure: Path | str | None = None,
+    user: str = "observer",
 ) -> ZenohBus:
     """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
-    may start before its router); an unreachable router is then a one-line ConfigError."""
+    may start before its router); an unreachable router is then a one-line ConfigError.
+    With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``user``; a
+    router that is there but refuses the login is a one-line ConfigError at once."""
     deadline = time.monotonic() + wait
     while True:
         try:
             conf = zenoh_config(zenoh_file, connect=connect)
         except FileNotFoundError as exc:
             raise ConfigError(str(exc)) from None
+        endpoints = connect or json.loads(conf.get_json("connect/endpoints"))
+        if secure is not None:
+            secure_client(conf, Path(secure), user, endpoints)
         try:
             return ZenohBus(Keys(robot), conf, inbox=inbox)
-        except zenoh.ZError as exc:  # nothing listening there (yet)
+        except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
+            where = ", ".join(endpoints) or str(zenoh_file or DEFAULT_ZENOH_CONFIG)
+            if login_refused(endpoints):
+                how = f"as user {user!r} with {Path(secure) / CREDENTIALS}" if secure else "without credentials"
+                raise ConfigError(
+                    f"the router at {where} refused this session {how}: wrong or missing credentials "
+                    "(a secured set needs --secure DIR), or tcp/ where the router speaks tls/"
+                ) from None
             if time.monotonic() < deadline:
                 time.sleep(0.2)
                 continue
-            where = ", ".join(connect) if connect else str(zenoh_file or DEFAULT_ZENOH_CONFIG)
             first = str(exc).split(" at ")[0]
             raise ConfigError(f"cannot reach zenoh ({where}): {first} — is the process set up (`make up`)?") from None

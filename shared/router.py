@@ -6,26 +6,49 @@ one host, multi_host_router.json5 across hosts). It runs until SIGTERM or SIGINT
 
 from __future__ import annotations
 
+import json
 import logging
 import signal
 import threading
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
 from curiobot.shared.bus import zenoh_config
-from curiobot.shared.config import DEPLOY
+from curiobot.shared.config import DEPLOY, ConfigError
+from curiobot.shared.secure import secure_router
 
 log = logging.getLogger("curiobot.router")
 
 
-def run_router(config: Path | str | None = None, listen: list[str] | None = None) -> int:
-    conf = zenoh_config(config or DEPLOY / "zenoh" / "router.json5", listen=listen)
+def run_router(
+    config: Path | str | None = None,
+    listen: list[str] | None = None,
+    secure: Path | str | None = None,
+    acl: Mapping[str, Any] | None = None,
+) -> int:
+    """Route until SIGTERM or SIGINT. With ``secure`` (a directory of ``curiobot secure
+    init``) every session must log in, ``acl`` says who may publish what, and ``tls/``
+    endpoints serve the deployment's router certificate."""
+    try:
+        conf = zenoh_config(config or DEPLOY / "zenoh" / "router.json5", listen=listen)
+    except FileNotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    endpoints = listen or json.loads(conf.get_json("listen/endpoints"))
+    if secure is not None:
+        secure_router(conf, Path(secure), acl or {}, endpoints)
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    with zenoh.open(conf) as session:
-        log.info("router %s listening", session.zid())
+    try:
+        session = zenoh.open(conf)
+    except zenoh.ZError as exc:
+        first = str(exc).split(" at ")[0]
+        raise ConfigError(f"the router cannot listen on {', '.join(endpoints)}: {first}") from None
+    with session:
+        log.info("router %s listening on %s%s", session.zid(), ", ".join(endpoints), " (secured)" if secure else "")
         while not stop.wait(0.5):
             pass
     return 0

@@ -1,0 +1,104 @@
+"""``curiobot secure init | rotate | show``: the credentials and certificates of a secured set.
+
+They live in a directory of their own (default ``./secure``; never commit it): see
+``curiobot.shared.secure`` for what is in it and README "Security" for the threat model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+from pathlib import Path
+
+from curiobot.registry import USERS
+from curiobot.shared.config import ConfigError
+from curiobot.shared.secure import (
+    CA_CERT,
+    CREDENTIALS,
+    ROUTER_CERT,
+    make_certificates,
+    read_credentials,
+    write_credentials,
+)
+
+DEFAULT_DIR = "secure"
+LOCAL = ["127.0.0.1", "localhost"]
+
+
+def secure_init(folder: Path, addresses: list[str], force: bool = False) -> list[Path]:
+    """Fresh passwords for every user, a CA and a router certificate for ``addresses``."""
+    folder = Path(folder)
+    if (folder / CREDENTIALS).exists() and not force:
+        raise ConfigError(
+            f"{folder} holds credentials already (`curiobot secure rotate` changes passwords, --force replaces all)"
+        )
+    try:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+        if force:
+            for name in ("ca.pem", "ca.key"):
+                (folder / name).unlink(missing_ok=True)
+        return [write_credentials(folder, USERS), *make_certificates(folder, addresses)]
+    except OSError as exc:
+        raise ConfigError(f"cannot write {exc.filename or folder}: {exc.strerror}") from None
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("secure", help="credentials and certificates of a secured set (init, rotate, show)")
+    ssub = p.add_subparsers(dest="action", required=True, metavar="init|rotate|show")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--dir", default=DEFAULT_DIR, help=f"the secure directory (default ./{DEFAULT_DIR})")
+    i = ssub.add_parser("init", parents=[common], help="passwords for every user, a CA, a router certificate")
+    i.add_argument(
+        "--address",
+        action="append",
+        default=None,
+        metavar="ADDR",
+        help="an address or name the router is reached at, for its TLS certificate (repeatable; "
+        "default 127.0.0.1 and localhost)",
+    )
+    i.add_argument("--force", action="store_true", help="replace existing credentials, CA and certificate")
+    r = ssub.add_parser("rotate", parents=[common], help="new passwords (and a new router certificate)")
+    r.add_argument("users", nargs="*", metavar="USER", help=f"whose password (default: all of {', '.join(USERS)})")
+    r.add_argument(
+        "--address",
+        action="append",
+        default=None,
+        metavar="ADDR",
+        help="also issue a new router certificate for these addresses (same CA)",
+    )
+    ssub.add_parser("show", parents=[common], help="the users and the router certificate (no secret)")
+    p.set_defaults(func=cmd_secure)
+
+
+def cmd_secure(args: argparse.Namespace) -> int:
+    folder = Path(args.dir)
+    if args.action == "init":
+        made = secure_init(folder, args.address or LOCAL, force=args.force)
+        for path in made:
+            print(f"wrote {path}")
+        print(f"users: {', '.join(USERS)}; start a secured set with `curiobot up --secure {folder}`")
+        return 0
+    users = read_credentials(folder)
+    if args.action == "rotate":
+        unknown = [u for u in args.users if u not in users]
+        if unknown:
+            raise ConfigError(f"no user {unknown[0]!r} in {folder / CREDENTIALS} (users: {', '.join(users)})")
+        renew = set(args.users or users)
+        write_credentials(folder, list(users), keep={u: p for u, p in users.items() if u not in renew})
+        print(f"new passwords for {', '.join(sorted(renew))} in {folder / CREDENTIALS}")
+        if args.address:
+            for path in make_certificates(folder, args.address):
+                print(f"wrote {path}")
+        print("restart the router and the services (curiobot down; curiobot up --secure ...) to use them")
+        return 0
+    print(f"users: {', '.join(users)}")
+    cert = folder / ROUTER_CERT
+    if cert.exists():
+        shown = subprocess.run(
+            ["openssl", "x509", "-in", str(cert), "-noout", "-ext", "subjectAltName", "-enddate"],
+            capture_output=True,
+            text=True,
+        )
+        lines = [line.strip() for line in shown.stdout.splitlines() if line.strip()]
+        print(f"router certificate ({cert}, signed by {folder / CA_CERT}): {'; '.join(lines[1:])}")
+    return 0

@@ -1,0 +1,233 @@
+"""Secured deployments: who may connect (user/password), who may publish what (zenoh's
+access control), and TLS across hosts.
+
+A secure directory (``curiobot secure init``, never committed) holds:
+
+- ``credentials.txt``: ``user:password`` lines, one user per service plus ``tutor`` and
+  ``observer``. The router reads all of it as its dictionary; a client reads only its own
+  line, so a host needs only the lines of the users it runs.
+- ``ca.pem`` / ``ca.key``: a certificate authority of the deployment (the key signs router
+  certificates; keep it off the robots), and ``router.pem`` / ``router.key``: the router's
+  TLS certificate for the addresses it is reached at. Clients check the router against
+  ``ca.pem`` on every ``tls/`` endpoint.
+
+The access-control list is built from what each user may publish (the registry knows)
+and is inserted into the router's session: default deny; every authenticated user may
+subscribe, query and receive under ``curiobot/**``; each may put only on its own keys
+and declare only its own liveliness token; only a service that answers queries may
+declare a queryable and reply, on its own keys.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from curiobot.shared.config import ConfigError
+
+CREDENTIALS = "credentials.txt"
+CA_CERT, CA_KEY, ROUTER_CERT, ROUTER_KEY = "ca.pem", "ca.key", "router.pem", "router.key"
+ROOT = "curiobot"
+"""every key of every robot is under ``curiobot/<robot>/``."""
+OBSERVER = "observer"
+"""the user of the tools that only look: ``up``'s progress, ``status``, ``topic``."""
+
+
+def read_credentials(folder: Path) -> dict[str, str]:
+    path = Path(folder) / CREDENTIALS
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file (create the credentials with `curiobot secure init`)") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: {exc.strerror}") from None
+    users: dict[str, str] = {}
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.startswith("#"):
+            continue
+        user, sep, password = line.partition(":")
+        if not sep or not user or not password:
+            raise ConfigError(f"{path}:{n}: expected user:password")
+        users[user] = password
+    return users
+
+
+def password_of(folder: Path, user: str) -> str:
+    users = read_credentials(folder)
+    if user not in users:
+        raise ConfigError(f"{Path(folder) / CREDENTIALS}: no password for user {user!r}")
+    return users[user]
+
+
+def _write_private(path: Path, text: str) -> None:
+    """Write a secret readable by its owner only (created so, never chmod-ed after)."""
+    tmp = path.with_name(path.name + ".tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def write_credentials(folder: Path, users: Sequence[str], keep: Mapping[str, str] | None = None) -> Path:
+    """A fresh password for every user (those in ``keep`` keep theirs)."""
+    keep = keep or {}
+    lines = ["# curiobot credentials: user:password (the router reads all, a client only its own line)"]
+    lines += [f"{u}:{keep.get(u) or secrets.token_urlsafe(24)}" for u in users]
+    path = Path(folder) / CREDENTIALS
+    _write_private(path, "\n".join(lines) + "\n")
+    return path
+
+
+def make_certificates(folder: Path, addresses: Sequence[str], days: int = 825) -> list[Path]:
+    """A CA (kept if there is one) and a router certificate for ``addresses`` (IPs or names),
+    with the ``openssl`` command (present wherever TLS is)."""
+    if shutil.which("openssl") is None:
+        raise ConfigError("certificates need the openssl command (e.g. apt-get install openssl)")
+    folder = Path(folder)
+    ca, ca_key, cert, key = (folder / n for n in (CA_CERT, CA_KEY, ROUTER_CERT, ROUTER_KEY))
+    ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes"]
+
+    def openssl(*args: str) -> None:
+        done = subprocess.run(["openssl", *args], capture_output=True, text=True)
+        if done.returncode != 0:
+            raise ConfigError(f"openssl {args[0]} failed: {done.stderr.strip().splitlines()[-1:]}")
+
+    old = os.umask(0o077)  # the keys are created readable by their owner only
+    try:
+        if not (ca.exists() and ca_key.exists()):
+            openssl("req", "-x509", *ec, "-keyout", str(ca_key), "-out", str(ca), "-days", str(days),
+                    "-subj", "/CN=curiobot deployment CA")  # fmt: skip
+        csr = folder / "router.csr"
+        openssl("req", *ec, "-keyout", str(key), "-out", str(csr), "-subj", "/CN=curiobot-router")
+        names = [f"IP:{a}" if _is_ip(a) else f"DNS:{a}" for a in addresses]
+        ext = folder / "router.ext"
+        ext.write_text(
+            f"subjectAltName={','.join(names)}\nbasicConstraints=CA:FALSE\n"
+            "keyUsage=digitalSignature,keyEncipherment\nextendedKeyUsage=serverAuth\n"
+        )
+        openssl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial",
+                "-out", str(cert), "-days", str(days), "-extfile", str(ext))  # fmt: skip
+        csr.unlink()
+        ext.unlink()
+    finally:
+        os.umask(old)
+    return [ca, cert, key]
+
+
+def _is_ip(text: str) -> bool:
+    for family in (socket.AF_INET, socket.AF_INET6):
+        try:
+            socket.inet_pton(family, text)
+            return True
+        except OSError:
+            continue
+    return False
+
+
+def _subject_prefix(text: str) -> str:
+    return f"{ROOT}/*/{text}"
+
+
+def access_control(publishes: Mapping[str, Sequence[str]], answers: Mapping[str, Sequence[str]]) -> dict[str, Any]:
+    """The router's ACL: ``publishes[user]`` the key suffixes the user may put on,
+    ``answers[user]`` those it may answer queries on (any robot id)."""
+    users = sorted(set(publishes) | set(answers))
+    everything = [f"{ROOT}/**"]
+    rules: list[dict[str, Any]] = [
+        {
+            "id": "receive",
+            "permission": "allow",
+            "flows": ["egress"],
+            "messages": [
+                "put",
+                "delete",
+                "query",
+                "reply",
+                "declare_subscriber",
+                "declare_queryable",
+                "liveliness_token",
+                "liveliness_query",
+                "declare_liveliness_subscriber",
+            ],  # fmt: skip
+            "key_exprs": everything,
+        },
+        {
+            "id": "look",
+            "permission": "allow",
+            "flows": ["ingress"],
+            "messages": ["declare_subscriber", "query", "liveliness_query", "declare_liveliness_subscriber"],
+            "key_exprs": everything,
+        },
+    ]
+    subjects: list[dict[str, Any]] = [{"id": "anyone", "usernames": users}]
+    policies: list[dict[str, Any]] = [{"id": "anyone", "rules": ["receive", "look"], "subjects": ["anyone"]}]
+    for user in users:
+        own = [_subject_prefix(s) for s in publishes.get(user, ())]
+        mine = [{"id": f"alive-{user}", "permission": "allow", "flows": ["ingress"],
+                 "messages": ["liveliness_token"], "key_exprs": [_subject_prefix(f"alive/{user}")]}]  # fmt: skip
+        if own:
+            mine.append({"id": f"put-{user}", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+                         "key_exprs": own})  # fmt: skip
+        answered = [_subject_prefix(s) for s in answers.get(user, ())]
+        if answered:
+            mine.append({"id": f"answer-{user}", "permission": "allow", "flows": ["ingress"],
+                         "messages": ["declare_queryable", "reply"], "key_exprs": answered})  # fmt: skip
+        rules += mine
+        subjects.append({"id": f"user-{user}", "usernames": [user]})
+        policies.append({"id": f"user-{user}", "rules": [r["id"] for r in mine], "subjects": [f"user-{user}"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
+
+
+def uses_tls(endpoints: Sequence[str] | None) -> bool:
+    return any(e.startswith("tls/") for e in endpoints or ())
+
+
+def secure_client(conf: Any, folder: Path, user: str, endpoints: Sequence[str] | None) -> None:
+    """Log in as ``user``; over ``tls/`` check the router against the deployment's CA."""
+    auth = {"user": user, "password": password_of(folder, user)}
+    conf.insert_json5("transport/auth/usrpwd", json.dumps(auth))
+    if uses_tls(endpoints):
+        ca = Path(folder) / CA_CERT
+        if not ca.exists():
+            raise ConfigError(f"{ca}: no such file (a tls/ endpoint needs the deployment's CA: `curiobot secure init`)")
+        conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(ca.resolve())))
+
+
+def secure_router(conf: Any, folder: Path, acl: Mapping[str, Any], endpoints: Sequence[str] | None) -> None:
+    """Check every login against the credentials, enforce ``acl``, serve TLS on ``tls/``."""
+    folder = Path(folder).resolve()
+    users = read_credentials(folder)  # a missing or malformed file fails here, in one line
+    auth = {"user": "router", "password": users.get("router", secrets.token_urlsafe(24))}
+    auth["dictionary_file"] = str(folder / CREDENTIALS)
+    conf.insert_json5("transport/auth/usrpwd", json.dumps(auth))
+    conf.insert_json5("access_control", json.dumps(acl))
+    if uses_tls(endpoints):
+        cert, key = folder / ROUTER_CERT, folder / ROUTER_KEY
+        for path in (cert, key):
+            if not path.exists():
+                raise ConfigError(f"{path}: no such file (`curiobot secure init --address ADDR` makes it)")
+        tls = {"listen_certificate": str(cert), "listen_private_key": str(key)}
+        conf.insert_json5("transport/link/tls", json.dumps(tls))
+
+
+def login_refused(endpoints: Sequence[str]) -> bool:
+    """Something listens on an endpoint that would not open a session: a router that
+    refused the login (a dead router refuses the TCP connection itself)."""
+    for e in endpoints:
+        proto, _, rest = e.partition("/")
+        host, _, port = rest.split("#")[0].rpartition(":")
+        if proto not in ("tcp", "tls") or not port.isdigit():
+            continue
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=1.0):
+                return True
+        except OSError:
+            continue
+    return False

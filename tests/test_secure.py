@@ -1,0 +1,195 @@
+"""Secured sets: logins, the router's access-control list, TLS, and the `curiobot secure` command.
+
+Real router processes and real zenoh sessions on loopback: a login that is refused, a
+service that may not put on another's key, a secured lock-step set that ends as the
+in-process run, and the tools that find a secured set's credentials on their own.
+"""
+
+from __future__ import annotations
+
+import json
+import stat
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from curiobot.registry import SPECS, USERS, access_list
+from curiobot.shared import messages as m
+from curiobot.shared.bus import open_zenoh_bus
+from curiobot.shared.config import ConfigError
+from curiobot.shared.secure import read_credentials
+from tests.conftest import CURIOBOT, ROOT, free_port, run_cli
+from tests.procset import ProcessSet, fast_realtime_set, leftover_processes
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def secure_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("sec") / "secure"
+    done = run_cli("secure", "init", "--dir", str(folder), "--address", "127.0.0.1")
+    assert done.returncode == 0, done.stderr
+    return folder
+
+
+def start_secure_router(endpoint: str, folder: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [*CURIOBOT, "service", "router", "--listen", endpoint, "--secure", str(folder)],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+@pytest.fixture(scope="module")
+def router(secure_dir: Path):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    proc = start_secure_router(endpoint, secure_dir)
+    yield endpoint
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def test_init_writes_private_credentials_for_every_user_and_a_certificate(secure_dir: Path):
+    users = read_credentials(secure_dir)
+    assert list(users) == list(USERS) and len(set(users.values())) == len(users)
+    assert all(len(p) >= 32 for p in users.values())
+    for name in ("credentials.txt", "ca.key", "router.key"):
+        assert stat.S_IMODE((secure_dir / name).stat().st_mode) == 0o600, name
+    shown = run_cli("secure", "show", "--dir", str(secure_dir))
+    assert "IP Address:127.0.0.1" in shown.stdout and "notAfter=" in shown.stdout
+    assert not any(p in shown.stdout for p in users.values())
+    again = run_cli("secure", "init", "--dir", str(secure_dir))
+    assert again.returncode == 2 and "holds credentials already" in again.stderr
+
+
+def test_rotate_changes_the_passwords_it_names_and_no_other(tmp_path: Path):
+    folder = tmp_path / "s"
+    assert run_cli("secure", "init", "--dir", str(folder)).returncode == 0
+    before = read_credentials(folder)
+    done = run_cli("secure", "rotate", "tutor", "--dir", str(folder))
+    assert done.returncode == 0, done.stderr
+    after = read_credentials(folder)
+    assert after["tutor"] != before["tutor"]
+    assert {u: p for u, p in after.items() if u != "tutor"} == {u: p for u, p in before.items() if u != "tutor"}
+    bad = run_cli("secure", "rotate", "mallory", "--dir", str(folder))
+    assert bad.returncode == 2 and "no user 'mallory'" in bad.stderr
+    missing = run_cli("secure", "show", "--dir", str(tmp_path / "none"))
+    assert missing.returncode == 2 and "curiobot secure init" in missing.stderr
+
+
+def test_the_access_list_lets_each_service_put_on_its_own_keys_only():
+    acl = access_list()
+    assert acl["default_permission"] == "deny" and acl["enabled"] is True
+    rules = {r["id"]: r for r in acl["rules"]}
+    for spec in SPECS:
+        if not spec.needs_bus:
+            continue
+        puts = rules.get(f"put-{spec.name}", {"key_exprs": []})["key_exprs"]
+        assert puts == [f"curiobot/*/{k}" for k in spec.publishes], spec.name
+        assert rules[f"alive-{spec.name}"]["key_exprs"] == [f"curiobot/*/alive/{spec.name}"]
+    assert "put-observer" not in rules
+    assert [k for r in rules.values() if r["id"].startswith("put-") for k in r["key_exprs"]].count(
+        "curiobot/*/tutor/reward"
+    ) == 1  # one user may reward: the tutor
+
+
+def test_a_login_without_or_with_wrong_credentials_is_refused_in_one_line(router: str, tmp_path: Path):
+    for secure, said in ((None, "without credentials"), (_wrong(tmp_path), "as user 'observer'")):
+        start = time.monotonic()
+        with pytest.raises(ConfigError) as err:
+            open_zenoh_bus("p2dx", connect=[router], wait=20, secure=secure, user="observer")
+        assert "refused this session" in str(err.value) and said in str(err.value)
+        assert time.monotonic() - start < 10  # said at once, not after the 20 s a dead router gets
+    # a dead router is still "cannot reach", not a refused login
+    with pytest.raises(ConfigError) as err:
+        open_zenoh_bus("p2dx", connect=[f"tcp/127.0.0.1:{free_port()}"], secure=None)
+    assert "cannot reach zenoh" in str(err.value)
+    cli = run_cli("topic", "list", "--connect", router)
+    assert cli.returncode == 2 and "refused this session" in cli.stderr and "Traceback" not in cli.stderr
+
+
+def _wrong(tmp_path: Path) -> Path:
+    folder = tmp_path / "wrong"
+    folder.mkdir()
+    (folder / "credentials.txt").write_text("observer:not-the-password\n")
+    return folder
+
+
+def _collect(bus, cls) -> list:
+    got: list = []
+    bus.subscribe(cls, got.append)
+    return got
+
+
+def _pump(buses, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for b in buses:
+            b.process(0.05)
+
+
+def test_the_router_drops_what_a_user_may_not_put(router: str, secure_dir: Path):
+    observer = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="observer")
+    action = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="action")
+    tutor = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="tutor")
+    other = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="observer")
+    try:
+        rewards, motors = _collect(observer, m.TutorReward), _collect(observer, m.Motor)
+        _pump([observer], 0.5)  # the subscriptions reach the router
+        action.publish(m.TutorReward(t=3, value=1.0, sender="action", id=1))  # not the action's key
+        action.publish(m.Motor(t=3, translational=0.1, rotational=0.0))  # its own
+        tutor.publish(m.TutorReward(t=4, value=-1.0, sender="tutor", id=2))  # the tutor's own
+        tutor.publish(m.Motor(t=4, translational=0.5, rotational=0.0))  # not the tutor's
+        # an observer puts nothing (another session: a session delivers its own puts to itself)
+        other.publish(m.Motor(t=5, translational=0.5, rotational=0.0))
+        _pump([observer], 1.5)
+        assert [(r.sender, r.t) for r in rewards] == [("tutor", 4)]
+        assert [mo.t for mo in motors] == [3]
+    finally:
+        for b in (observer, action, tutor, other):
+            b.close()
+
+
+def test_a_secured_lockstep_set_ends_as_the_in_process_run_and_the_tools_log_in(tmp_path: Path, secure_dir: Path):
+    args = ("--mode", "lockstep", "--steps", "300", "--seed", "2", "--scenario", "full", "--condition", "interactive")
+    ps = ProcessSet(tmp_path, *args, "--tutor", "auto", "--secure", str(secure_dir))
+    try:
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    assert (ps.run_dir / "secure").read_text().strip() == str(secure_dir.resolve())
+    assert f"--secure {secure_dir.resolve()}" in (ps.run_dir / "supervisord.conf").read_text()
+    inproc = json.loads(run_cli("run", *args[2:], "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert world["t"] == 300 and [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    assert inproc["tutor_rewards"] > 0  # the tutor's rewards passed the ACL, and counted
+    printed = dict(
+        line.split(None, 1) for line in ps.output().splitlines() if line.startswith("  ") and len(line.split()) == 2
+    )
+    assert printed["tutor_rewards"] == str(inproc["tutor_rewards"])
+    assert leftover_processes(str(ps.run_dir)) == []
+
+
+def test_up_secure_makes_its_credentials_on_first_use_and_tools_find_them(tmp_path: Path):
+    folder = tmp_path / "fresh"
+    ps = fast_realtime_set(tmp_path, "--secure", str(folder))
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            status = run_cli("status", "--run-dir", str(ps.run_dir), "--json")
+            if status.returncode == 0 and json.loads(status.stdout).get("missing") == []:
+                break
+            assert time.monotonic() < deadline, status.stderr + ps.output()
+            time.sleep(0.5)
+        assert read_credentials(folder) and "made the credentials" in ps.output()
+        echo = run_cli("topic", "echo", "motor", "--count", "2", "--run-dir", str(ps.run_dir), timeout=60)
+        assert echo.returncode == 0, echo.stderr
+        assert len(echo.stdout.strip().splitlines()) == 2
+        assert ps.wait(60) == 0, ps.output()
+    finally:
+        ps.kill()
+    assert leftover_processes(str(ps.run_dir)) == []
