@@ -49,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"curiobot {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if exc.filename is None:  # not about a file: a bug to see whole
+            raise
+        print(f"curiobot {args.command}: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. `curiobot report … | head`: the reader left, not an error

@@ -44,7 +44,8 @@ from curiobot.flags import (
 )
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
 from curiobot.secure import secure_init
-from curiobot.services.recorder.node import finalise
+from curiobot.service import WRITE_FAILED
+from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.shared import messages as m
 from curiobot.shared.config import ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
@@ -206,7 +207,7 @@ def supervisor_conf(
             f"priority={spec.priority}",
             "autostart=true",
             "autorestart=unexpected",
-            "exitcodes=0",
+            f"exitcodes=0,{WRITE_FAILED}",
             "startsecs=0",
             "startretries=10",
             "stopsignal=TERM",
@@ -347,8 +348,19 @@ def _point_current(run_dir: Path) -> None:
     link.symlink_to(run_dir)
 
 
+def _write_failure(run_dir: Path, name: str) -> str:
+    """The line in which a service said which file it could not write."""
+    try:
+        lines = (run_dir / "logs" / f"{name}.log").read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    said = [line.split(" ERROR ", 1)[-1].split("; the service stops")[0] for line in lines if "cannot write" in line]
+    return said[0] if said else f"{name} could not write its run directory {run_dir}"
+
+
 def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch) -> int:
     stopping = {"asked": False}
+    status = 0
 
     def ask_stop(*_: object) -> None:
         stopping["asked"] = True
@@ -363,6 +375,14 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
             info = _processes(server)
             if not info:
                 continue
+            failed = [n for n, p in info.items() if p["statename"] == "EXITED" and p["exitstatus"] == WRITE_FAILED]
+            if failed:
+                print(
+                    f"curiobot up: error: {_write_failure(run_dir, failed[0])}; the set stops (what was written is kept)",
+                    flush=True,
+                )
+                status = 1
+                break
             clock = next((info[s.name] for s in specs if s.drives_loop and s.name in info), None)
             if clock and clock["statename"] == "EXITED" and clock["exitstatus"] == 0:
                 _wait_exited(server, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
@@ -375,14 +395,18 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
             _shutdown(sup, server)
         finally:
             watch.close()  # an open zenoh session would keep the interpreter from exiting
-            recording = finalise(run_dir)
+            try:
+                recording = finalise(run_dir)
+            except MergeFailed as exc:
+                print(f"curiobot up: error: {exc}", flush=True)
+                recording, status = None, 1
         summary = watch.summary()
         width = max(map(len, summary))
         for key, value in summary.items():
             print(f"  {key:<{width}}  {value}", flush=True)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
-    return 0
+    return status
 
 
 def _processes(server: xmlrpc.client.ServerProxy) -> dict[str, Any]:

@@ -14,8 +14,14 @@ from pathlib import Path
 
 from curiobot import registry
 from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
-from curiobot.shared.bus import STEP_WINDOW
+from curiobot.shared.bus import STEP_WINDOW, ZenohBus
+from curiobot.shared.config import RunConfig
 from curiobot.shared.journal import Journal
+
+log = logging.getLogger("curiobot.service")
+WRITE_FAILED = 74
+"""a service's exit status when it cannot write its run directory (EX_IOERR): ``up`` stops
+the set and says which file; supervisord does not restart it (a full disk stays full)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,6 +60,25 @@ def cmd_service(args: argparse.Namespace) -> int:
     bus = open_bus(args, args.robot or cfg.robot, wait=20.0, user=spec.name) if spec.needs_bus else None
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
+    try:
+        return _serve(args, spec, cfg, bus)
+    except OSError as exc:
+        if exc.filename is None:  # not a file of the run directory: a bug to see whole
+            raise
+        # a full or read-only disk heals by no restart: stop, say which file, keep the rest
+        log.error(
+            "%s: cannot write %s: %s; the service stops (what was written is kept)",
+            spec.name,
+            exc.filename,
+            exc.strerror,
+        )
+        return WRITE_FAILED
+    finally:
+        if bus is not None:
+            bus.close()
+
+
+def _serve(args: argparse.Namespace, spec: registry.ServiceSpec, cfg: RunConfig, bus: ZenohBus | None) -> int:
     service = spec.build(cfg, registry.seeds_for(cfg)) if spec.build is not None else None
     journal = None
     if bus is not None and args.run_dir and spec.journals:
@@ -77,5 +102,5 @@ def cmd_service(args: argparse.Namespace) -> int:
     node = spec.node(service, ctx)
     if resumed and bus is not None:
         n = bus.replay()
-        logging.getLogger("curiobot.service").info("%s: resumed from its journal (%d messages)", spec.name, n)
+        log.info("%s: resumed from its journal (%d messages)", spec.name, n)
     return node.run()

@@ -196,6 +196,8 @@ class ZenohBus:
         self._closed = False
         self.journal: Journal | None = None
         """every message this bus delivers is appended here first (``curiobot.shared.journal``)."""
+        self.write_error: OSError | None = None
+        """a journal write that failed on zenoh's thread; ``process`` raises it."""
         self.journal_arrivals = False
         """journal each message as it arrives (zenoh's thread), not as it is handled: an
         observer whose backlog must outlive a kill (the recorder) and that needs no order."""
@@ -231,8 +233,11 @@ class ZenohBus:
     def _enqueue(self, cls: type, sample: Any) -> None:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
         payload = sample.payload.to_bytes()
-        if self.journal_arrivals and self.journal is not None:
-            self.journal.append_bytes(cls, payload)
+        if self.journal_arrivals and self.journal is not None and self.write_error is None:
+            try:
+                self.journal.append_bytes(cls, payload)
+            except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
+                self.write_error = exc
         try:
             self._inbox.put_nowait(("msg", cls, payload))
         except queue.Full:
@@ -240,6 +245,8 @@ class ZenohBus:
 
     def process(self, timeout: float | None = 0.0) -> int:
         """Deliver queued messages: wait up to ``timeout`` for the first, then drain."""
+        if self.write_error is not None:
+            raise self.write_error
         n = 0
         try:
             item = self._inbox.get(timeout=timeout) if timeout else self._inbox.get_nowait()

@@ -17,6 +17,7 @@ import struct
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from curiobot.shared import codec
 from curiobot.shared.keys import TOPICS
@@ -31,7 +32,7 @@ class Journal:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self._good = self._scan()
-        self._file = open(path, "ab")  # noqa: SIM115 (open for the service's lifetime)
+        self._file: BinaryIO = open(path, "ab")  # noqa: SIM115 (open for the service's lifetime)
         if self._file.tell() != self._good:  # a torn record at the end: cut it off
             self._file.truncate(self._good)
             self._file.seek(self._good)
@@ -72,9 +73,25 @@ class Journal:
         """A message's codec bytes as they arrived (from any thread)."""
         rec = cls.__name__.encode() + b"\0" + payload
         with self._lock:
-            self._file.write(_LEN.pack(len(rec)) + rec)
-            self._file.flush()
+            try:
+                self._file.write(_LEN.pack(len(rec)) + rec)
+                self._file.flush()
+            except OSError as exc:  # a full or read-only disk: keep the complete records only
+                self._cut_back()
+                exc.filename = exc.filename or str(self.path)
+                raise
+            self._good += _LEN.size + len(rec)
             self.written += 1
+
+    def _cut_back(self) -> None:
+        """After a failed write: the file back to its last complete record (a torn one would
+        be cut on the next start anyway; better not to leave it)."""
+        try:
+            self._file = open(self.path, "r+b")  # noqa: SIM115 (the buffered writer holds unwritten bytes)
+            self._file.truncate(self._good)
+            self._file.seek(self._good)
+        except OSError:
+            pass
 
     def close(self) -> None:
         if not self._file.closed:

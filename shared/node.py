@@ -96,6 +96,11 @@ class Node:
         for hook in self.on_exit:
             try:
                 hook()
+            except OSError as exc:  # a full or read-only disk: one line, the file named
+                if exc.filename is None:
+                    log.exception("%s: exit hook failed", self.name)
+                else:
+                    log.error("%s: cannot write %s: %s (at exit)", self.name, exc.filename, exc.strerror)
             except Exception:  # one failing hook must not keep the others from running
                 log.exception("%s: exit hook failed", self.name)
         stats = dict(self.bus.stats)

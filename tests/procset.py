@@ -14,10 +14,11 @@ from tests.conftest import CURIOBOT, ROOT, free_port
 
 
 class ProcessSet:
-    def __init__(self, tmp: Path, *args: str) -> None:
+    def __init__(self, tmp: Path, *args: str, run_dir: Path | None = None) -> None:
         self.port = free_port()
-        self.run_dir = tmp / "run"
-        self.log = open(tmp / "up.out", "w")
+        self.run_dir = run_dir or tmp / "run"
+        self.log_path = tmp / "up.out"
+        self.log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
             [*CURIOBOT, "up", "--port", str(self.port), "--run-dir", str(self.run_dir), *args],
             cwd=ROOT,
@@ -52,7 +53,7 @@ class ProcessSet:
 
     def output(self) -> str:
         self.log.flush()
-        return (self.run_dir.parent / "up.out").read_text()
+        return self.log_path.read_text()
 
     def kill(self) -> None:
         """Kill a set still running (a test that did not see it end). supervisord's programs run

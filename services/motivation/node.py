@@ -14,6 +14,7 @@ from pathlib import Path
 from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.learner import Learner, LearnerFileError
 from curiobot.shared.bus import Bus
+from curiobot.shared.files import replace_atomically
 from curiobot.shared.node import Clock, Node, Service
 
 log = logging.getLogger("curiobot.motivation")
@@ -48,9 +49,7 @@ def resume_and_checkpoint(core: MotivationCore, node: Node, path: Path, every: f
     def checkpoint() -> None:
         if core.learner.steps != saved["steps"]:
             saved["steps"] = core.learner.steps
-            tmp = path.with_suffix(".tmp.npz")
-            core.learner.save(tmp)
-            tmp.replace(path)
+            replace_atomically(path, core.learner.save)  # a full disk keeps the last good checkpoint
 
     node.every(every, checkpoint)
     node.on_exit.append(checkpoint)

@@ -43,6 +43,10 @@ def recorder_node(
     return node
 
 
+class MergeFailed(Exception):
+    """The segments could not be merged (e.g. a full disk); the message says what is kept."""
+
+
 def finalise(run_dir: Path) -> Path | None:
     """Merge the segments into ``recording.rrd`` with the rerun CLI (also repairs a killed
     recorder's segment, which lacks its footer). Returns the recording, or None."""
@@ -56,7 +60,10 @@ def finalise(run_dir: Path) -> Path | None:
         [str(rerun), "rrd", "merge", *map(str, parts), "-o", str(tmp)], capture_output=True, text=True
     )
     if done.returncode != 0:
-        raise RuntimeError(f"rerun rrd merge failed: {done.stderr.strip()[-500:]}")
+        tmp.unlink(missing_ok=True)
+        said = [line for line in done.stderr.strip().splitlines() if line.startswith("Error")] or ["(no reason given)"]
+        kept = ", ".join(p.name for p in parts)
+        raise MergeFailed(f"rerun rrd merge: {said[-1]}; the recording's segments are kept ({kept})")
     tmp.replace(out)
     for p in parts:
         p.unlink()

@@ -11,6 +11,7 @@ its footer).
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,6 +34,8 @@ from curiobot.shared.layout import (
 )
 from curiobot.shared.lazy import lazy_import
 from curiobot.shared.worlds import OBSTACLE, load_arena
+
+log = logging.getLogger("curiobot.recorder")
 
 rr = lazy_import("rerun")  # heavy (~0.3 s): loaded when a recorder starts
 if TYPE_CHECKING:
@@ -355,7 +358,10 @@ class Recorder:
             return
         self._closed = True
         self.flush()
-        self.rec.flush()
+        try:
+            self.rec.flush()
+        except RuntimeError as exc:  # rerun's file writer died (a full or read-only disk): what it wrote stays
+            log.error("recorder: the recording could not be written to its end: %s", exc)
         self.rec.disconnect()
 
 

@@ -22,6 +22,7 @@ from curiobot.shared import messages as m
 from curiobot.shared.bus import Bus
 from curiobot.shared.config import RunConfig
 from curiobot.shared.events import goal_reached
+from curiobot.shared.files import replace_atomically
 from curiobot.shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
@@ -49,10 +50,14 @@ class Checkpoint:
         f = self._files[i]
         if f is None:
             f = self._files[i] = open(self._slots[i], "w")
-        f.seek(0)
-        f.write(json.dumps(snap))
-        f.truncate()
-        f.flush()
+        try:
+            f.seek(0)
+            f.write(json.dumps(snap))
+            f.truncate()
+            f.flush()
+        except OSError as exc:  # a full disk spoils this slot only; the other one holds the step before
+            exc.filename = exc.filename or str(self._slots[i])
+            raise
         self._next = 1 - i
         self._last = snap
 
@@ -72,7 +77,8 @@ class Checkpoint:
             if f is not None:
                 f.close()
         if self._last is not None:
-            self.path.write_text(json.dumps(self._last))
+            text = json.dumps(self._last)
+            replace_atomically(self.path, lambda tmp: tmp.write_text(text))  # a full disk keeps the old one
 
 
 class WorldClock(Protocol):
