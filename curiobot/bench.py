@@ -19,6 +19,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import zenoh
@@ -32,8 +33,9 @@ from curiobot.services.fusion.core import FusionConfig, FusionCore
 from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
-from curiobot.shared.bus import zenoh_config
-from curiobot.shared.config import DEPLOY, load_run_config
+from curiobot.shared import messages as m
+from curiobot.shared.bus import ZenohBus, open_zenoh_bus, zenoh_config
+from curiobot.shared.config import DEPLOY, ConfigError, load_run_config
 
 
 def bench_world(args: argparse.Namespace) -> dict:
@@ -98,8 +100,9 @@ def bench_loop(args: argparse.Namespace) -> dict:
     }
 
 
-def zenoh_round_trip(port: int, pings: int = 500) -> float:
-    """Median ms of a message there and back between two client sessions via a router."""
+def zenoh_round_trip(port: int, pings: int = 2000) -> float:
+    """Median ms of a message there and back between two client sessions via a router
+    (each side a Python callback and a queue, as the services receive)."""
     router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5", listen=[f"tcp/127.0.0.1:{port}"]))
     a = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
     b = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
@@ -132,7 +135,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     """
     steps = args.steps or 3000
     port = free_port()
-    rtt = zenoh_round_trip(free_port())
+    rtt = rtt_before = zenoh_round_trip(free_port())
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
         proc = subprocess.Popen(
@@ -158,12 +161,18 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
             stderr=subprocess.STDOUT,
         )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
-        while proc.poll() is None:
-            snap = checkpoint.load()
-            if snap is not None:
-                marks.append((time.perf_counter(), snap["t"]))
-            time.sleep(0.05)
-        proc.wait()
+        stages = StageClock(f"tcp/127.0.0.1:{port}")
+        try:
+            while proc.poll() is None:
+                stages.open()
+                snap = checkpoint.load()
+                if snap is not None:
+                    marks.append((time.perf_counter(), snap["t"]))
+                time.sleep(0.05)
+            proc.wait()
+        finally:
+            stages.close()
+        rtt_after = zenoh_round_trip(free_port())
     # steady state: from step 10% to the first sight of the last step (start-up and the
     # shutdown after the last step excluded)
     marks = [m for m in marks if m[1] >= steps // 10]
@@ -172,13 +181,71 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
     rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
+    rtt = statistics.median([rtt, rtt_after])  # the transport before and after the run
+    ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
         "zenoh_rtt_ms": round(rtt, 3),
-        "ceiling_steps_per_second": round(1e3 / (hops * rtt / 2), 1) if rtt else None,
+        "zenoh_rtt_ms_before_after": [round(rtt_before, 3), round(rtt_after, 3)],
+        "ceiling_steps_per_second": round(ceiling, 1) if ceiling else None,
+        "fraction_of_ceiling": round(rate / ceiling, 2) if ceiling else None,
         "hops_per_step": hops,
+        **{f"stage_ms_{name}": ms for name, ms in stages.medians().items()},
     }
+
+
+class StageClock:
+    """When each of a step's messages passes, seen by one more subscriber of the set: the
+    median time from one message of step t to the next is that stage's cost (its service's
+    work plus one hop; the observer's own leg cancels out)."""
+
+    ORDER = (
+        ("fusion", m.Raw, m.Percept),
+        ("motivation", m.Percept, m.Learning),
+        ("rewards", m.Learning, m.Rewards),
+        ("action", m.Rewards, m.Motor),
+        ("recorder", m.Motor, m.Recorded),
+    )
+
+    def __init__(self, endpoint: str) -> None:
+        self.endpoint = endpoint
+        self.bus: ZenohBus | None = None
+        self.seen: dict[tuple[type, int], float] = {}
+
+    def open(self) -> None:
+        if self.bus is not None:
+            return
+        try:
+            self.bus = open_zenoh_bus("p2dx", connect=[self.endpoint])
+        except ConfigError:
+            return  # the router is not up yet
+        for cls in (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.Recorded):
+            self.bus.on_arrival(cls, self._stamp(cls))
+
+    def _stamp(self, cls: type) -> Callable[[Any], None]:
+        def stamp(msg: Any) -> None:
+            self.seen.setdefault((cls, msg.t), time.perf_counter())
+
+        return stamp
+
+    def medians(self) -> dict[str, float | None]:
+        out: dict[str, float | None] = {}
+        for name, a, b in self.ORDER:
+            gaps = [self.seen[(b, t)] - at for (c, t), at in list(self.seen.items()) if c is a and (b, t) in self.seen]
+            out[name] = round(1e3 * statistics.median(gaps), 3) if gaps else None
+        # the world: from recorded(t) (and motor(t)) to raw(t + 1)
+        gaps = [
+            self.seen[(m.Raw, t + 1)] - max(at, self.seen.get((m.Motor, t), at))
+            for (c, t), at in list(self.seen.items())
+            if c is m.Recorded and (m.Raw, t + 1) in self.seen
+        ]
+        out["world"] = round(1e3 * statistics.median(gaps), 3) if gaps else None
+        return out
+
+    def close(self) -> None:
+        if self.bus is not None:
+            self.bus.close()
 
 
 BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {

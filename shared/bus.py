@@ -47,6 +47,11 @@ class Bus(Protocol):
     def subscribe(self, cls: type, handler: Handler) -> None:
         """Call ``handler(msg)`` from ``process`` for every message of type ``cls``."""
 
+    def on_arrival(self, cls: type, handler: Handler) -> None:
+        """Call ``handler(msg)`` as a message of type ``cls`` arrives, before it waits for
+        ``process`` (and after the journal, where the bus journals arrivals): on zenoh's
+        threads for a ZenohBus, so quick and thread-safe. Subscribes, as ``subscribe`` does."""
+
     def process(self, timeout: float | None = 0.0) -> int:
         """Deliver what has arrived (waiting up to ``timeout`` for the first); the count."""
 
@@ -82,6 +87,7 @@ class LocalBus:
         self.keys = keys or Keys()
         self.stats: Counter[str] = Counter()
         self._handlers: dict[type, list[Handler]] = {}
+        self._arrivals: dict[type, list[Handler]] = {}
         self._queue: deque[object] = deque()
         self._through_codec = through_codec
         self._answers: dict[type, Callable[[], object]] = {}
@@ -91,10 +97,15 @@ class LocalBus:
     def publish(self, msg: object) -> None:
         if self._through_codec:
             msg = codec.decode(type(msg), codec.encode(msg))
+        for h in self._arrivals.get(type(msg), ()):
+            h(msg)
         self._queue.append(msg)
 
     def subscribe(self, cls: type, handler: Handler) -> None:
         self._handlers.setdefault(cls, []).append(handler)
+
+    def on_arrival(self, cls: type, handler: Handler) -> None:
+        self._arrivals.setdefault(cls, []).append(handler)
 
     def inject(self, msg: object) -> None:
         for h in self._handlers.get(type(msg), ()):
@@ -196,6 +207,7 @@ class ZenohBus:
         self._closed = False
         self.journal: Journal | None = None
         """every message this bus delivers is appended here first (``curiobot.shared.journal``)."""
+        self._arrivals: dict[type, list[Handler]] = {}
         self.write_error: OSError | None = None
         """a journal write that failed on zenoh's thread; ``process`` raises it."""
         self.journal_arrivals = False
@@ -230,6 +242,10 @@ class ZenohBus:
             self._keep.append(sub)
         self._handlers[cls].append(handler)
 
+    def on_arrival(self, cls: type, handler: Handler) -> None:
+        self._arrivals.setdefault(cls, []).append(handler)
+        self.subscribe(cls, lambda msg: None)  # the key's subscriber (its queue is what handlers see)
+
     def _enqueue(self, cls: type, sample: Any) -> None:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
         payload = sample.payload.to_bytes()
@@ -238,6 +254,15 @@ class ZenohBus:
                 self.journal.append_bytes(cls, payload)
             except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
                 self.write_error = exc
+        hooks = self._arrivals.get(cls)
+        if hooks and self.write_error is None:
+            try:
+                msg: object = codec.decode(cls, payload)
+            except codec.DecodeError:
+                pass  # counted and logged when the loop delivers it
+            else:
+                for hook in hooks:
+                    hook(msg)
         try:
             self._inbox.put_nowait(("msg", cls, payload))
         except queue.Full:

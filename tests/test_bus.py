@@ -183,3 +183,38 @@ def test_the_motivation_node_drops_counts_and_logs_garbage_and_keeps_learning(tm
         log.close()
     text = (tmp_path / "motivation.log").read_text()
     assert "dropped malformed message" in text and "(6 so far)" in text
+
+
+@pytest.mark.integration
+def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
+    """``on_arrival`` is how the recorder acknowledges a step once it is journalled, without
+    waiting for its loop: on LocalBus at publication, on ZenohBus on zenoh's thread."""
+    local = LocalBus()
+    arrived, handled = [], []
+    local.on_arrival(m.Recorded, lambda msg: arrived.append(msg.t))
+    local.subscribe(m.Recorded, lambda msg: handled.append(msg.t))
+    local.publish(m.Recorded(3))
+    assert (arrived, handled) == ([3], [])
+    local.process()
+    assert handled == [3]
+
+    from curiobot.shared.journal import Journal
+
+    endpoint = f"tcp/127.0.0.1:{port}"
+    keys = Keys("arr")
+    with (
+        ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
+        rx.journal, rx.journal_arrivals = Journal(tmp_path / "j.bin"), True
+        journalled = []
+        rx.on_arrival(m.Recorded, lambda msg: journalled.append((msg.t, rx.journal.written)))
+        time.sleep(0.5)
+        for t in range(5):
+            tx.publish(m.Recorded(t))
+        deadline = time.monotonic() + 5
+        while len(journalled) < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        # each hook saw its own message already in the journal, and nothing was processed yet
+        assert journalled == [(t, t + 1) for t in range(5)]
+        assert rx.process(0.5) == 5

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -78,10 +79,8 @@ class ColumnBuffer:
             elif kind == "arrows":
                 arr = np.array(payloads)
                 cols = rr.Arrows2D.columns(origins=arr[:, 0], vectors=arr[:, 1]).partition([1] * n)
-            else:  # strips: each payload an (k, 2, 2) array of segments
-                cols = rr.LineStrips2D.columns(strips=list(np.concatenate(payloads))).partition(
-                    [len(p) for p in payloads]
-                )
+            else:  # strips: each payload an (k, 2, 2) array of segments (one array: rerun's fast path, ~30x)
+                cols = rr.LineStrips2D.columns(strips=np.concatenate(payloads)).partition([len(p) for p in payloads])
             rec.send_columns(entity, indexes=indexes, columns=cols)
         self.rows.clear()
 
@@ -152,6 +151,7 @@ class Recorder:
         self._have: dict[int, set[type]] = {}
         self._expected: set[type] = set()
         self._ack_to = None
+        self._ack_lock = threading.Lock()
         self._bins = motor_bins(cfg.motivation)
         self._closed = False
         self._static_world()
@@ -213,17 +213,20 @@ class Recorder:
             judged = self.cfg.condition == "interactive" and self.cfg.tutor.scripted
             self._expected = STEP_MESSAGES | ({m.TutorSeen} if judged else set())
             for step_cls in self._expected:
-                bus.subscribe(step_cls, self._arrived)
+                bus.on_arrival(step_cls, self._arrived)
 
     def _arrived(self, msg) -> None:  # noqa: ANN001 (a step message)
-        """Count one of step t's messages (a repeat too: the world may be waiting for a lost
-        ``recorded(t)``); once all are in, say so."""
-        have = self._have.setdefault(msg.t, set())
-        have.add(type(msg))
-        if self._expected <= have and self._ack_to is not None:
-            self._ack_to.publish(m.Recorded(msg.t))
-            for old in [k for k in self._have if k < msg.t - 64]:
-                del self._have[old]
+        """Count one of step t's messages as it arrives, journalled (a repeat too: the world
+        may be waiting for a lost ``recorded(t)``); once all are in, say so. On zenoh's
+        threads: the step is safe once journalled, so the loop need not wait for the
+        recording itself (a 25-step batch of rerun conversions would stall it)."""
+        with self._ack_lock:
+            have = self._have.setdefault(msg.t, set())
+            have.add(type(msg))
+            if self._expected <= have and self._ack_to is not None:
+                self._ack_to.publish(m.Recorded(msg.t))
+                for old in [k for k in self._have if k < msg.t - 64]:
+                    del self._have[old]
 
     def _once(self, fn):  # noqa: ANN001, ANN202 (a handler)
         """Record one message per (type, step) — per (sender, id) for tutor rewards: a repeated
