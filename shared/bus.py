@@ -442,6 +442,10 @@ class ZenohBus:
         self.close()
 
 
+REFUSED_FOR = 2.0
+"""seconds a router must go on refusing sessions, its port open, before that is a refused login."""
+
+
 def open_zenoh_bus(
     robot: str,
     zenoh_file: Path | str | None = None,
@@ -456,6 +460,7 @@ def open_zenoh_bus(
     With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``user``; a
     router that is there but refuses the login is a one-line ConfigError at once."""
     deadline = time.monotonic() + wait
+    refused_since: float | None = None
     while True:
         try:
             conf = zenoh_config(zenoh_file, connect=connect)
@@ -468,7 +473,14 @@ def open_zenoh_bus(
             return ZenohBus(Keys(robot), conf, inbox=inbox)
         except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
             where = ", ".join(endpoints) or str(zenoh_file or DEFAULT_ZENOH_CONFIG)
-            if login_refused(endpoints):
+            now = time.monotonic()
+            if not login_refused(endpoints):
+                refused_since = None
+            elif refused_since is None:
+                refused_since = now
+            # a router that is starting may accept connections before it takes sessions: a
+            # refusal counts once it lasts REFUSED_FOR (or when there is no time to wait)
+            if refused_since is not None and (now - refused_since >= REFUSED_FOR or now >= deadline):
                 how = f"as user {user!r} with {Path(secure) / CREDENTIALS}" if secure else "without credentials"
                 raise ConfigError(
                     f"the router at {where} refused this session {how}: wrong or missing credentials "

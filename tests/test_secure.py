@@ -193,3 +193,47 @@ def test_up_secure_makes_its_credentials_on_first_use_and_tools_find_them(tmp_pa
     finally:
         ps.kill()
     assert leftover_processes(str(ps.run_dir)) == []
+
+
+def test_a_port_that_accepts_before_its_router_takes_sessions_is_not_a_refused_login(tmp_path: Path):
+    """A starting router may accept TCP before it opens sessions: a service that waits must
+    keep trying (a first version called that a refused login and the service gave up)."""
+    import socket
+    import threading
+
+    from tests.conftest import start_router
+
+    port = free_port()
+    listener = socket.create_server(("127.0.0.1", port))
+    stop = threading.Event()
+
+    def accept_and_drop() -> None:  # a port that answers and then says nothing, for a second
+        listener.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+                conn.close()
+            except OSError:
+                continue
+
+    thread = threading.Thread(target=accept_and_drop, daemon=True)
+    thread.start()
+
+    def hand_over() -> None:
+        time.sleep(1.0)
+        stop.set()
+        thread.join()
+        listener.close()
+        routers.append(start_router(f"tcp/127.0.0.1:{port}"))
+
+    routers: list[subprocess.Popen] = []
+    later = threading.Thread(target=hand_over)
+    later.start()
+    try:
+        bus = open_zenoh_bus("p2dx", connect=[f"tcp/127.0.0.1:{port}"], wait=20)
+        bus.close()
+    finally:
+        later.join()
+        for r in routers:
+            r.terminate()
+            r.wait(timeout=10)
