@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from curiobot.experiment import plots, tables
+from curiobot.experiment import events, plots, tables
 from curiobot.experiment.matrix import RESULT_FIELDS, TIMING_FIELDS, Job, run_matrix
 from curiobot.flags import add_config_flag, positive_int, seed_int
 from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
@@ -132,6 +132,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                 gripping, out, f"Closing the gripper over the run (gripping, {shown}, {len(gripping)} seeds)"
             )
         )
+        found = events.lp_around_grips(gripping)
+        (out / "fig2.json").write_text(json.dumps({"condition": shown, **found}, indent=1) + "\n")
+        title = f"LP of the grip's cell around grips (gripping, {shown}, {len(gripping)} seeds)"
+        made.append(plots.plot_grip_lp(events.triggered_average(gripping), out, title))
+        summary += f"\n### Fig. 2: learning progress around grips ({shown})\n\n{events.verdict(found)}\n"
+        (out / "summary.md").write_text(summary)
     for job, (_, trace) in zip(jobs, results):
         if trace is None or job.seed != args.first_seed:
             continue

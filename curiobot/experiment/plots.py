@@ -109,3 +109,16 @@ def plot_path(trace: Trace, world: str, goal: tuple[float, float], out: Path, ti
     ax.set(title=title, xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=8, loc="upper right")
     return save_figure(fig, out / "full_path.png")
+
+
+def plot_grip_lp(curves: dict[str, np.ndarray], out: Path, title: str) -> Path:
+    """Fig. 2's question: the LP of the grip's cell around grips, against chance steps."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(curves["offsets"], curves["grips"], color="tab:red", lw=1.6, label="around grips")
+    ax.plot(curves["offsets"], curves["chance"], color="0.4", lw=1.2, ls="--", label="around chance steps, same cells")
+    ax.axvline(0, color="k", lw=0.6)
+    ax.axhline(0, color="k", lw=0.4)
+    ax.set(xlabel="steps from the grip", ylabel="LP of the grip's (region, bin), from just before", title=title)
+    ax.legend(fontsize=8)
+    return save_figure(fig, out / "grip_lp.png")
