@@ -235,7 +235,7 @@ SPECS: tuple[ServiceSpec, ...] = (
     ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True, publishes=("percept",)),
     ServiceSpec(
         "motivation",
-        lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir, resume_file=not ctx.resumed),
+        lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir),
         _motivation,
         seeded=True,
         in_loop=True,

@@ -25,6 +25,8 @@ from curiobot.shared.keys import TOPICS
 log = logging.getLogger("curiobot.journal")
 _BY_NAME: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}
 _LEN = struct.Struct("<I")
+GENERATION = b"#generation"
+"""the name of a journal's first record when it is not the service's first journal."""
 
 
 class Journal:
@@ -37,6 +39,22 @@ class Journal:
             self._file.truncate(self._good)
             self._file.seek(self._good)
         self.written = 0
+        """records appended by this process."""
+        self.generation = 0
+        """which journal of the service this is: a service that snapshots its whole state
+        starts a new generation after each snapshot (``reset``), so the journal holds only
+        what came since, and a restart replays only that."""
+        self.count = 0
+        """message records in this generation."""
+        self.skip = 0
+        """records at the start of this generation that ``messages`` leaves out (a snapshot
+        holds them: it was taken before the new generation could be started)."""
+        for rec in self._records():
+            name, _, body = rec.partition(b"\0")
+            if name == GENERATION and self.count == 0:
+                self.generation = int.from_bytes(body, "little")
+            else:
+                self.count += 1
         self._lock = threading.Lock()
 
     def _scan(self) -> int:
@@ -59,8 +77,14 @@ class Journal:
     def messages(self) -> Iterator[object]:
         """The journal's messages, in order (a record journalled as it arrived and found
         malformed is skipped: it was dropped then too)."""
+        seen = 0
         for rec in self._records():
             name, _, body = rec.partition(b"\0")
+            if name == GENERATION:
+                continue
+            seen += 1
+            if seen <= self.skip:
+                continue
             try:
                 yield codec.decode(_BY_NAME[name.decode()], body)
             except (codec.DecodeError, KeyError, UnicodeDecodeError):
@@ -82,6 +106,30 @@ class Journal:
                 raise
             self._good += _LEN.size + len(rec)
             self.written += 1
+            self.count += 1
+
+    def reset(self, generation: int) -> None:
+        """Start generation ``generation``, empty: call it right after a snapshot of the
+        service's whole state that records the generation it covers and ``count``. The new
+        file replaces the old by rename, so a kill leaves one or the other, whole."""
+        rec = GENERATION + b"\0" + generation.to_bytes(8, "little")
+        data = _LEN.pack(len(rec)) + rec
+        tmp = self.path.with_name(self.path.name + ".new")
+        with self._lock:
+            try:
+                with open(tmp, "wb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, self.path)
+            except OSError as exc:
+                tmp.unlink(missing_ok=True)
+                exc.filename = str(self.path)
+                raise
+            self._file.close()
+            self._file = open(self.path, "ab")  # noqa: SIM115 (open for the service's lifetime)
+            self._good = len(data)
+            self.generation, self.count, self.skip = generation, 0, 0
 
     def _cut_back(self) -> None:
         """After a failed write: the file back to its last complete record (a torn one would

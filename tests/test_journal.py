@@ -36,3 +36,26 @@ def test_a_record_is_on_disk_before_the_message_is_handled(tmp_path):
     j.append(m.Motor(t=7, translational=0.1, rotational=0.0))
     # no close: what a kill -9 right after the append leaves
     assert [msg.t for msg in Journal(path).messages()] == [7]
+
+
+def test_a_new_generation_starts_empty_and_a_snapshot_skips_what_it_holds(tmp_path):
+    path = tmp_path / "j.bin"
+    j = Journal(path)
+    for t in range(3):
+        j.append(m.Recorded(t))
+    assert (j.generation, j.count) == (0, 3)
+    j.reset(1)
+    j.append(m.Recorded(3))
+    j.close()
+    again = Journal(path)
+    assert (again.generation, again.count) == (1, 1)
+    assert [msg.t for msg in again.messages()] == [3]
+    # a kill between a snapshot and its reset: the old generation stays, the snapshot says
+    # how many of its records it holds
+    old = Journal(tmp_path / "k.bin")
+    for t in range(4):
+        old.append(m.Recorded(t))
+    old.skip = 3
+    assert [msg.t for msg in old.messages()] == [3]
+    old.close()
+    again.close()

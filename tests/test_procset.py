@@ -150,6 +150,37 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
     assert leftover_processes(str(ps.run_dir)) == []
 
 
+def test_a_motivation_killed_after_its_checkpoints_replays_only_what_came_since(tmp_path):
+    """Each checkpoint of the motivation core starts a new journal generation: killed late in
+    a run, it resumes from the checkpoint, replays only the records since, and the run still
+    ends exactly as in one process."""
+    import os
+    import re
+
+    from curiobot.shared.journal import Journal
+
+    args = ("--steps", "1600", "--seed", "3", "--scenario", "full", "--condition", "intrinsic")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
+    try:
+        ps.wait_step(1000, timeout=120)
+        assert (ps.run_dir / "motivation.npz").exists()  # a checkpoint every 2 s: several by now
+        os.kill(ps.pid_of("motivation"), signal.SIGKILL)
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    log = (ps.run_dir / "logs" / "motivation.log").read_text()
+    resumed = re.search(r"journal generation (\d+), (\d+) records to replay", log)
+    assert resumed is not None, log[-2000:]
+    generation, replayed = int(resumed.group(1)), int(resumed.group(2))
+    assert generation >= 1 and replayed < 1000  # not the whole run
+    inproc = json.loads(run_cli("run", *args, "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    journal = Journal(ps.run_dir / "journal" / "motivation.bin")
+    assert journal.generation > generation and journal.count < 1600  # compacted at the last checkpoint too
+    journal.close()
+
+
 def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
     ps = ProcessSet(tmp_path, "--mode", "realtime")
     try:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from curiobot.services.motivation.learner import Learner
+from curiobot.shared import codec
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.config import MotivationConfig, WorldConfig
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
@@ -78,6 +79,30 @@ class MotivationCore:
         self._prev_s, self._prev_t = msg.s, msg.t
         self._last = out
         return [out]
+
+    def snapshot(self) -> dict[str, object]:
+        """What the core holds beside its learner (the step being joined), as JSON: with the
+        learner file it is the whole state, so a journal may start afresh after it."""
+
+        def enc(msg: object) -> str | None:
+            return None if msg is None else codec.encode(msg).hex()
+
+        return {
+            "prev_s": None if self._prev_s is None else list(self._prev_s),
+            "prev_t": self._prev_t,
+            "motors": [[t, list(v)] for t, v in self._motors.items()],
+            "last": enc(self._last),
+            "pending": enc(self._pending),
+        }
+
+    def restore(self, snap: dict[str, object]) -> None:
+        prev_s, motors, last, pending = snap["prev_s"], snap["motors"], snap["last"], snap["pending"]
+        assert isinstance(motors, list)
+        self._prev_s = None if prev_s is None else tuple(prev_s)  # type: ignore[arg-type]
+        self._prev_t = int(snap["prev_t"])  # type: ignore[call-overload]
+        self._motors = {int(t): (float(v[0]), float(v[1]), float(v[2])) for t, v in motors}
+        self._last = None if last is None else codec.decode(Learning, bytes.fromhex(str(last)))
+        self._pending = None if pending is None else codec.decode(Percept, bytes.fromhex(str(pending)))
 
     def region_table(self) -> RegionTable:
         t = self._last.t if self._last is not None else -1

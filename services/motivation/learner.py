@@ -187,8 +187,9 @@ class Learner:
         return sum(r.mem.nbytes() for r in self.leaves())
 
     # --- persistence -------------------------------------------------------------------
-    def save(self, path: str | Path) -> None:
-        """Write the whole state (tree, exemplars, histories, config) to one .npz file."""
+    def save(self, path: str | Path, meta: dict[str, Any] | None = None) -> None:
+        """Write the whole state (tree, exemplars, histories, config) to one .npz file;
+        ``meta`` (JSON) rides along for its owner (``read_meta``)."""
         nodes, arrays = [], {}
         stack = [self.root]
         while stack:
@@ -222,6 +223,7 @@ class Learner:
             "config": asdict(self.cfg),
             "bins": [self.bins.translational, self.bins.rotational, self.bins.gripper, self.bins.offset],
             "nodes": nodes,
+            "meta": meta or {},
         }
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
         buf = io.BytesIO()
@@ -245,6 +247,16 @@ class Learner:
                 return cls._from_state(header, {k: data[k] for k in data.files})
         except LearnerFileError:
             raise
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+            raise LearnerFileError(f"{path}: cannot read learner state ({type(exc).__name__}: {exc})") from None
+
+    @staticmethod
+    def read_meta(path: str | Path) -> dict[str, Any]:
+        """The ``meta`` saved with a learner file ({} if none); LearnerFileError if unreadable."""
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                meta: dict[str, Any] = json.loads(bytes(data["header"]).decode()).get("meta", {})
+                return meta
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             raise LearnerFileError(f"{path}: cannot read learner state ({type(exc).__name__}: {exc})") from None
 

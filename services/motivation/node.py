@@ -1,8 +1,8 @@
 """The motivation node: the generic loop, plus checkpoints of the learner.
 
-The learner is saved into the run directory every ``every`` seconds (when it has
-learned something since) and at exit; a restarted node resumes from that file. An
-unusable file is logged and the learner starts afresh.
+The core is saved into the run directory every ``every`` seconds (when it has learned
+something since) and at exit; a restarted node resumes from that file and replays only
+the journal's records since it. An unusable file is logged and the learner starts afresh.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.learner import Learner, LearnerFileError
 from curiobot.shared.bus import Bus
 from curiobot.shared.files import replace_atomically
+from curiobot.shared.journal import Journal
 from curiobot.shared.node import Clock, Node, Service
 
 log = logging.getLogger("curiobot.motivation")
@@ -26,30 +27,54 @@ def motivation_node(
     run_dir: Path | None,
     every: float = 2.0,
     clock: Clock = time.monotonic,
-    resume_file: bool = True,
 ) -> Node:
-    """``resume_file``: resume from the learner file (not when the journal's replay restores
-    the whole core, exemplars since the last file included)."""
+    """The generic node, checkpointing into ``run_dir/motivation.npz`` and resuming from it."""
     node = Node(service.name, bus, service, clock=clock)
     if run_dir is not None:
-        resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", every, resume_file)
+        resume_and_checkpoint(service.core, node, run_dir / "motivation.npz", every, getattr(bus, "journal", None))
     return node
 
 
-def resume_and_checkpoint(core: MotivationCore, node: Node, path: Path, every: float, resume: bool = True) -> None:
-    if resume and path.exists():
+def resume_and_checkpoint(
+    core: MotivationCore, node: Node, path: Path, every: float, journal: Journal | None = None
+) -> None:
+    """Resume from the checkpoint, then checkpoint every ``every`` seconds and at exit. With
+    the bus's ``journal``: a checkpoint is the whole core (learner and the step being
+    joined), records which journal generation and how many of its records it holds, and
+    then starts a new generation, so the journal keeps only what came since and a restart
+    replays only that (a kill between the two leaves the old generation, whose records
+    the checkpoint says to skip)."""
+    if path.exists():
         try:
-            core.learner = Learner.load(path)
-            log.info("motivation: resumed from %s (%d exemplars)", path, core.learner.exemplar_count)
+            learner, meta = Learner.load(path), Learner.read_meta(path)
+            if "core" in meta:
+                core.restore(meta["core"])
+            core.learner = learner
+            if journal is not None and meta.get("journal_generation") == journal.generation:
+                journal.skip = int(meta.get("journal_records", 0))
+            log.info(
+                "motivation: resumed from %s (%d exemplars; journal generation %d, %d records to replay)",
+                path,
+                core.learner.exemplar_count,
+                journal.generation if journal else 0,
+                (journal.count - journal.skip) if journal else 0,
+            )
         except LearnerFileError as exc:
             log.warning("motivation: checkpoint unusable, starting afresh: %s", exc)
 
     saved = {"steps": core.learner.steps}
 
     def checkpoint() -> None:
-        if core.learner.steps != saved["steps"]:
-            saved["steps"] = core.learner.steps
-            replace_atomically(path, core.learner.save)  # a full disk keeps the last good checkpoint
+        if core.learner.steps == saved["steps"]:
+            return
+        saved["steps"] = core.learner.steps
+        meta: dict[str, object] = {"core": core.snapshot()}
+        if journal is not None:
+            meta |= {"journal_generation": journal.generation, "journal_records": journal.count}
+        # a full disk keeps the last good checkpoint (and the journal it needs)
+        replace_atomically(path, lambda tmp: core.learner.save(tmp, meta))
+        if journal is not None:
+            journal.reset(journal.generation + 1)
 
     node.every(every, checkpoint)
     node.on_exit.append(checkpoint)
