@@ -101,9 +101,10 @@ def make_certificates(folder: Path, addresses: Sequence[str], days: int = 825) -
 
     old = os.umask(0o077)  # the keys are created readable by their owner only
     try:
+        lasting = ["-days", str(days)]
         if not (ca.exists() and ca_key.exists()):
-            openssl("req", "-x509", *ec, "-keyout", str(ca_key), "-out", str(ca), "-days", str(days),
-                    "-subj", "/CN=curiobot deployment CA")  # fmt: skip
+            ca_subject = ["-subj", "/CN=curiobot deployment CA"]
+            openssl("req", "-x509", *ec, "-keyout", str(ca_key), "-out", str(ca), *lasting, *ca_subject)
         csr = folder / "router.csr"
         openssl("req", *ec, "-keyout", str(key), "-out", str(csr), "-subj", "/CN=curiobot-router")
         names = [f"IP:{a}" if _is_ip(a) else f"DNS:{a}" for a in addresses]
@@ -112,8 +113,8 @@ def make_certificates(folder: Path, addresses: Sequence[str], days: int = 825) -
             f"subjectAltName={','.join(names)}\nbasicConstraints=CA:FALSE\n"
             "keyUsage=digitalSignature,keyEncipherment\nextendedKeyUsage=serverAuth\n"
         )
-        openssl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial",
-                "-out", str(cert), "-days", str(days), "-extfile", str(ext))  # fmt: skip
+        signer = ["-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial"]
+        openssl("x509", "-req", "-in", str(csr), *signer, "-out", str(cert), *lasting, "-extfile", str(ext))
         csr.unlink()
         ext.unlink()
     finally:
@@ -131,8 +132,20 @@ def _is_ip(text: str) -> bool:
     return False
 
 
-def _subject_prefix(text: str) -> str:
-    return f"{ROOT}/*/{text}"
+def _any_robot(suffix: str) -> str:
+    """The key expression of a topic suffix for every robot id."""
+    return f"{ROOT}/*/{suffix}"
+
+
+def _allow(rule_id: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
+    return {"id": rule_id, "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": keys}
+
+
+RECEIVE = ["put", "delete", "query", "reply", "declare_subscriber", "declare_queryable"]
+RECEIVE += ["liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]
+"""what the router may pass on to any logged-in session (egress)."""
+LOOK = ["declare_subscriber", "query", "liveliness_query", "declare_liveliness_subscriber"]
+"""what any logged-in session may ask of the router (ingress): listen, query, watch tokens."""
 
 
 def access_control(publishes: Mapping[str, Sequence[str]], answers: Mapping[str, Sequence[str]]) -> dict[str, Any]:
@@ -140,45 +153,15 @@ def access_control(publishes: Mapping[str, Sequence[str]], answers: Mapping[str,
     ``answers[user]`` those it may answer queries on (any robot id)."""
     users = sorted(set(publishes) | set(answers))
     everything = [f"{ROOT}/**"]
-    rules: list[dict[str, Any]] = [
-        {
-            "id": "receive",
-            "permission": "allow",
-            "flows": ["egress"],
-            "messages": [
-                "put",
-                "delete",
-                "query",
-                "reply",
-                "declare_subscriber",
-                "declare_queryable",
-                "liveliness_token",
-                "liveliness_query",
-                "declare_liveliness_subscriber",
-            ],  # fmt: skip
-            "key_exprs": everything,
-        },
-        {
-            "id": "look",
-            "permission": "allow",
-            "flows": ["ingress"],
-            "messages": ["declare_subscriber", "query", "liveliness_query", "declare_liveliness_subscriber"],
-            "key_exprs": everything,
-        },
-    ]
+    rules = [_allow("receive", "egress", RECEIVE, everything), _allow("look", "ingress", LOOK, everything)]
     subjects: list[dict[str, Any]] = [{"id": "anyone", "usernames": users}]
     policies: list[dict[str, Any]] = [{"id": "anyone", "rules": ["receive", "look"], "subjects": ["anyone"]}]
     for user in users:
-        own = [_subject_prefix(s) for s in publishes.get(user, ())]
-        mine = [{"id": f"alive-{user}", "permission": "allow", "flows": ["ingress"],
-                 "messages": ["liveliness_token"], "key_exprs": [_subject_prefix(f"alive/{user}")]}]  # fmt: skip
-        if own:
-            mine.append({"id": f"put-{user}", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
-                         "key_exprs": own})  # fmt: skip
-        answered = [_subject_prefix(s) for s in answers.get(user, ())]
-        if answered:
-            mine.append({"id": f"answer-{user}", "permission": "allow", "flows": ["ingress"],
-                         "messages": ["declare_queryable", "reply"], "key_exprs": answered})  # fmt: skip
+        mine = [_allow(f"alive-{user}", "ingress", ["liveliness_token"], [_any_robot(f"alive/{user}")])]
+        if own := [_any_robot(k) for k in publishes.get(user, ())]:
+            mine.append(_allow(f"put-{user}", "ingress", ["put"], own))
+        if answered := [_any_robot(k) for k in answers.get(user, ())]:
+            mine.append(_allow(f"answer-{user}", "ingress", ["declare_queryable", "reply"], answered))
         rules += mine
         subjects.append({"id": f"user-{user}", "usernames": [user]})
         policies.append({"id": f"user-{user}", "rules": [r["id"] for r in mine], "subjects": [f"user-{user}"]})

@@ -64,7 +64,7 @@ def test_commands_refuse_a_read_only_directory_in_one_line(disks, tmp_path: Path
             "--quiet",
             "--out",
             str(ro / "exp"),
-        ),  # fmt: skip
+        ),
         "Read-only file system",
     )
     one_line_error(run_cli("secure", "init", "--dir", str(ro / "sec")), "Read-only file system")

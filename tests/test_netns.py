@@ -98,7 +98,7 @@ def test_a_secured_set_across_two_hosts_runs_as_one_process_and_keeps_strangers_
             "--secure",
             str(secure),
             log=run_dir / "logs" / "router.log",
-        )  # fmt: skip
+        )
     }
     for name, host in where.items():
         cmd = [PY, "-m", "curiobot", "service", name, "--zenoh", client_conf, "--connect", endpoint]
@@ -128,8 +128,10 @@ def test_a_secured_set_across_two_hosts_runs_as_one_process_and_keeps_strangers_
         probe = [PY, "-m", "tests.netns_probe"]
         listener = subprocess.Popen(
             ["ip", "netns", "exec", hosts["robot"], *probe, "listen", endpoint, str(secure), "6"],
-            cwd=ROOT, stdout=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         assert listener.stdout is not None and listener.stdout.readline().strip() == "listening"
         for user in ("action", "tutor"):
             put = run_in_ns(hosts["brain"], *probe, "put", endpoint, str(secure), user)
