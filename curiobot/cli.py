@@ -7,6 +7,7 @@ exit status 2; ``--help`` on any sub-command explains its flags.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import sys
 
@@ -31,6 +32,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def build_parser() -> Parser:
     parser = Parser(prog="curiobot", description="Curiosity-driven robot learning over zenoh.")
+    parser.add_argument("--version", action="version", version=f"curiobot {importlib.metadata.version('curiobot')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     p = sub.add_parser("run", help="one in-process run of the whole loop; prints a summary")
     add_run_flags(p)

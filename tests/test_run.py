@@ -100,6 +100,9 @@ def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
         (["status", "--connect", "garbage"], "must be <protocol>/<address>"),
         (["tutor", "send", "1", "--connect", "tcp/127.0.0.1"], "needs host:port"),
         (["service", "router", "--listen", "tcp/127.0.0.1:99999"], "port in 1..65535"),
+        (["run", "--set", "motivation.k=3,5"], "one value here"),
+        (["run", "--world", "atlantis"], "unknown world 'atlantis'"),
+        (["secure", "rotate", "--dir", "/nonexistent/secure"], "curiobot secure init"),
     ],
 )
 def test_bad_command_line_values_are_one_line_errors(args, words):
@@ -160,3 +163,10 @@ def test_a_scenario_and_a_world_of_ones_own_run_by_path_in_process_and_as_a_set(
     (tmp_path / "bad_world.toml").write_text(scenario.replace("worlds/my_rooms.toml", "worlds/nope.toml"))
     bad = run_cli("run", "--scenario", str(tmp_path / "bad_world.toml"), "--steps", "5")
     assert bad.returncode == 2 and "world file" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_version_is_the_installed_packages():
+    import importlib.metadata
+
+    out = run_cli("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"curiobot {importlib.metadata.version('curiobot')}"
