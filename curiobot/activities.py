@@ -11,7 +11,7 @@ pieces as on the robot, without the robot.
 ``run`` reports the share of choices of each activity after a warm-up and the test
 error of the learnable map at the end; ``compare`` sets curiosity (a given LP measure)
 against a uniform-random chooser with the same number of samples. ``curiobot bench
-curiosity`` prints both for the paper's signed LP and the default robust LP.
+curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP.
 """
 
 from __future__ import annotations
@@ -110,11 +110,11 @@ def compare(cfg: MotivationConfig, seeds: range, steps: int = 3000) -> dict[str,
 
 
 def bench_curiosity(args: argparse.Namespace) -> dict[str, float]:
-    """``curiobot bench curiosity``: the three-activity test, paper LP beside the default."""
+    """``curiobot bench curiosity``: the three-activity test for each measure of progress."""
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
     out: dict[str, float] = {}
-    for name in ("paper", "robust"):
+    for name in ("paper", "robust", "trend"):
         cfg = dataclasses.replace(base, progress=name)
         for key, value in compare(cfg, range(5), steps).items():
             out[f"{name}_{key}"] = value

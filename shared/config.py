@@ -100,20 +100,27 @@ class MotivationConfig:
     bins_gripper: bool = True
     """motor bins: one per gripper level. 1, 1, false is IAC as published (one value per region)."""
     progress: str = "paper"
-    """the intrinsic reward r^l (services/motivation/progress.py): 'paper' (signed LP) or
-    'robust' (LP beyond its standard error, plus an exploration bonus for little-tried cells)."""
+    """the intrinsic reward r^l (services/motivation/progress.py): 'paper' (signed LP),
+    'robust' (LP beyond its standard error, plus an exploration bonus for little-tried cells)
+    or 'trend' (the fall of the error's least-squares trend over trend_window errors, beyond
+    lp_z standard errors, plus the same bonus)."""
+    trend_window: int = 200
+    """trend: the errors of a cell the trend is fitted over (its history keeps at least these)."""
     lp_z: float = 1.0
-    """robust: LP counts only beyond lp_z standard errors of the window difference."""
+    """robust, trend: progress counts only beyond lp_z standard errors (of the window
+    difference, of the trend)."""
     optimism: float = 0.01
-    """robust: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
     so no region ever offers action selection a motor choice (see README, Results)."""
 
     def __post_init__(self) -> None:
-        if self.progress not in ("robust", "paper"):
-            raise ConfigError(f"[motivation] progress must be 'robust' or 'paper', not {self.progress!r}")
+        if self.progress not in ("robust", "paper", "trend"):
+            raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
+        if self.trend_window < 10:
+            raise ConfigError(f"[motivation] trend_window must be at least 10, not {self.trend_window}")
         if self.k < 1:
             raise ConfigError(f"[motivation] k must be at least 1, not {self.k}")
         if self.split_threshold < 2:

@@ -9,7 +9,7 @@ import pytest
 
 from curiobot.activities import run
 from curiobot.services.motivation import Learner
-from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP
+from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ConfigError, MotivationConfig
 
@@ -72,3 +72,50 @@ def test_signed_lp_avoids_the_noise_but_robust_lp_does_not_tell_it_from_the_lear
     assert all(r.shares[0] <= 0.15 for r in paper)
     robust = [run(dataclasses.replace(BASE, progress="robust"), steps=2000, seed=s) for s in (100, 101)]
     assert all(r.shares[0] > 0.15 for r in robust)
+
+
+def long_history(errors) -> ErrorHistory:
+    h = ErrorHistory(25, 15, keep=200)
+    for e in errors:
+        h.add(float(e))
+    return h
+
+
+def test_trend_lp_sees_a_slow_fall_that_two_short_windows_miss_and_not_noise_or_the_mastered():
+    rng = np.random.default_rng(0)
+    trend = TrendLP(z=1.0, optimism=0.0, window=200)
+    # a slow learner: the error falls by 0.1 over 200 errors, under noise 100 times its step
+    slows = [np.linspace(0.3, 0.2, 200) + rng.normal(0, 0.05, 200) for _ in range(200)]
+    robust = RobustLP(z=1.0, optimism=0.0)
+    seen_by_trend = np.mean([trend(long_history(s))[1] > 0 for s in slows])
+    seen_by_windows = np.mean([robust(history(s[-41:]))[1] > 0 for s in slows])  # two 26-error windows
+    assert seen_by_trend > 0.95 and seen_by_windows < 0.5
+    noisy = [trend(long_history(rng.uniform(0, 1, 200)))[1] for _ in range(200)]
+    assert np.mean([v == 0.0 for v in noisy]) > 0.8
+    mastered = TrendLP(z=1.0, optimism=0.04, window=200)
+    assert mastered(long_history([0.0] * 199))[1] == pytest.approx(0.04 / 200**0.5)
+    assert mastered(ErrorHistory(25, 15, keep=200))[1] == mastered.prior == 0.04
+
+
+def test_a_trend_learner_keeps_its_window_of_errors_and_save_load_continue_is_bit_exact(tmp_path):
+    rng = np.random.default_rng(2)
+    data = [(x, x[:2] * 0.5 + 0.2 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (700, 5))]
+    cfg = MotivationConfig(split_threshold=60, progress="trend", trend_window=120)
+    straight = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
+    expected = [straight.observe(x, y) for x, y in data]
+    assert max(len(r.history.errors) for r in straight.leaves()) > 41  # more than the paper's windows
+    first = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
+    for x, y in data[:400]:
+        first.observe(x, y)
+    first.save(tmp_path / "state.npz")
+    resumed = Learner.load(tmp_path / "state.npz")
+    assert [resumed.observe(x, y) for x, y in data[400:]] == expected[400:]
+    with pytest.raises(ConfigError, match="trend_window"):
+        MotivationConfig(progress="trend", trend_window=3)
+
+
+def test_trend_lp_prefers_the_learnable_over_noise_and_the_mastered():
+    # README Results, curiosity: chosen on seeds 100-109, these are the bench's seeds
+    trend = [run(dataclasses.replace(BASE, progress="trend"), steps=3000, seed=s) for s in (0, 1, 2)]
+    assert np.mean([r.shares[2] for r in trend]) >= 0.6
+    assert all(r.shares[0] <= 0.15 for r in trend)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from curiobot.services.motivation.expert import Memory, predict
-from curiobot.services.motivation.progress import ErrorHistory, progress_for
+from curiobot.services.motivation.progress import ErrorHistory, kept_errors, progress_for
 from curiobot.services.motivation.regions import Region, best_cut, split
 from curiobot.shared.bins import MotorBins, one_bin
 from curiobot.shared.config import MotivationConfig
@@ -81,8 +81,9 @@ class Learner:
         self.steps = 0
 
     def _new_region(self, rid: int, lower: np.ndarray, upper: np.ndarray) -> Region:
-        history = ErrorHistory(self.cfg.theta, self.cfg.tau)
-        bins = [ErrorHistory(self.cfg.theta, self.cfg.tau) for _ in range(self.bins.count)]
+        keep = kept_errors(self.cfg)
+        history = ErrorHistory(self.cfg.theta, self.cfg.tau, keep=keep)
+        bins = [ErrorHistory(self.cfg.theta, self.cfg.tau, keep=keep) for _ in range(self.bins.count)]
         return Region(rid, lower, upper, history, bins, Memory(self.sm_dim, self.s_dim, limit=self._limit))
 
     # --- learning ------------------------------------------------------------------
@@ -272,9 +273,9 @@ class Learner:
                 rid,
                 arrays[f"lower_{rid}"].copy(),
                 arrays[f"upper_{rid}"].copy(),
-                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"], node["seen"]),
+                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"], node["seen"], kept_errors(self.cfg)),
                 [
-                    ErrorHistory(self.cfg.theta, self.cfg.tau, e, n)
+                    ErrorHistory(self.cfg.theta, self.cfg.tau, e, n, kept_errors(self.cfg))
                     for e, n in zip(node["bin_errors"], node["bin_seen"])
                 ],
                 dim=node["dim"],

@@ -28,6 +28,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
 from curiobot.shared.config import MotivationConfig
 
 
@@ -37,10 +39,17 @@ class ErrorHistory:
 
     __slots__ = ("errors", "seen", "size", "tau", "theta")
 
-    def __init__(self, theta: int, tau: int, errors: Iterable[float] | None = None, seen: int | None = None) -> None:
+    def __init__(
+        self,
+        theta: int,
+        tau: int,
+        errors: Iterable[float] | None = None,
+        seen: int | None = None,
+        keep: int = 0,
+    ) -> None:
         self.theta = theta
         self.tau = tau
-        self.size = theta + tau + 1
+        self.size = max(theta + tau + 1, keep)
         self.errors = array("d", errors or ())
         self.seen = len(self.errors) if seen is None else seen
         """every error this history has been given (the kept ones are the last ``size``)."""
@@ -54,7 +63,7 @@ class ErrorHistory:
             del self.errors[0]
 
     def copy(self) -> ErrorHistory:
-        return ErrorHistory(self.theta, self.tau, self.errors, self.seen)
+        return ErrorHistory(self.theta, self.tau, self.errors, self.seen, self.size)
 
     def stats(self) -> tuple[float, float]:
         """(<e(t)>, LP): the mean of the last theta + 1 errors and
@@ -120,8 +129,49 @@ class RobustLP:
         return mean, max(0.0, lp - self.z * se) + bonus
 
 
+@dataclass(frozen=True)
+class TrendLP:
+    """r^l = max(0, (-slope - z·SE)·n) + optimism / sqrt(1 + n'): the fall of the error's
+    least-squares trend over the cell's last n <= window errors (in error units over those
+    n), counted only beyond z standard errors of the slope, plus RobustLP's bonus (n' every
+    error the cell has seen). Noise has no trend and a mastered cell a flat one; a slow
+    learner's fall shows over hundreds of errors where two 26-error windows miss it."""
+
+    z: float = 1.0
+    optimism: float = 0.01
+    window: int = 200
+
+    @property
+    def prior(self) -> float:
+        return self.optimism
+
+    def __call__(self, history: ErrorHistory) -> tuple[float, float]:
+        errs = history.errors
+        n = min(len(errs), self.window)
+        w = history.theta + 1
+        now = errs[-w:] if errs else errs
+        mean = sum(now) / len(now) if len(now) else 0.0
+        bonus = self.optimism / math.sqrt(1.0 + history.seen)
+        if n < 10:
+            return mean, bonus
+        e = np.frombuffer(errs, dtype=np.float64)[len(errs) - n :]  # the array's own memory, no copy
+        t = np.arange(n) - (n - 1) / 2.0
+        stt = n * (n * n - 1) / 12.0  # the sum of t^2
+        slope = float(t @ e) / stt
+        resid = e - e.mean() - slope * t
+        se = math.sqrt(float(resid @ resid) / (n - 2) / stt)
+        return mean, max(0.0, (-slope - self.z * se) * n) + bonus
+
+
 def progress_for(cfg: MotivationConfig) -> Progress:
     """The measure named by ``[motivation] progress`` (read once, here)."""
     if cfg.progress == "paper":
         return PaperLP()
+    if cfg.progress == "trend":
+        return TrendLP(cfg.lp_z, cfg.optimism, cfg.trend_window)
     return RobustLP(cfg.lp_z, cfg.optimism)
+
+
+def kept_errors(cfg: MotivationConfig) -> int:
+    """How many errors a cell's history keeps beyond the paper's windows (trend's window)."""
+    return cfg.trend_window if cfg.progress == "trend" else 0
