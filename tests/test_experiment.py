@@ -60,6 +60,7 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
     summary = (out / "summary.md").read_text()
     assert "### reach_goal" in summary and "### gripping" in summary and "median [95% CI]" in summary
     assert "extrinsic vs intrinsic" in summary
+    assert "closest to the object (m), median" in summary and "stalled steps a run, mean" in summary
     for png in ("steps_to_goal.png", "gripping_lp.png"):
         assert (out / png).stat().st_size > 10_000
     assert "runs" in done.stderr  # the progress bar
@@ -225,3 +226,13 @@ def test_record_writes_a_verified_rrd_per_run(tmp_path):
         assert subprocess.run([str(rerun), "rrd", "verify", str(p)], capture_output=True).returncode == 0
     report = run_cli("report", str(rrds[0]), "--json", "--out", str(tmp_path / "report"))
     assert report.returncode == 0 and '"goal_reached": true' in report.stdout
+
+
+def test_field_differences_censor_a_run_that_never_got_there_at_its_limit():
+    from curiobot.experiment.stats import field_difference
+
+    never = [{"goal_room_step": None, "step_limit": 1000} for _ in range(10)]
+    early = [{"goal_room_step": 100, "step_limit": 1000} for _ in range(10)]
+    d, lo, hi = field_difference(never, early, "goal_room_step", censor_at_limit=True)
+    assert (d, lo, hi) == (-900.0, -900.0, -900.0)
+    assert all(v != v for v in field_difference(never, early, "goal_room_step"))  # nothing to compare: NaN

@@ -62,3 +62,30 @@ def success_difference(a: list[dict], b: list[dict], seed: int = 0) -> tuple[flo
     db = rng.choice(sb, size=(BOOTSTRAP, len(sb))).mean(axis=1)
     lo, hi = np.quantile(db - da, [0.025, 0.975])
     return float(sb.mean() - sa.mean()), float(lo), float(hi)
+
+
+def field_difference(
+    a: list[dict], b: list[dict], key: str, stat=np.median, censor_at_limit: bool = False, seed: int = 0
+) -> tuple[float, float, float]:
+    """stat(b) - stat(a) of a results column, with a bootstrap 95% interval; with
+    ``censor_at_limit`` a run without a value (never got there) counts at its step limit."""
+
+    def values(rows: list[dict]) -> np.ndarray:
+        out = []
+        for r in rows:
+            v = r.get(key)
+            if v in (None, "", "None"):
+                if not censor_at_limit:
+                    continue
+                v = r["step_limit"]
+            out.append(float(v))
+        return np.array(out)
+
+    xa, xb = values(a), values(b)
+    if len(xa) == 0 or len(xb) == 0:
+        return float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    da = stat(rng.choice(xa, size=(BOOTSTRAP, len(xa))), axis=1)
+    db = stat(rng.choice(xb, size=(BOOTSTRAP, len(xb))), axis=1)
+    lo, hi = np.quantile(db - da, [0.025, 0.975])
+    return float(stat(xb) - stat(xa)), float(lo), float(hi)

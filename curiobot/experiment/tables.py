@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from curiobot.experiment.stats import cell, median_difference, success_difference
+import numpy as np
+
+from curiobot.experiment.stats import cell, field_difference, median_difference, success_difference
 
 PAPER = {
     "reach_goal": {"intrinsic": "~100", "extrinsic": "~40", "interactive": "~20"},
@@ -112,4 +114,21 @@ def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: t
         sd, slo, shi = success_difference(a, b)
         beyond = "beyond the spread" if slo > 0 or shi < 0 else "within the spread"
         out.append(f"  success rate {sd:+.0%} [{slo:+.0%}, {shi:+.0%}] ({beyond})")
+        out.append("  " + _exploration_differences(a, b))
     return out
+
+
+def _exploration_differences(a: list[dict], b: list[dict]) -> str:
+    """The exploration columns compared, each with its bootstrap interval (issue 11's criteria)."""
+    parts = []
+    for what, key, stat, censor, fmt in (
+        ("first entry into the goal's room (never: the limit), median", "goal_room_step", np.median, True, ".0f"),
+        ("closest to the object (m), median", "min_goal_distance", np.median, False, ".2f"),
+        ("stalled steps a run, mean", "stalled_steps", np.mean, False, ".0f"),
+    ):
+        d, lo, hi = field_difference(a, b, key, stat, censor_at_limit=censor)
+        if np.isnan(d):
+            continue
+        beyond = "beyond the spread" if lo > 0 or hi < 0 else "within the spread"
+        parts.append(f"{what} {d:+{fmt}} [{lo:+{fmt}}, {hi:+{fmt}}] ({beyond})")
+    return "; ".join(parts)
