@@ -142,22 +142,17 @@ def endpoint(text: str) -> str:
     return text
 
 
-def scenario_arg(text: str) -> str:
-    """A scenario name of deploy/scenarios, or a path to a scenario file (made absolute)."""
-    try:
-        path = deploy_file(text, "scenarios")
-    except ConfigError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return str(path) if is_path(text) else text
+def deploy_arg(folder: str):  # noqa: ANN201 (an argparse type)
+    """A name in deploy/<folder>, or a path to a file of one's own (made absolute)."""
 
+    def parse(text: str) -> str:
+        try:
+            path = deploy_file(text, folder)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return str(path) if is_path(text) else text
 
-def world_arg(text: str) -> str:
-    """A world name of deploy/worlds, or a path to a world file (made absolute)."""
-    try:
-        path = deploy_file(text, "worlds")
-    except ConfigError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return str(path) if is_path(text) else text
+    return parse
 
 
 def positive_int(text: str) -> int:
@@ -175,14 +170,14 @@ def count_int(text: str) -> int:
 def add_run_flags(p: argparse.ArgumentParser, steps_help: str = "world steps (default: the scenario's limit)") -> None:
     p.add_argument(
         "--scenario",
-        type=scenario_arg,
+        type=deploy_arg("scenarios"),
         default=None,
         metavar="NAME|FILE",
         help=f"a scenario of deploy/scenarios ({', '.join(scenario_names())}) or a .toml file of one's own",
     )
     p.add_argument(
         "--world",
-        type=world_arg,
+        type=deploy_arg("worlds"),
         default=None,
         metavar="NAME|FILE",
         help="the world instead of the scenario's: a world of deploy/worlds or a .toml file of one's own",

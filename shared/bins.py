@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from curiobot.shared.config import MotivationConfig
-from curiobot.shared.layout import MOTOR_DIM, SENSOR_DIM
+from .config import MotivationConfig
+from .layout import MOTOR_DIM, SENSOR_DIM
 
 _GRIPPER_EDGES = (0.0, 0.25, 0.75)
 """lower edges of the three gripper-level bins: each holds exactly one level."""

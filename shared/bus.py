@@ -19,11 +19,11 @@ from typing import Any, Protocol
 
 import zenoh
 
-from curiobot.shared import codec
-from curiobot.shared.config import DEPLOY, ConfigError
-from curiobot.shared.journal import Journal
-from curiobot.shared.keys import Keys
-from curiobot.shared.secure import CREDENTIALS, login_refused, secure_client
+from . import codec
+from .config import DEPLOY, ConfigError
+from .journal import Journal
+from .keys import Keys
+from .secure import CREDENTIALS, login_refused, secure_client
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]

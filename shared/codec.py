@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 
 import msgpack
 
-from curiobot.shared import messages as m
+from . import messages as m
 
 T = TypeVar("T")
 

@@ -6,7 +6,7 @@ its own state, so no published message (a forged ``percept`` with ``goal_reached
 
 from __future__ import annotations
 
-from curiobot.shared.messages import Raw
+from .messages import Raw
 
 
 def goal_reached(raw: Raw, goal_event: str) -> bool:

@@ -19,8 +19,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from curiobot.shared import codec
-from curiobot.shared.keys import TOPICS
+from . import codec
+from .keys import TOPICS
 
 log = logging.getLogger("curiobot.journal")
 _BY_NAME: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}

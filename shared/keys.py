@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from curiobot.shared import messages as m
+from . import messages as m
 
 PREFIX = "curiobot"
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from curiobot.shared.layout import GRIPPER_COMMANDS, SENSOR_DIM, SM_DIM
+from .layout import GRIPPER_COMMANDS, SENSOR_DIM, SM_DIM
 
 MAX_STEP = 2**30
 """the largest step a message may carry (~3.4 years at 10 steps/s). Far beyond it the

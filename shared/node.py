@@ -24,8 +24,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from curiobot.shared import messages as m
-from curiobot.shared.bus import Bus
+from . import messages as m
+from .bus import Bus
 
 log = logging.getLogger("curiobot.node")
 Clock = Callable[[], float]

@@ -16,9 +16,9 @@ from typing import Any
 
 import zenoh
 
-from curiobot.shared.bus import zenoh_config
-from curiobot.shared.config import DEPLOY, ConfigError
-from curiobot.shared.secure import secure_router
+from .bus import zenoh_config
+from .config import DEPLOY, ConfigError
+from .secure import secure_router
 
 log = logging.getLogger("curiobot.router")
 

@@ -30,7 +30,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from curiobot.shared.config import ConfigError
+from .config import ConfigError
 
 CREDENTIALS = "credentials.txt"
 CA_CERT, CA_KEY, ROUTER_CERT, ROUTER_KEY = "ca.pem", "ca.key", "router.pem", "router.key"

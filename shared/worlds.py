@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-from curiobot.shared.config import ConfigError, deploy_file
+from .config import ConfigError, deploy_file
 
 WALL, OBSTACLE, GOAL = "wall", "obstacle", "goal"
 

@@ -39,12 +39,21 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
     assert PaperLP()(mastered)[1] == 0.0 and PaperLP().prior == 0.0
 
 
-def test_save_load_continue_is_bit_exact_with_robust_lp(tmp_path):
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        MotivationConfig(split_threshold=60, progress="robust"),
+        MotivationConfig(split_threshold=60, progress="trend", trend_window=120),
+    ],
+    ids=["robust", "trend"],
+)
+def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)
     data = [(x, x[:2] * 0.5 + 0.2 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (700, 5))]
-    cfg = MotivationConfig(split_threshold=60, progress="robust")
     straight = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
     expected = [straight.observe(x, y) for x, y in data]
+    if cfg.progress == "trend":  # a trend cell keeps more than the paper's windows of errors
+        assert max(len(r.history.errors) for r in straight.leaves()) > 41
     first = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
     for x, y in data[:400]:
         first.observe(x, y)
@@ -97,19 +106,7 @@ def test_trend_lp_sees_a_slow_fall_that_two_short_windows_miss_and_not_noise_or_
     assert mastered(ErrorHistory(25, 15, keep=200))[1] == mastered.prior == 0.04
 
 
-def test_a_trend_learner_keeps_its_window_of_errors_and_save_load_continue_is_bit_exact(tmp_path):
-    rng = np.random.default_rng(2)
-    data = [(x, x[:2] * 0.5 + 0.2 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (700, 5))]
-    cfg = MotivationConfig(split_threshold=60, progress="trend", trend_window=120)
-    straight = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
-    expected = [straight.observe(x, y) for x, y in data]
-    assert max(len(r.history.errors) for r in straight.leaves()) > 41  # more than the paper's windows
-    first = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
-    for x, y in data[:400]:
-        first.observe(x, y)
-    first.save(tmp_path / "state.npz")
-    resumed = Learner.load(tmp_path / "state.npz")
-    assert [resumed.observe(x, y) for x, y in data[400:]] == expected[400:]
+def test_a_trend_window_below_ten_errors_is_a_config_error():
     with pytest.raises(ConfigError, match="trend_window"):
         MotivationConfig(progress="trend", trend_window=3)
 

@@ -40,19 +40,24 @@ def modules() -> dict[str, Path]:
     return out
 
 
-def imports_of(path: Path) -> list[tuple[str, ast.AST, bool]]:
-    """(imported module, node, inside a function) for every import in the file."""
+def imports_of(path: Path, module: str = "") -> list[tuple[str, ast.AST, bool]]:
+    """(imported module, node, inside a function) for every import in the file; a relative
+    import is resolved against ``module``, the file's own import name."""
     tree = ast.parse(path.read_text())
     found = []
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
 
     def visit(node: ast.AST, in_function: bool) -> None:
         for child in ast.iter_child_nodes(node):
             inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef))
             if isinstance(child, ast.Import):
                 found.extend((a.name, child, in_function) for a in child.names)
-            elif isinstance(child, ast.ImportFrom) and child.level == 0 and child.module:
-                found.append((child.module, child, in_function))
-                found.extend((f"{child.module}.{a.name}", child, in_function) for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                base = ".".join(package.split(".")[: len(package.split(".")) - child.level + 1]) if child.level else ""
+                target = ".".join(p for p in (base, child.module or "") if p)
+                if target:
+                    found.append((target, child, in_function))
+                    found.extend((f"{target}.{a.name}", child, in_function) for a in child.names)
             visit(child, inner)
 
     visit(tree, False)
@@ -63,7 +68,7 @@ def internal_graph() -> dict[str, set[str]]:
     mods = modules()
     graph: dict[str, set[str]] = defaultdict(set)
     for name, path in mods.items():
-        for target, _, _ in imports_of(path):
+        for target, _, _ in imports_of(path, name):
             if target in mods and target != name:
                 graph[name].add(target)
     return graph
@@ -112,6 +117,24 @@ def test_nothing_imports_the_folders_by_their_old_top_level_names():
     assert offenders + tests == []
 
 
+def test_shared_names_its_own_floor_by_relative_imports_only():
+    """Inside shared/, ``from .config import ...``: an import of ``curiobot.<anything>`` there
+    would read, to anyone checking the floors by name, as an import of the program."""
+    offenders = [
+        f"{name}:{node.lineno} imports {target}"
+        for name, path in modules().items()
+        if floor(name) == "shared"
+        for target, node, _ in imports_of(path, name)
+        if isinstance(node, (ast.Import, ast.ImportFrom))
+        and getattr(node, "level", 0) == 0
+        and target.split(".")[0] == "curiobot"
+    ]
+    assert offenders == []
+    assert any(
+        t == "curiobot.shared.config" for t, _, _ in imports_of(ROOT / "shared" / "bins.py", "curiobot.shared.bins")
+    )
+
+
 def test_the_package_root_imports_nothing_but_sys():
     """Every service imports curiobot/__init__.py on its way to curiobot.shared: it stays light."""
     assert [target for target, _, _ in imports_of(ROOT / "curiobot" / "__init__.py")] == ["sys"]
@@ -143,7 +166,7 @@ def test_no_function_level_import_but_heavy_optional_ones_with_a_reason():
     offenders = []
     for name, path in modules().items():
         lines = path.read_text().splitlines()
-        for target, node, in_function in imports_of(path):
+        for target, node, in_function in imports_of(path, name):
             if not in_function:
                 continue
             if target not in HEAVY and target.rsplit(".", 1)[0] not in HEAVY:
