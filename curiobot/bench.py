@@ -126,62 +126,112 @@ def zenoh_round_trip(port: int, pings: int = 2000) -> float:
             s.close()
 
 
+RING_KEY = "bench/ring"
+
+
+def relay(endpoint: str, i: int, n: int, laps: int = 0) -> None:
+    """One process of ``ring_steps_per_second``: receive ``bench/ring/<i>`` as a service
+    receives (zenoh callback, queue, main thread) and publish it on ``bench/ring/<i+1>``. The
+    last relay also takes every key of the ring, as the recorder takes every message of a
+    step. Relay 0 (``laps`` > 0) sends the first message, times ``laps`` laps after a tenth
+    as many to warm up and prints laps/s."""
+    session = zenoh.open(zenoh_config(connect=[endpoint]))
+    inbox: queue.Queue = queue.Queue()
+    session.declare_subscriber(f"{RING_KEY}/{i}", lambda s: inbox.put(s.payload.to_bytes()))
+    if i == n - 1:
+        seen: queue.Queue = queue.Queue()
+        session.declare_subscriber(f"{RING_KEY}/*", lambda s: seen.put(s.payload.to_bytes()))
+    out = session.declare_publisher(f"{RING_KEY}/{(i + 1) % n}", congestion_control=zenoh.CongestionControl.BLOCK)
+    print("ready", flush=True)
+    if laps:
+        warm = max(1, laps // 10)
+
+        def lap(n: int, timeout: float) -> None:
+            """Send message n round and wait for it (a stray from the start-up is passed over)."""
+            payload = n.to_bytes(8, "big") + b"x" * 192
+            out.put(payload)
+            while inbox.get(timeout=timeout) != payload:
+                pass
+
+        for attempt in range(100):  # until the ring is complete (declarations travel asynchronously)
+            try:
+                lap(attempt, timeout=0.5)
+                break
+            except queue.Empty:
+                continue
+        else:
+            raise SystemExit("the ring did not close within 50 s")
+        for k in range(100, 100 + warm + laps):
+            if k == 100 + warm:
+                start = time.perf_counter()
+            lap(k, timeout=5)
+        print(f"laps_per_second {laps / (time.perf_counter() - start)}", flush=True)
+        out.put(b"stop")
+    else:
+        while (payload := inbox.get()) != b"stop":
+            out.put(payload)
+        if i < n - 1:
+            out.put(payload)
+    session.close()
+
+
+def ring_steps_per_second(hops: int, laps: int = 3000) -> float:
+    """Laps/s of a message passed round a ring of ``hops`` processes through a router
+    process, each receiving as a service does and doing nothing else: the transport's
+    ceiling for the set's shape on this machine under its own load (the round trip is two
+    sessions alone)."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    router_code = (
+        "import time, zenoh; from curiobot.shared.bus import zenoh_config; from curiobot.shared.config import DEPLOY\n"
+        f"s = zenoh.open(zenoh_config(DEPLOY / 'zenoh' / 'router.json5', listen=['{endpoint}']))\n"
+        "print('ready', flush=True); time.sleep(3600)"
+    )
+    procs = [subprocess.Popen([sys.executable, "-c", router_code], stdout=subprocess.PIPE, text=True)]
+
+    def line(proc: subprocess.Popen) -> str:
+        assert proc.stdout is not None
+        return proc.stdout.readline()
+
+    try:
+        line(procs[0])
+        for i in [*range(1, hops), 0]:
+            code = f"from curiobot.bench import relay; relay({endpoint!r}, {i}, {hops}, {laps if i == 0 else 0})"
+            procs.append(subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True))
+            if i:
+                line(procs[-1])
+        driver = procs[-1]
+        lines = [line(driver) for _ in range(2)]
+        driver.wait(timeout=120)
+        if driver.returncode != 0 or not lines[1].startswith("laps_per_second"):
+            raise RuntimeError(f"the relay ring failed (relay 0 exited {driver.returncode})")
+        return float(lines[1].split()[1])
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
 def bench_zenoh(args: argparse.Namespace) -> dict:
     """Lock-step steps/s of the real process set, and the zenoh round trip measured in the same run.
 
     Each step crosses six sequential hops (raw, percept, learning, rewards, motor, and the
     recorder's recorded(t) after motor), each a client -> router -> client leg, i.e. half a
     measured round trip: the ceiling is 1 / (6 · rtt / 2) steps/s before any computation.
+    The ring (``ring_steps_per_second``) is the same six hops between six processes that do
+    nothing but pass the message on: what the transport allows under its own load, so
+    ``fraction_of_ring`` is the share the services' work leaves. The rate comes from a run
+    nobody else watches; the stages from a second, half as long, with ``StageClock`` (an
+    observer of every message slows the set by a sixth).
     """
     steps = args.steps or 3000
-    port = free_port()
-    rtt = rtt_before = zenoh_round_trip(free_port())
-    with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp) / "run"
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "curiobot",
-                "up",
-                "--mode",
-                "lockstep",
-                "--steps",
-                str(steps),
-                "--port",
-                str(port),
-                "--run-dir",
-                str(run_dir),
-                "--scenario",
-                "full",
-                "--condition",
-                "intrinsic",
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.STDOUT,
-        )
-        checkpoint, marks = Checkpoint(run_dir / "world.json"), []
-        stages = StageClock(f"tcp/127.0.0.1:{port}")
-        try:
-            while proc.poll() is None:
-                stages.open()
-                snap = checkpoint.load()
-                if snap is not None:
-                    marks.append((time.perf_counter(), snap["t"]))
-                time.sleep(0.05)
-            proc.wait()
-        finally:
-            stages.close()
-        rtt_after = zenoh_round_trip(free_port())
-    # steady state: from step 10% to the first sight of the last step (start-up and the
-    # shutdown after the last step excluded)
-    marks = [m for m in marks if m[1] >= steps // 10]
-    if marks:
-        last = marks[-1][1]
-        marks = marks[: next(i for i, m in enumerate(marks) if m[1] == last) + 1]
-    rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
-    rtt = statistics.median([rtt, rtt_after])  # the transport before and after the run
+    rtt_before = zenoh_round_trip(free_port())
+    rate, _ = _lockstep_set(steps, observe=False)
+    _, stages = _lockstep_set(max(steps // 2, 200), observe=True)
+    rtt_after = zenoh_round_trip(free_port())
+    ring = ring_steps_per_second(hops)
+    rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     return {
         "steps": steps,
@@ -191,8 +241,45 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ceiling_steps_per_second": round(ceiling, 1) if ceiling else None,
         "fraction_of_ceiling": round(rate / ceiling, 2) if ceiling else None,
         "hops_per_step": hops,
-        **{f"stage_ms_{name}": ms for name, ms in stages.medians().items()},
+        "ring_steps_per_second": round(ring, 1),
+        "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
+        "fraction_of_ring": round(rate / ring, 2),
+        **{f"stage_ms_{name}": ms for name, ms in stages.items()},
     }
+
+
+def _lockstep_set(steps: int, observe: bool) -> tuple[float, dict[str, float | None]]:
+    """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic): its
+    steady-state steps/s, and the stage medians if ``observe``."""
+    port = free_port()
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "run"
+        command = ["up", "--mode", "lockstep", "--steps", str(steps), "--port", str(port)]
+        command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
+        )
+        checkpoint, marks = Checkpoint(run_dir / "world.json"), []
+        stages = StageClock(f"tcp/127.0.0.1:{port}")
+        try:
+            while proc.poll() is None:
+                if observe:
+                    stages.open()
+                snap = checkpoint.load()
+                if snap is not None:
+                    marks.append((time.perf_counter(), snap["t"]))
+                time.sleep(0.05)
+            proc.wait()
+        finally:
+            stages.close()
+    # steady state: from step 10% to the first sight of the last step (start-up and the
+    # shutdown after the last step excluded)
+    marks = [mark for mark in marks if mark[1] >= steps // 10]
+    if marks:
+        last = marks[-1][1]
+        marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
+    rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
+    return rate, stages.medians()
 
 
 class StageClock:
