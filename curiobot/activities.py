@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from curiobot.experiment.stats import bootstrap_ci
 from curiobot.services.action.conditions import RewardSum
 from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.select import MotorSpace, select_exact
@@ -53,12 +54,20 @@ class Result:
     """mean squared error of the learner on the learnable map at the end."""
 
 
-def run(cfg: MotivationConfig, steps: int = 3000, seed: int = 0, warmup: int = 500, chooser: str = "curious") -> Result:
-    """One run of the three-activity test; ``chooser`` is 'curious' (greedy eq. 3) or 'random'."""
+def run(
+    cfg: MotivationConfig,
+    steps: int = 3000,
+    seed: int = 0,
+    warmup: int = 500,
+    chooser: str = "curious",
+    rewards: RewardsConfig | None = None,
+) -> Result:
+    """One run of the three-activity test; ``chooser`` is 'curious' (greedy eq. 3) or 'random';
+    ``rewards`` weighs the values as on the robot (its ``revisit`` bonus; default: none)."""
     rng = np.random.default_rng(seed)
     learner = Learner(5, 2, cfg, seed=seed, bins=BINS)
     mirror = RegionMirror(sm_dim=5, bins=BINS, prior=learner.progress.prior)
-    valuation = RewardSum("intrinsic", (), RewardsConfig())
+    valuation = RewardSum("intrinsic", (), rewards or RewardsConfig())
     counts = np.zeros(3, int)
     learnable = 0
     for t in range(steps):
@@ -83,6 +92,7 @@ def run(cfg: MotivationConfig, steps: int = 3000, seed: int = 0, warmup: int = 5
                 region_count=learner.region_count,
                 split=obs.split,
                 bin=obs.bin,
+                seen=obs.seen,
             )
         )
     test = np.random.default_rng(10_000 + seed)
@@ -95,27 +105,37 @@ def run(cfg: MotivationConfig, steps: int = 3000, seed: int = 0, warmup: int = 5
     return Result(tuple(float(c / total) for c in counts), learnable, float(np.mean(errors)))  # type: ignore[arg-type]
 
 
-def compare(cfg: MotivationConfig, seeds: range, steps: int = 3000) -> dict[str, float]:
-    """Curiosity under ``cfg`` against a uniform-random chooser, means over ``seeds``."""
-    curious = [run(cfg, steps, s) for s in seeds]
+def compare(cfg: MotivationConfig, seeds: range, steps: int = 3000, rewards: RewardsConfig | None = None) -> dict:
+    """Curiosity under ``cfg`` (and ``rewards``' revisit bonus) against a uniform-random chooser
+    on the same seeds: mean shares, learnable samples, and the test error — mean, median, the
+    seeds where curiosity's is lower, and the median paired difference with its 95% interval
+    (a bootstrap over seeds)."""
+    curious = [run(cfg, steps, s, rewards=rewards) for s in seeds]
     random = [run(cfg, steps, s, chooser="random") for s in seeds]
-    out: dict[str, float] = {}
+    out: dict = {}
     for i, name in enumerate(ACTIVITIES):
         out[f"share_{name}"] = round(float(np.mean([r.shares[i] for r in curious])), 3)
     out["learnable_samples"] = round(float(np.mean([r.learnable_samples for r in curious])), 1)
-    out["test_error"] = round(float(np.mean([r.test_error for r in curious])), 5)
     out["random_learnable_samples"] = round(float(np.mean([r.learnable_samples for r in random])), 1)
-    out["random_test_error"] = round(float(np.mean([r.test_error for r in random])), 5)
+    mine, theirs = np.array([r.test_error for r in curious]), np.array([r.test_error for r in random])
+    out["test_error_mean"] = round(float(mine.mean()), 5)
+    out["random_test_error_mean"] = round(float(theirs.mean()), 5)
+    out["test_error_median"] = round(float(np.median(mine)), 5)
+    out["random_test_error_median"] = round(float(np.median(theirs)), 5)
+    out["test_error_lower_in"] = f"{int((mine < theirs).sum())}/{len(mine)}"
+    low, high = bootstrap_ci(mine - theirs)
+    out["test_error_median_difference"] = f"{np.median(mine - theirs):+.5f} [{low:+.5f}, {high:+.5f}]"
     return out
 
 
-def bench_curiosity(args: argparse.Namespace) -> dict[str, float]:
-    """``curiobot bench curiosity``: the three-activity test for each measure of progress."""
+def bench_curiosity(args: argparse.Namespace) -> dict:
+    """``curiobot bench curiosity``: the three-activity test for each measure of progress, on
+    seeds 0-19 (the measures' settings were chosen on seeds 100-109)."""
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
-    out: dict[str, float] = {}
+    out: dict = {}
     for name in ("paper", "robust", "trend"):
         cfg = dataclasses.replace(base, progress=name)
-        for key, value in compare(cfg, range(5), steps).items():
+        for key, value in compare(cfg, range(20), steps).items():
             out[f"{name}_{key}"] = value
     return out

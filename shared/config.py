@@ -150,6 +150,12 @@ class RewardsConfig:
     alpha_fiducial: float = 1.0
     """eq. 1 weight of the fiducial-progress term r^f."""
     alpha_tutor: float = 1.0
+    """eq. 1 weight of the tutor term r^int."""
+    revisit: float = 0.0
+    """beta of the revisit bonus beta · sqrt(ln(1 + t) / (1 + n)) added to r^l of a (region,
+    bin) cell that has seen n errors, valued at step t (UCB1's exploration term): a cell not
+    tried for long regains value while the others are tried, so no choice is frozen at the
+    value it had when last tried. 0: off (the paper)."""
     fiducial_reward: str = "distance"
     """r^f: 'distance' (decrease of sqrt(x² + y²) between sightings) or 'xy' (decrease of
     |x| plus decrease of |y|, which pulls a rotating robot to the edge of the view)."""
@@ -161,8 +167,8 @@ class RewardsConfig:
     def __post_init__(self) -> None:
         if self.fiducial_reward not in ("distance", "xy"):
             raise ConfigError(f"[rewards] fiducial_reward must be 'distance' or 'xy', not {self.fiducial_reward!r}")
-
-    """eq. 1 weight of the tutor term r^int."""
+        if not self.revisit >= 0.0:
+            raise ConfigError(f"[rewards] revisit must be 0 or more, not {self.revisit}")
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,8 @@ INT_BOUNDS: dict[str, tuple[int, int]] = {
     "sm_dim": (SM_DIM, SM_DIM),
     "bins": (1, MAX_BINS),
     "count": (0, 2**53),
+    "seen": (0, 2**53),
+    "bin_seen": (0, 2**53),
     "reward": (0, 2**53),
 }
 """integer fields by name -> the range the codec accepts (a field's own min/max wins)."""
@@ -151,6 +153,8 @@ class Learning:
     split: Split | None = None
     bin: int = 0
     """motor bin of M(t-1) (shared/bins.py)."""
+    seen: int = 0
+    """errors that (region, bin) has seen, this one included (action's revisit bonus)."""
 
     def check(self) -> None:
         sp = self.split
@@ -172,12 +176,18 @@ class RegionInfo:
     """mean error per motor bin."""
     bin_lp: tuple[float, ...] = vec(max_length=4096)
     """learning progress per motor bin."""
+    bin_seen: tuple[int, ...] = vec(max_length=4096)
+    """errors seen per motor bin (empty: not known, taken as none)."""
 
     def check(self) -> None:
         if len(self.lower) != len(self.upper):
             raise ValueError("region lower and upper bounds differ in length")
         if len(self.bin_lp) != len(self.bin_mean_error):
             raise ValueError("region bin_lp and bin_mean_error differ in length")
+        if self.bin_seen and len(self.bin_seen) != len(self.bin_lp):
+            raise ValueError("region bin_seen and bin_lp differ in length")
+        if any(n < 0 for n in self.bin_seen):
+            raise ValueError("region bin_seen holds a negative count")
 
 
 @dataclass(frozen=True)

@@ -43,14 +43,22 @@ EXAMPLES = [
         region_count=5,
         split=m.Split(parent=4, dim=7, value=0.31, low=5, high=6),
     ),
-    m.Learning(t=4, region=5, error=0.2, mean_error=0.25, lp=-0.01, region_count=5, split=None),
+    m.Learning(t=4, region=5, error=0.2, mean_error=0.25, lp=-0.01, region_count=5, split=None, seen=12),
     m.RegionTable(
         t=3,
         sm_dim=SM_DIM,
         bins=2,
         regions=(
             m.RegionInfo(
-                0, (0.0,) * SM_DIM, (1.0,) * SM_DIM, 10, 0.1, 0.0, bin_mean_error=(0.1, 0.2), bin_lp=(0.0, 0.01)
+                0,
+                (0.0,) * SM_DIM,
+                (1.0,) * SM_DIM,
+                10,
+                0.1,
+                0.0,
+                bin_mean_error=(0.1, 0.2),
+                bin_lp=(0.0, 0.01),
+                bin_seen=(4, 6),
             ),
         ),
     ),

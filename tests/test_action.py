@@ -237,3 +237,45 @@ def test_the_extrinsic_condition_values_reward_terms_and_intrinsic_ignores_them(
     mirror.mean_error[(0, 0)] = 0.7
     assert condition("max_error", cfg.rewards).value(mirror, 0, 0, 12) == 0.7
     assert not condition("random", cfg.rewards).greedy
+
+
+def test_the_revisit_bonus_is_ucb1s_term_and_off_by_default():
+    from curiobot.shared.config import RewardsConfig
+
+    mirror = mirror_with_splits(BINS)
+    mirror.on_learning(Learning(t=20, region=5, error=0.1, mean_error=0.1, lp=0.02, region_count=4, bin=3, seen=24))
+    plain = condition("intrinsic", RewardsConfig())
+    revisit = condition("intrinsic", RewardsConfig(revisit=0.05))
+    t = 99
+    assert plain.value(mirror, 5, 3, t) == 0.02  # the paper's LP, nothing added
+    assert revisit.value(mirror, 5, 3, t) == pytest.approx(0.02 + 0.05 * np.sqrt(np.log(1 + t) / 25))
+    assert revisit.value(mirror, 5, 4, t) == pytest.approx(0.05 * np.sqrt(np.log(1 + t)))  # never tried
+    assert revisit.value(mirror, 5, 3, 10 * t) > revisit.value(mirror, 5, 3, t)  # it grows while untried
+
+
+def test_the_exact_selector_matches_the_oracle_with_the_revisit_bonus():
+    from curiobot.shared.config import RewardsConfig
+
+    mirror = mirror_with_splits(BINS)
+    rng = np.random.default_rng(8)
+    for b, n in enumerate(rng.integers(0, 50, 12).tolist()):
+        for rid in (1, 5, 6):
+            mirror.on_learning(Learning(t=3, region=rid, error=0, mean_error=0, lp=0.0, region_count=4, bin=b, seen=n))
+    val = condition("intrinsic", RewardsConfig(revisit=0.05))
+    for t in (10, 500):
+        exact = select_exact(mirror, S, t, val, MotorSpace(), rng)
+        oracle = select_sampled(mirror, S, t, val, MotorSpace(), rng, candidates=100_000)
+        assert (exact.region, exact.bin, exact.value) == (oracle.region, oracle.bin, oracle.value)
+
+
+def test_a_mirror_keeps_each_cells_count_across_splits_and_from_a_table():
+    from curiobot.shared.messages import RegionInfo, RegionTable
+
+    mirror = RegionMirror(bins=BINS)
+    mirror.on_learning(Learning(t=1, region=0, error=0, mean_error=0, lp=0, region_count=1, bin=2, seen=7))
+    split = Split(parent=0, dim=0, value=0.5, low=1, high=2)
+    mirror.on_learning(Learning(t=2, region=0, error=0, mean_error=0, lp=0, region_count=2, bin=2, seen=8, split=split))
+    assert mirror.seen[(1, 2)] == mirror.seen[(2, 2)] == 8  # the children inherit the parent's
+    info = RegionInfo(4, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2, (0.1,) * 12, (0.2,) * 12, tuple(range(12)))
+    mirror.load(RegionTable(t=10, sm_dim=28, regions=(info,), bins=12))
+    assert mirror.seen[(4, 11)] == 11

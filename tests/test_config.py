@@ -48,3 +48,10 @@ def test_bad_files_are_one_line_errors(tmp_path, text, complaint):
     with pytest.raises(ConfigError) as err:
         load_run_config(bad)
     assert complaint.lower() in str(err.value).lower() and "\n" not in str(err.value)
+
+
+def test_a_negative_revisit_bonus_is_a_config_error():
+    from curiobot.shared.config import ConfigError, RewardsConfig
+
+    with pytest.raises(ConfigError, match="revisit"):
+        RewardsConfig(revisit=-0.1)

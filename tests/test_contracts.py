@@ -172,3 +172,13 @@ def test_a_split_on_a_dimension_outside_the_layout_and_an_empty_region_table_are
     table = next(e for e in EXAMPLES if isinstance(e, m.RegionTable))
     with pytest.raises(codec.DecodeError, match="at least one region"):
         codec.decode(m.RegionTable, msgpack.packb({**msgpack.unpackb(codec.encode(table)), "regions": []}))
+
+
+def test_a_region_table_with_a_wrong_length_or_negative_count_per_bin_is_refused():
+    table = next(e for e in EXAMPLES if isinstance(e, m.RegionTable))
+    body = msgpack.unpackb(codec.encode(table))
+    region = body["regions"][0]
+    for seen, words in (([4], "differ in length"), ([4, -1], "negative count")):
+        bad = {**body, "regions": [{**region, "bin_seen": seen}]}
+        with pytest.raises(codec.DecodeError, match=words):
+            codec.decode(m.RegionTable, msgpack.packb(bad))

@@ -7,6 +7,7 @@ region with the highest mean error) and random (no greedy choice at all).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -18,7 +19,8 @@ from curiobot.shared.config import RewardsConfig
 
 @dataclass(frozen=True)
 class RewardSum:
-    """Eq. 1 for one (region n, motor bin): alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)."""
+    """Eq. 1 for one (region n, motor bin): alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)
+    (LP with the revisit bonus when ``rewards.revisit`` > 0)."""
 
     name: str
     kinds: tuple[str, ...]
@@ -32,7 +34,11 @@ class RewardSum:
 
     def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
         cell = (rid, b)
-        v = self.rewards.alpha_lp * mirror.lp.get(cell, mirror.prior)
+        lp = mirror.lp.get(cell, mirror.prior)
+        beta = self.rewards.revisit
+        if beta:  # the revisit bonus (RewardsConfig.revisit)
+            lp += beta * math.sqrt(math.log1p(max(t, 0)) / (1 + mirror.seen.get(cell, 0)))
+        v = self.rewards.alpha_lp * lp
         terms = mirror.terms.get(cell)
         if terms:  # a term valued at t0 is worth value · phi^(t - t0) at t (exact: see RegionMirror)
             phi = self.rewards.phi

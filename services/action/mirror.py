@@ -37,6 +37,8 @@ class RegionMirror:
         self._set(self.ids, self.lower, self.upper)
         self.lp: dict[Pair, float] = {}
         self.mean_error: dict[Pair, float] = {}
+        self.seen: dict[Pair, int] = {}
+        """errors each cell has seen (the revisit bonus; a cell not named has seen none)."""
         self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
         self.cells: dict[tuple[int, object], list[tuple[int, float]]] = {}
         """(region, motor space) -> [(bin, measure > 0)]: action selection's cache (boxes are immutable)."""
@@ -53,6 +55,7 @@ class RegionMirror:
                 self.stale = True
             self.lp[(msg.region, msg.bin)] = msg.lp
             self.mean_error[(msg.region, msg.bin)] = msg.mean_error
+            self.seen[(msg.region, msg.bin)] = msg.seen
         if msg.split is not None:
             self._split(msg.split.parent, msg.split.dim, msg.split.value, msg.split.low, msg.split.high)
 
@@ -75,6 +78,8 @@ class RegionMirror:
             for store in (self.lp, self.mean_error):
                 if (parent, b) in store:
                     store[(low, b)] = store[(high, b)] = store.pop((parent, b))
+            if (parent, b) in self.seen:
+                self.seen[(low, b)] = self.seen[(high, b)] = self.seen.pop((parent, b))
 
     def _set(self, ids: list[int], lower: np.ndarray, upper: np.ndarray) -> None:
         self.ids, self.lower, self.upper = ids, lower, upper
@@ -97,6 +102,7 @@ class RegionMirror:
         self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
         self.lp = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_lp)}
         self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}
+        self.seen = {(r.id, b): n for r in regions for b, n in enumerate(r.bin_seen)}
         self.stale = False
 
     def containing(self, s: np.ndarray) -> np.ndarray:

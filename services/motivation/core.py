@@ -71,6 +71,7 @@ class MotivationCore:
                 region_count=self.learner.region_count,
                 split=obs.split,
                 bin=obs.bin,
+                seen=obs.seen,
             )
         else:
             out = Learning(

@@ -53,6 +53,8 @@ class Observation:
     lp: float
     split: Split | None
     bin: int = 0
+    seen: int = 0
+    """errors that (leaf, bin) has seen, this one included."""
 
 
 class Learner:
@@ -121,7 +123,7 @@ class Learner:
         self.steps += 1
         event = self._maybe_split(leaf)
         mean, lp = self.progress(history)
-        return Observation(leaf.id, error, mean, lp, event, b)
+        return Observation(leaf.id, error, mean, lp, event, b, history.seen)
 
     def _maybe_split(self, leaf: Region) -> Split | None:
         mem = leaf.mem
@@ -169,6 +171,7 @@ class Learner:
                     lp=lp,
                     bin_mean_error=tuple(m for m, _ in per_bin),
                     bin_lp=tuple(p for _, p in per_bin),
+                    bin_seen=tuple(h.seen for h in r.bins),
                 )
             )
         return out
