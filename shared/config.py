@@ -185,10 +185,18 @@ class ActionConfig:
     """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
     creep_speed: float = 0.05
     """m/s allowed at any clearance, so the robot can still reach the goal object."""
+    safety: str = "clip"
+    """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
+    bound) or "restrict" (only commands within the bounds are chosen, so the command executed
+    is the command chosen and its region learns; services/action/safety.py)."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.epsilon <= 1.0:
             raise ConfigError(f"[action] epsilon must lie in [0, 1], not {self.epsilon}")
+        if self.safety not in ("clip", "restrict"):
+            raise ConfigError(f"[action] safety must be 'clip' or 'restrict', not {self.safety!r}")
+        if not self.creep_speed > 0.0:
+            raise ConfigError(f"[action] creep_speed must be above 0, not {self.creep_speed}")
 
 
 @dataclass(frozen=True)

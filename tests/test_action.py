@@ -279,3 +279,56 @@ def test_a_mirror_keeps_each_cells_count_across_splits_and_from_a_table():
     info = RegionInfo(4, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2, (0.1,) * 12, (0.2,) * 12, tuple(range(12)))
     mirror.load(RegionTable(t=10, sm_dim=28, regions=(info,), bins=12))
     assert mirror.seen[(4, 11)] == 11
+
+
+def test_allowed_translational_is_the_safety_filters_bounds_in_normalised_commands():
+    from curiobot.services.action.safety import allowed_translational
+
+    cfg, world = ActionConfig(), WorldConfig()
+    assert allowed_translational((1.0,) * 25, cfg, world) == (0.0, 1.0)  # clear all round
+    near = [1.0] * 25
+    for i in FRONT:
+        near[i] = 0.0  # a wall touching the front
+    low, high = allowed_translational(tuple(near), cfg, world)
+    assert low == 0.0 and high == pytest.approx((1 + cfg.creep_speed / world.max_translational) / 2)
+
+
+def test_the_exact_selector_matches_the_oracle_within_a_restricted_translational_range():
+    mirror = mirror_with_splits(BINS)
+    rng = np.random.default_rng(11)
+    space = MotorSpace(v_low=0.3, v_high=0.55)  # leaf 1 (v < .5) and the v >= .5 leaves both reachable
+    for _ in range(6):
+        values = {(rid, b): float(v) for rid in (1, 3, 5, 6) for b, v in enumerate(rng.normal(size=12))}
+        exact = select_exact(mirror, S, 0, Fixed(values), space, rng)
+        oracle = select_sampled(mirror, S, 0, Fixed(values), space, rng, candidates=100_000)
+        assert (exact.region, exact.bin, exact.value) == (oracle.region, oracle.bin, oracle.value)
+        assert 0.3 <= exact.action[0] <= 0.55
+    only_low = MotorSpace(v_low=0.1, v_high=0.4)  # region 1 only: the v >= .5 leaves are out of reach
+    best = Fixed({(6, b): 9.0 for b in range(12)} | {(1, b): 1.0 for b in range(12)})
+    assert select_exact(mirror, S, 0, best, only_low, rng).region == 1
+
+
+@pytest.mark.parametrize("safety", ["clip", "restrict"])
+def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
+    import dataclasses
+
+    from curiobot.runner import run
+    from curiobot.shared import messages as m
+
+    # reach_goal splits every 8 exemplars, so its leaves soon cut the translational command
+    cfg = load_run_config(scenario="reach_goal", condition="intrinsic", seed=105)
+    cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
+    chosen, learnt = {}, {}
+
+    def observe(bus):
+        bus.subscribe(m.Motor, lambda msg: msg.greedy and chosen.__setitem__(msg.t, (msg.region, msg.bin)))
+        bus.subscribe(m.Learning, lambda msg: learnt.__setitem__(msg.t - 1, (msg.region, msg.bin)))
+
+    run(cfg, 600, observers=(observe,))
+    compared = [t for t in chosen if t in learnt]
+    elsewhere = sum(learnt[t] != chosen[t] for t in compared)
+    assert len(compared) > 300
+    if safety == "restrict":
+        assert elsewhere == 0
+    else:  # the paper's clipping: a clipped command learns in another region than the one chosen
+        assert elsewhere > len(compared) // 2

@@ -55,3 +55,12 @@ def test_a_negative_revisit_bonus_is_a_config_error():
 
     with pytest.raises(ConfigError, match="revisit"):
         RewardsConfig(revisit=-0.1)
+
+
+def test_an_unknown_safety_mode_or_no_creep_speed_is_a_config_error():
+    from curiobot.shared.config import ActionConfig, ConfigError
+
+    with pytest.raises(ConfigError, match="safety"):
+        ActionConfig(safety="off")
+    with pytest.raises(ConfigError, match="creep_speed"):
+        ActionConfig(creep_speed=0.0)

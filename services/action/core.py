@@ -2,18 +2,20 @@
 
 Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
 condition; otherwise (and always in the random baseline) a uniform allowed action.
-The translational command then passes the safety filter.
+The translational command then passes the safety filter (under ``[action] safety =
+"restrict"`` both choices are made among the commands within its bounds already).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from curiobot.services.action.conditions import Valuation
 from curiobot.services.action.mirror import RegionMirror
-from curiobot.services.action.safety import safe_translational
+from curiobot.services.action.safety import allowed_translational, safe_translational
 from curiobot.services.action.select import MotorSpace, select_exact
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
@@ -74,11 +76,15 @@ class ActionCore:
 
     def decide(self, t: int, s: tuple[float, ...]) -> Motor:
         explore = self.rng.random() < self.cfg.epsilon
+        space = self.motor_space
+        if self.cfg.safety == "restrict" and space.translational:
+            v_low, v_high = allowed_translational(s, self.cfg, self.world)
+            space = dataclasses.replace(space, v_low=v_low, v_high=v_high)
         choice = None
         if self.valuation.greedy and not explore:
-            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, self.motor_space, self.rng)
+            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, space, self.rng)
         if choice is None:
-            action = self.motor_space.sample(self.rng)
+            action = space.sample(self.rng)
             region, b = self.mirror.cell_of(np.concatenate([s, action]))
             expected, greedy = self.valuation.value(self.mirror, region, b, t), False
         else:

@@ -40,8 +40,9 @@ class RegionMirror:
         self.seen: dict[Pair, int] = {}
         """errors each cell has seen (the revisit bonus; a cell not named has seen none)."""
         self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
-        self.cells: dict[tuple[int, object], list[tuple[int, float]]] = {}
-        """(region, motor space) -> [(bin, measure > 0)]: action selection's cache (boxes are immutable)."""
+        self.cells: dict[tuple[int, object], list[tuple[int, float, float, float]]] = {}
+        """(region, motor space) -> [(bin, measure > 0, the cell's v range)]: action selection's
+        cache (boxes are immutable)."""
         self.stale = False
         """set when a message names a region this mirror cannot place (the motivation node
         restarted from an older checkpoint): the node then reloads the region table."""

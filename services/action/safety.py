@@ -4,6 +4,15 @@ Driving forward, speed is bounded by the clearance the front sonars (±10°, ±3
 report: bound(d) = max(creep, gain · (d - margin)); backward likewise with the rear
 sonars. The creep speed lets the robot still reach the goal object, which a sonar may
 see as an obstacle.
+
+``[action] safety`` says how: "clip" (the paper's filter, the default) chooses a command in
+the whole motor space and clips its speed to the bound; "restrict" chooses only among the
+commands within the bounds (``allowed_translational``), so the command executed is the one
+chosen. Under "clip", where the leaves cut the translational command, a command clipped to
+the creep speed lands in another region than the one eq. 3 chose: that region learns, the
+chosen one never does, and its value stays what it was when last tried, a choice the robot
+repeats (reach_goal, seed 105: 301 of 422 greedy commands learnt elsewhere). And near a wall
+every forward command, random ones included, becomes a creep into it.
 """
 
 from __future__ import annotations
@@ -16,9 +25,21 @@ def speed_bound(clearance: float, cfg: ActionConfig) -> float:
     return max(cfg.creep_speed, cfg.safety_gain * (clearance - cfg.safety_margin))
 
 
+def bounds(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
+    """(backward, forward) speed bounds (m/s, both > 0) at S(t) (sonar / range)."""
+    clearance = [min(s[i] for i in sonars) * world.sonar_range for sonars in (REAR_SONARS, FRONT_SONARS)]
+    return speed_bound(clearance[0], cfg), speed_bound(clearance[1], cfg)
+
+
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """Clip v (m/s) to the bound of the clearance in its direction; s is S(t) (sonar / range)."""
-    sonars = FRONT_SONARS if v > 0 else REAR_SONARS
-    clearance = min(s[i] for i in sonars) * world.sonar_range
-    bound = speed_bound(clearance, cfg)
-    return min(v, bound) if v > 0 else max(v, -bound)
+    backward, forward = bounds(s, cfg, world)
+    return min(v, forward) if v > 0 else max(v, -backward)
+
+
+def allowed_translational(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
+    """The normalised translational commands within the bounds at S(t): [v_low, v_high] of
+    [0, 1] (v = (2·a - 1)·max_translational), never empty (the creep speed is > 0)."""
+    backward, forward = bounds(s, cfg, world)
+    vmax = world.max_translational
+    return (1.0 - min(1.0, backward / vmax)) / 2.0, (1.0 + min(1.0, forward / vmax)) / 2.0

@@ -15,6 +15,7 @@ measure. A scenario may pin a dimension at 0.5 (w = 0, or gripper "none").
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,18 +27,31 @@ from curiobot.shared.layout import LEVELS
 
 @dataclass(frozen=True)
 class MotorSpace:
-    """Which motor dimensions the scenario lets the robot use (others pinned at 0.5)."""
+    """Which motor dimensions the scenario lets the robot use (others pinned at 0.5), and
+    which translational commands: [v_low, v_high] of the normalised v (the whole [0, 1]
+    unless the safety filter's bounds at S(t) restrict it, ``[action] safety = "restrict"``)."""
 
     translational: bool = True
     rotational: bool = True
     gripper: bool = True
+    v_low: float = 0.0
+    v_high: float = 1.0
+
+    @property
+    def unrestricted(self) -> MotorSpace:
+        """The same space with every translational command allowed."""
+        return dataclasses.replace(self, v_low=0.0, v_high=1.0)
+
+    def _range(self, d: int) -> tuple[float, float]:
+        return (self.v_low, self.v_high) if d == 0 else (0.0, 1.0)
 
     def measure(self, lo: np.ndarray, hi_open: np.ndarray) -> float:
         """Measure of (box ∩ allowed actions), each dimension's total being 1."""
         m = 1.0
         for d, free in ((0, self.translational), (1, self.rotational)):
             if free:
-                m *= max(0.0, min(hi_open[d], 1.0) - max(lo[d], 0.0))
+                low, high = self._range(d)
+                m *= max(0.0, min(hi_open[d], high) - max(lo[d], low))
             elif not lo[d] <= 0.5 < hi_open[d]:
                 return 0.0
         if self.gripper:
@@ -51,7 +65,8 @@ class MotorSpace:
         m = np.ones(len(lo))
         for d, free in ((0, self.translational), (1, self.rotational)):
             if free:
-                m = m * np.maximum(0.0, np.minimum(hi_open[:, d], 1.0) - np.maximum(lo[:, d], 0.0))
+                low, high = self._range(d)
+                m = m * np.maximum(0.0, np.minimum(hi_open[:, d], high) - np.maximum(lo[:, d], low))
             else:
                 m = np.where((lo[:, d] <= 0.5) & (0.5 < hi_open[:, d]), m, 0.0)
         if self.gripper:
@@ -70,7 +85,8 @@ class MotorSpace:
         a = [0.5, 0.5, 0.5]
         for d, free in ((0, self.translational), (1, self.rotational)):
             if free:
-                low, high = max(lo[d], 0.0), min(hi_open[d], 1.0)
+                low, high = self._range(d)
+                low, high = max(lo[d], low), min(hi_open[d], high)
                 a[d] = low + u[d] * (high - low)
         if self.gripper:
             levels = [g for g in LEVELS if lo[2] <= g < hi_open[2]]
@@ -82,7 +98,7 @@ class MotorSpace:
         size = 1 if n is None else n
         a = np.full((size, 3), 0.5)
         if self.translational:
-            a[:, 0] = rng.uniform(0.0, 1.0, size)
+            a[:, 0] = rng.uniform(self.v_low, self.v_high, size)
         if self.rotational:
             a[:, 1] = rng.uniform(0.0, 1.0, size)
         if self.gripper:
@@ -113,12 +129,7 @@ def select_exact(
         if one_bin:  # IAC as published: the cell is the leaf
             cells = [(0, motor.measure(lo_leaf, hi_leaf))]
         else:  # a region's box never changes (a split makes new ids): its cells' measures are cached
-            cells = mirror.cells.get((rid, motor))  # type: ignore[assignment]
-            if cells is None:
-                lo, hi = np.maximum(lo_leaf, mirror.bin_lower), np.minimum(hi_leaf, mirror.bin_upper)
-                measures = motor.measure_many(lo, hi)
-                cells = [(b, float(measures[b])) for b in np.flatnonzero(measures > 0.0).tolist()]
-                mirror.cells[(rid, motor)] = cells
+            cells = _cells(mirror, rid, motor, lo_leaf, hi_leaf)
         for b, m in cells:
             if m <= 0.0:
                 continue
@@ -138,6 +149,31 @@ def select_exact(
     hi = np.minimum(mirror.upper_open[i, ns:], mirror.bin_upper[b])
     action = motor.sample_in(rng, lo, hi)
     return Choice(mirror.ids[i], action, float(best_value), b)
+
+
+def _cells(
+    mirror: RegionMirror, rid: int, motor: MotorSpace, lo_leaf: np.ndarray, hi_leaf: np.ndarray
+) -> list[tuple[int, float]]:
+    """(bin, measure > 0) of a leaf's cells in ``motor``: cached for the unrestricted space
+    with each cell's v range, so a restriction of v (a new one every step) only rescales."""
+    whole = motor.unrestricted
+    cached = mirror.cells.get((rid, whole))
+    if cached is None:
+        lo, hi = np.maximum(lo_leaf, mirror.bin_lower), np.minimum(hi_leaf, mirror.bin_upper)
+        measures = whole.measure_many(lo, hi)
+        cached = [
+            (b, float(measures[b]), float(max(lo[b, 0], 0.0)), float(min(hi[b, 0], 1.0)))
+            for b in np.flatnonzero(measures > 0.0).tolist()
+        ]
+        mirror.cells[(rid, whole)] = cached
+    if motor == whole or not motor.translational:
+        return [(b, m) for b, m, _, _ in cached]
+    out = []
+    for b, m, v_lo, v_hi in cached:
+        kept = min(v_hi, motor.v_high) - max(v_lo, motor.v_low)
+        if kept > 0.0:
+            out.append((b, m * kept / (v_hi - v_lo)))
+    return out
 
 
 def select_sampled(
