@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from curiobot.shared.config import ConfigError, load_run_config
+from tests.conftest import ROOT
 
 
 def test_an_overlay_changes_only_what_it_names(tmp_path):
@@ -64,3 +65,8 @@ def test_an_unknown_safety_mode_or_no_creep_speed_is_a_config_error():
         ActionConfig(safety="off")
     with pytest.raises(ConfigError, match="creep_speed"):
         ActionConfig(creep_speed=0.0)
+
+
+@pytest.mark.parametrize("overlay", sorted(p.name for p in (ROOT / "deploy" / "overlays").glob("*.toml")))
+def test_every_shipped_overlay_loads_and_changes_something(overlay):
+    assert load_run_config(str(ROOT / "deploy" / "overlays" / overlay)) != load_run_config()
