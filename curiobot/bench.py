@@ -33,9 +33,11 @@ from curiobot.services.fusion.core import FusionConfig, FusionCore
 from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
+from curiobot.shared import codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus, zenoh_config
 from curiobot.shared.config import DEPLOY, ConfigError, load_run_config
+from curiobot.shared.layout import SENSOR_DIM
 
 
 def bench_world(args: argparse.Namespace) -> dict:
@@ -129,18 +131,25 @@ def zenoh_round_trip(port: int, pings: int = 2000) -> float:
 RING_KEY = "bench/ring"
 
 
-def relay(endpoint: str, i: int, n: int, laps: int = 0) -> None:
+def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False) -> None:
     """One process of ``ring_steps_per_second``: receive ``bench/ring/<i>`` as a service
     receives (zenoh callback, queue, main thread) and publish it on ``bench/ring/<i+1>``. The
     last relay also takes every key of the ring, as the recorder takes every message of a
     step. Relay 0 (``laps`` > 0) sends the first message, times ``laps`` laps after a tenth
-    as many to warm up and prints laps/s."""
+    as many to warm up and prints laps/s. ``messages``: the message is a Percept, which every
+    relay decodes (with the codec's checks) and encodes again, and the last decodes all it
+    takes on zenoh's thread, as the recorder does."""
     session = zenoh.open(zenoh_config(connect=[endpoint]))
     inbox: queue.Queue = queue.Queue()
     session.declare_subscriber(f"{RING_KEY}/{i}", lambda s: inbox.put(s.payload.to_bytes()))
     if i == n - 1:
         seen: queue.Queue = queue.Queue()
-        session.declare_subscriber(f"{RING_KEY}/*", lambda s: seen.put(s.payload.to_bytes()))
+
+        def take(sample: Any) -> None:
+            payload = sample.payload.to_bytes()
+            seen.put(codec.decode(m.Percept, payload) if messages and payload != b"stop" else payload)
+
+        session.declare_subscriber(f"{RING_KEY}/*", take)
     out = session.declare_publisher(f"{RING_KEY}/{(i + 1) % n}", congestion_control=zenoh.CongestionControl.BLOCK)
     print("ready", flush=True)
     if laps:
@@ -148,6 +157,11 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0) -> None:
 
         def lap(n: int, timeout: float) -> None:
             """Send message n round and wait for it (a stray from the start-up is passed over)."""
+            if messages:
+                out.put(codec.encode(m.Percept(t=n, s=(0.5,) * SENSOR_DIM, fiducial_x=0.25)))
+                while codec.decode(m.Percept, inbox.get(timeout=timeout)).t != n:
+                    pass
+                return
             payload = n.to_bytes(8, "big") + b"x" * 192
             out.put(payload)
             while inbox.get(timeout=timeout) != payload:
@@ -169,13 +183,13 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0) -> None:
         out.put(b"stop")
     else:
         while (payload := inbox.get()) != b"stop":
-            out.put(payload)
+            out.put(codec.encode(codec.decode(m.Percept, payload)) if messages else payload)
         if i < n - 1:
             out.put(payload)
     session.close()
 
 
-def ring_steps_per_second(hops: int, laps: int = 3000) -> float:
+def ring_steps_per_second(hops: int, laps: int = 3000, messages: bool = False) -> float:
     """Laps/s of a message passed round a ring of ``hops`` processes through a router
     process, each receiving as a service does and doing nothing else: the transport's
     ceiling for the set's shape on this machine under its own load (the round trip is two
@@ -196,7 +210,8 @@ def ring_steps_per_second(hops: int, laps: int = 3000) -> float:
     try:
         line(procs[0])
         for i in [*range(1, hops), 0]:
-            code = f"from curiobot.bench import relay; relay({endpoint!r}, {i}, {hops}, {laps if i == 0 else 0})"
+            args = f"{endpoint!r}, {i}, {hops}, {laps if i == 0 else 0}, {messages}"
+            code = f"from curiobot.bench import relay; relay({args})"
             procs.append(subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True))
             if i:
                 line(procs[-1])
@@ -231,6 +246,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     _, stages = _lockstep_set(max(steps // 2, 200), observe=True)
     rtt_after = zenoh_round_trip(free_port())
     ring = ring_steps_per_second(hops)
+    codec_ring = ring_steps_per_second(hops, messages=True)
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     return {
@@ -244,6 +260,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ring_steps_per_second": round(ring, 1),
         "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
         "fraction_of_ring": round(rate / ring, 2),
+        "ring_with_codec_steps_per_second": round(codec_ring, 1),
         **{f"stage_ms_{name}": ms for name, ms in stages.items()},
     }
 

@@ -10,8 +10,9 @@ from curiobot.bench import ring_steps_per_second
 
 
 @pytest.mark.integration
-def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_behind():
-    rate = ring_steps_per_second(3, laps=200)
+@pytest.mark.parametrize("messages", [False, True], ids=["bytes", "percepts"])
+def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_behind(messages):
+    rate = ring_steps_per_second(3, laps=200, messages=messages)
     assert 1.0 < rate < 1e6
     left = subprocess.run(["pgrep", "-f", "curiobot.bench import relay"], capture_output=True, text=True)
     assert left.stdout == ""
