@@ -10,6 +10,7 @@ import pytest
 
 from curiobot.experiment.matrix import RESULT_FIELDS
 from curiobot.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal, success_difference
+from curiobot.experiment.tables import label
 from tests.conftest import run_cli
 
 
@@ -129,12 +130,16 @@ def test_a_sweep_makes_each_combination_of_settings_a_cell(tmp_path):
     assert (int(row["collisions"]), int(row["splits"])) == (mine["collisions"], mine["splits"])
     summary = (tmp_path / "summary.md").read_text()
     for v in variants:
-        assert f"| intrinsic [{v}] | 2 |" in summary
-    assert "intrinsic [motivation.theta=35;motivation.k=5] vs intrinsic [motivation.theta=15;motivation.k=3]" in summary
+        assert f"| {label('intrinsic', v)} | 2 |" in summary
+    assert (
+        "intrinsic [motivation.theta=35, motivation.k=5] vs intrinsic [motivation.theta=15, motivation.k=3]" in summary
+    )
     made = json.loads((tmp_path / "experiment.json").read_text())
     assert made["sweep"] == {"motivation.theta": [15, 35], "motivation.k": [3, 5]}
     assert "--set motivation.theta=15,35 --set motivation.k=3,5" in made["command"]
-    assert set(json.loads((tmp_path / "cells.json").read_text())) == {f"reach_goal/intrinsic [{v}]" for v in variants}
+    assert set(json.loads((tmp_path / "cells.json").read_text())) == {
+        f"reach_goal/{label('intrinsic', v)}" for v in variants
+    }
 
 
 def test_a_bad_sweep_is_a_one_line_error(tmp_path):
@@ -236,3 +241,11 @@ def test_field_differences_censor_a_run_that_never_got_there_at_its_limit():
     d, lo, hi = field_difference(never, early, "goal_room_step", censor_at_limit=True)
     assert (d, lo, hi) == (-900.0, -900.0, -900.0)
     assert all(v != v for v in field_difference(never, early, "goal_room_step"))  # nothing to compare: NaN
+
+
+def test_a_sweeps_labels_read_without_toml_quotes():
+    assert label("intrinsic", "") == "intrinsic"
+    assert label("intrinsic", 'action.safety="restrict";motivation.k=5') == (
+        "intrinsic [action.safety=restrict, motivation.k=5]"
+    )
+    assert label("random", 'x.y="a\\"b"') == 'random [x.y="a\\"b"]'  # a quote inside stays spelt

@@ -24,8 +24,18 @@ def cells(rows: list[dict], scenarios: list[str], conditions: list[str]) -> dict
 
 
 def label(condition: str, variant: str) -> str:
-    """A cell's name in the tables: the condition, and the ``--set`` values of a sweep."""
-    return f"{condition} [{variant}]" if variant else condition
+    """A cell's name in the tables: the condition, and the ``--set`` values of a sweep as a
+    person reads them (``intrinsic [action.safety=restrict, motivation.k=5]``; results.csv
+    keeps the TOML spelling, ``action.safety="restrict";motivation.k=5``)."""
+    if not variant:
+        return condition
+    shown = []
+    for part in variant.split(";"):
+        name, _, value = part.partition("=")
+        if len(value) >= 2 and value[0] == value[-1] == '"' and '"' not in value[1:-1]:
+            value = value[1:-1]  # a plain string: no quotes needed to read it
+        shown.append(f"{name}={value}")
+    return f"{condition} [{', '.join(shown)}]"
 
 
 def labelled(rows: list[dict]) -> list[dict]:
