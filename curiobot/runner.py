@@ -38,6 +38,8 @@ class Tally:
     """splits that cut a motor dimension: only those give action selection a choice."""
     stalled: int = 0
     """steps in which the robot pushed against something and could not move as commanded."""
+    stalled_on_goal: int = 0
+    """of those, the steps it pushed against the goal object (how a grip begins)."""
     min_goal_distance: float = math.inf
     """the smallest distance from the robot's centre to the goal object's, m."""
     goal_room_step: int | None = None
@@ -56,6 +58,7 @@ class Tally:
             "splits": self.splits,
             "motor_splits": self.motor_splits,
             "stalled_steps": self.stalled,
+            "stalled_on_goal": self.stalled_on_goal,
             "min_goal_distance": round(self.min_goal_distance, 4) if math.isfinite(self.min_goal_distance) else None,
             "goal_room_step": self.goal_room_step,
             "tutor_rewards": self.tutor_rewards,
@@ -64,6 +67,7 @@ class Tally:
 
     def on_raw(self, raw: m.Raw) -> None:
         self.stalled += raw.stall
+        self.stalled_on_goal += raw.stall and "goal" in raw.contacts
         x, y, _ = raw.pose
         d = math.hypot(raw.goal[0] - x, raw.goal[1] - y)
         self.min_goal_distance = min(self.min_goal_distance, d)

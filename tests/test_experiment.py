@@ -62,6 +62,7 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
     assert "### reach_goal" in summary and "### gripping" in summary and "median [95% CI]" in summary
     assert "extrinsic vs intrinsic" in summary
     assert "closest to the object (m), median" in summary and "stalled steps a run, mean" in summary
+    assert "of them not against the object, mean" in summary and "stalled steps a run (on the object)" in summary
     for png in ("steps_to_goal.png", "gripping_lp.png"):
         assert (out / png).stat().st_size > 10_000
     assert "runs" in done.stderr  # the progress bar

@@ -170,3 +170,21 @@ def test_version_is_the_installed_packages():
 
     out = run_cli("--version")
     assert out.returncode == 0 and out.stdout.strip() == f"curiobot {importlib.metadata.version('curiobot')}"
+
+
+def test_the_tally_counts_stalls_against_the_goal_object_apart():
+    from curiobot.runner import Tally
+    from curiobot.shared import messages as m
+
+    tally = Tally()
+    for t, stall, contacts in (
+        (1, True, ("wall",)),
+        (2, True, ("goal",)),
+        (3, False, ("goal",)),
+        (4, True, ("goal", "wall")),
+    ):
+        tally.on_raw(
+            m.Raw(t=t, sim_time=0.1 * t, stall=stall, contacts=contacts, pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0))
+        )
+    counts = tally.counts()
+    assert (counts["stalled_steps"], counts["stalled_on_goal"]) == (3, 2)

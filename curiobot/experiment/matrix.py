@@ -39,6 +39,7 @@ RESULT_FIELDS = (
     "motor_splits",
     "greedy_fraction",
     "stalled_steps",
+    "stalled_on_goal",
     "min_goal_distance",
     "goal_room_step",
 )

@@ -58,7 +58,7 @@ def markdown(
             f"### {s}",
             "",
             "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run "
-            "| in goal room: runs, median step | min distance (m), median | stalled steps a run | grips a run | paper |",
+            "| in goal room: runs, median step | min distance (m), median | stalled steps a run (on the object) | grips a run | paper |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
         for c in (label(c, v) for c in conditions for v in variants):
@@ -93,9 +93,11 @@ def _exploration(sel: list[dict]) -> str:
     room_text = f"{len(room)}/{len(sel)}, {_median(room):.0f}" if room else f"0/{len(sel)}, -"
     dist = _numbers(sel, "min_goal_distance")
     stalled = _numbers(sel, "stalled_steps")
+    on_goal = _numbers(sel, "stalled_on_goal")  # (results from before it was counted lack it)
     grips = _numbers(sel, "grips")
     mean = lambda v: sum(v) / len(v) if v else float("nan")  # noqa: E731
-    return f"{room_text} | {_median(dist):.2f} | {mean(stalled):.0f} | {mean(grips):.1f}"
+    stalls = f"{mean(stalled):.0f} ({mean(on_goal):.0f})" if on_goal else f"{mean(stalled):.0f}"
+    return f"{room_text} | {_median(dist):.2f} | {stalls} | {mean(grips):.1f}"
 
 
 def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: tuple[str, ...] = ("",)) -> list[str]:
@@ -128,13 +130,28 @@ def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: t
     return out
 
 
+def _with_stalls_elsewhere(rows: list[dict]) -> list[dict]:
+    """The rows with ``stalled_elsewhere``: stalled steps against walls and obstacles (where
+    a run counted the ones against the object)."""
+    out = []
+    for r in rows:
+        on_goal, stalled = r.get("stalled_on_goal"), r.get("stalled_steps")
+        if on_goal in (None, "", "None") or stalled in (None, "", "None"):
+            out.append(r)
+        else:
+            out.append({**r, "stalled_elsewhere": float(stalled) - float(on_goal)})
+    return out
+
+
 def _exploration_differences(a: list[dict], b: list[dict]) -> str:
     """The exploration columns compared, each with its bootstrap interval (issue 11's criteria)."""
     parts = []
+    a, b = _with_stalls_elsewhere(a), _with_stalls_elsewhere(b)
     for what, key, stat, censor, fmt in (
         ("first entry into the goal's room (never: the limit), median", "goal_room_step", np.median, True, ".0f"),
         ("closest to the object (m), median", "min_goal_distance", np.median, False, ".2f"),
         ("stalled steps a run, mean", "stalled_steps", np.mean, False, ".0f"),
+        ("of them not against the object, mean", "stalled_elsewhere", np.mean, False, ".0f"),
     ):
         d, lo, hi = field_difference(a, b, key, stat, censor_at_limit=censor)
         if np.isnan(d):
