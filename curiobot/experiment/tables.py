@@ -102,13 +102,16 @@ def _exploration(sel: list[dict]) -> str:
 
 def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: tuple[str, ...] = ("",)) -> list[str]:
     """Does adding extrinsic rewards, then the tutor, cut the steps to the goal beyond the
-    spread (within each variant)? In a sweep: does each variant differ from the first?"""
+    spread (within each variant)? In a sweep: does each variant differ from the first, and
+    does each variant's intrinsic motivation beat the first variant's random actions?"""
     pairs = [
         (label(base, v), label(more, v))
         for v in variants
         for base, more in (("intrinsic", "extrinsic"), ("extrinsic", "interactive"), ("random", "intrinsic"))
     ]
     pairs += [(label(c, variants[0]), label(c, v)) for c in conditions for v in variants[1:]]
+    # and each variant's curiosity against the baseline as the first settings have it
+    pairs += [(label("random", variants[0]), label("intrinsic", v)) for v in variants[1:]]
     out = []
     for base, more in pairs:
         a = [r for r in rows if r["scenario"] == scenario and r["condition"] == base]
