@@ -131,15 +131,21 @@ def zenoh_round_trip(port: int, pings: int = 2000) -> float:
 RING_KEY = "bench/ring"
 
 
-def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False) -> None:
+def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, peers: tuple[int, ...] = ()) -> None:
     """One process of ``ring_steps_per_second``: receive ``bench/ring/<i>`` as a service
     receives (zenoh callback, queue, main thread) and publish it on ``bench/ring/<i+1>``. The
     last relay also takes every key of the ring, as the recorder takes every message of a
     step. Relay 0 (``laps`` > 0) sends the first message, times ``laps`` laps after a tenth
     as many to warm up and prints laps/s. ``messages``: the message is a Percept, which every
     relay decodes (with the codec's checks) and encodes again, and the last decodes all it
-    takes on zenoh's thread, as the recorder does."""
-    session = zenoh.open(zenoh_config(connect=[endpoint]))
+    takes on zenoh's thread, as the recorder does. ``peers``: every relay's port; the relays
+    are zenoh peers, each listening on its own and connecting to all the others (no router)."""
+    if peers:
+        others = [f"tcp/127.0.0.1:{port}" for j, port in enumerate(peers) if j != i]
+        conf = zenoh_config(mode="peer", listen=[f"tcp/127.0.0.1:{peers[i]}"], connect=others)
+    else:
+        conf = zenoh_config(connect=[endpoint])
+    session = zenoh.open(conf)
     inbox: queue.Queue = queue.Queue()
     session.declare_subscriber(f"{RING_KEY}/{i}", lambda s: inbox.put(s.payload.to_bytes()))
     if i == n - 1:
@@ -189,28 +195,31 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False) 
     session.close()
 
 
-def ring_steps_per_second(hops: int, laps: int = 3000, messages: bool = False) -> float:
+def ring_steps_per_second(hops: int, laps: int = 3000, messages: bool = False, peers: bool = False) -> float:
     """Laps/s of a message passed round a ring of ``hops`` processes through a router
     process, each receiving as a service does and doing nothing else: the transport's
     ceiling for the set's shape on this machine under its own load (the round trip is two
-    sessions alone)."""
+    sessions alone). ``peers``: the relays are peers connected to each other, no router
+    (a deployment the set does not offer: what fewer hops would allow)."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
+    ports = tuple(free_port() for _ in range(hops)) if peers else ()
     router_code = (
         "import time, zenoh; from curiobot.shared.bus import zenoh_config; from curiobot.shared.config import DEPLOY\n"
         f"s = zenoh.open(zenoh_config(DEPLOY / 'zenoh' / 'router.json5', listen=['{endpoint}']))\n"
         "print('ready', flush=True); time.sleep(3600)"
     )
-    procs = [subprocess.Popen([sys.executable, "-c", router_code], stdout=subprocess.PIPE, text=True)]
+    procs = [] if peers else [subprocess.Popen([sys.executable, "-c", router_code], stdout=subprocess.PIPE, text=True)]
 
     def line(proc: subprocess.Popen) -> str:
         assert proc.stdout is not None
         return proc.stdout.readline()
 
     try:
-        line(procs[0])
+        if procs:
+            line(procs[0])  # the router is up
         for i in [*range(1, hops), 0]:
-            args = f"{endpoint!r}, {i}, {hops}, {laps if i == 0 else 0}, {messages}"
+            args = f"{endpoint!r}, {i}, {hops}, {laps if i == 0 else 0}, {messages}, {ports}"
             code = f"from curiobot.bench import relay; relay({args})"
             procs.append(subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True))
             if i:
@@ -247,6 +256,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     rtt_after = zenoh_round_trip(free_port())
     ring = ring_steps_per_second(hops)
     codec_ring = ring_steps_per_second(hops, messages=True)
+    peer_ring = ring_steps_per_second(hops, peers=True)
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     return {
@@ -261,6 +271,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
         "fraction_of_ring": round(rate / ring, 2),
         "ring_with_codec_steps_per_second": round(codec_ring, 1),
+        "ring_of_peers_steps_per_second": round(peer_ring, 1),
         **{f"stage_ms_{name}": ms for name, ms in stages.items()},
     }
 
