@@ -132,11 +132,12 @@ RING_KEY = "bench/ring"
 
 
 def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, peers: tuple[int, ...] = ()) -> None:
-    """One process of ``ring_steps_per_second``: receive ``bench/ring/<i>`` as a service
+    """One process of ``relay_ring``: receive ``bench/ring/<i>`` as a service
     receives (zenoh callback, queue, main thread) and publish it on ``bench/ring/<i+1>``. The
     last relay also takes every key of the ring, as the recorder takes every message of a
     step. Relay 0 (``laps`` > 0) sends the first message, times ``laps`` laps after a tenth
-    as many to warm up and prints laps/s. ``messages``: the message is a Percept, which every
+    as many to warm up and prints laps/s; the others print how many messages they passed on
+    (the last, also how many it took on every key). ``messages``: the message is a Percept, which every
     relay decodes (with the codec's checks) and encodes again, and the last decodes all it
     takes on zenoh's thread, as the recorder does. ``peers``: every relay's port; the relays
     are zenoh peers, each listening on its own and connecting to all the others (no router)."""
@@ -153,7 +154,8 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, 
 
         def take(sample: Any) -> None:
             payload = sample.payload.to_bytes()
-            seen.put(codec.decode(m.Percept, payload) if messages and payload != b"stop" else payload)
+            if payload != b"stop":
+                seen.put(codec.decode(m.Percept, payload) if messages else payload)
 
         session.declare_subscriber(f"{RING_KEY}/*", take)
     out = session.declare_publisher(f"{RING_KEY}/{(i + 1) % n}", congestion_control=zenoh.CongestionControl.BLOCK)
@@ -188,14 +190,30 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, 
         print(f"laps_per_second {laps / (time.perf_counter() - start)}", flush=True)
         out.put(b"stop")
     else:
+        forwarded = 0
         while (payload := inbox.get()) != b"stop":
             out.put(codec.encode(codec.decode(m.Percept, payload)) if messages else payload)
+            forwarded += 1
         if i < n - 1:
             out.put(payload)
+            print(f"forwarded {forwarded}", flush=True)
+        else:
+            print(f"forwarded {forwarded} seen {seen.qsize()}", flush=True)
     session.close()
 
 
-def ring_steps_per_second(hops: int, laps: int = 3000, messages: bool = False, peers: bool = False) -> float:
+@dataclasses.dataclass(frozen=True)
+class Ring:
+    """One ring's figures: laps/s, and what the other relays counted."""
+
+    laps_per_second: float
+    forwarded: tuple[int, ...]
+    """messages each of relays 1..hops-1 passed on (the start-up's strays and warm-up included)."""
+    seen: int
+    """messages the last relay took on every key of the ring."""
+
+
+def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool = False) -> Ring:
     """Laps/s of a message passed round a ring of ``hops`` processes through a router
     process, each receiving as a service does and doing nothing else: the transport's
     ceiling for the set's shape on this machine under its own load (the round trip is two
@@ -229,7 +247,8 @@ def ring_steps_per_second(hops: int, laps: int = 3000, messages: bool = False, p
         driver.wait(timeout=120)
         if driver.returncode != 0 or not lines[1].startswith("laps_per_second"):
             raise RuntimeError(f"the relay ring failed (relay 0 exited {driver.returncode})")
-        return float(lines[1].split()[1])
+        counts = [proc.communicate(timeout=30)[0].split() for proc in procs[-hops:-1]]  # relays 1..hops-1
+        return Ring(float(lines[1].split()[1]), tuple(int(c[1]) for c in counts), int(counts[-1][3]))
     finally:
         for proc in procs:
             proc.kill()
@@ -242,7 +261,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     Each step crosses six sequential hops (raw, percept, learning, rewards, motor, and the
     recorder's recorded(t) after motor), each a client -> router -> client leg, i.e. half a
     measured round trip: the ceiling is 1 / (6 · rtt / 2) steps/s before any computation.
-    The ring (``ring_steps_per_second``) is the same six hops between six processes that do
+    The ring (``relay_ring``) is the same six hops between six processes that do
     nothing but pass the message on: what the transport allows under its own load, so
     ``fraction_of_ring`` is the share the services' work leaves. The rate comes from a run
     nobody else watches; the stages from a second, half as long, with ``StageClock`` (an
@@ -254,9 +273,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     rate, _ = _lockstep_set(steps, observe=False)
     _, stages = _lockstep_set(max(steps // 2, 200), observe=True)
     rtt_after = zenoh_round_trip(free_port())
-    ring = ring_steps_per_second(hops)
-    codec_ring = ring_steps_per_second(hops, messages=True)
-    peer_ring = ring_steps_per_second(hops, peers=True)
+    ring = relay_ring(hops).laps_per_second
+    codec_ring = relay_ring(hops, messages=True).laps_per_second
+    peer_ring = relay_ring(hops, peers=True).laps_per_second
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     return {

@@ -36,7 +36,6 @@ INT_BOUNDS: dict[str, tuple[int, int]] = {
     "bins": (1, MAX_BINS),
     "count": (0, 2**53),
     "seen": (0, 2**53),
-    "bin_seen": (0, 2**53),
     "reward": (0, 2**53),
 }
 """integer fields by name -> the range the codec accepts (a field's own min/max wins)."""

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from curiobot.bench import ring_steps_per_second
+from curiobot.bench import relay_ring
 
 
 @pytest.mark.integration
@@ -14,7 +14,12 @@ from curiobot.bench import ring_steps_per_second
     ("messages", "peers"), [(False, False), (True, False), (False, True)], ids=["bytes", "percepts", "peers"]
 )
 def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_behind(messages, peers):
-    rate = ring_steps_per_second(3, laps=200, messages=messages, peers=peers)
-    assert 1.0 < rate < 1e6
+    laps = 200
+    ring = relay_ring(3, laps=laps, messages=messages, peers=peers)
+    assert ring.laps_per_second > 0
+    # every timed lap and every warm-up lap went through both other relays, nothing was lost
+    # or duplicated beyond the start-up's strays, and the last relay took all three keys
+    assert all(laps + laps // 10 + 1 <= n <= laps + laps // 10 + 100 for n in ring.forwarded)
+    assert 3 * (laps + laps // 10 + 1) <= ring.seen <= 3 * (laps + laps // 10 + 100)
     left = subprocess.run(["pgrep", "-f", "curiobot.bench import relay"], capture_output=True, text=True)
     assert left.stdout == ""

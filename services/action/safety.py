@@ -25,21 +25,21 @@ def speed_bound(clearance: float, cfg: ActionConfig) -> float:
     return max(cfg.creep_speed, cfg.safety_gain * (clearance - cfg.safety_margin))
 
 
-def bounds(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
-    """(backward, forward) speed bounds (m/s, both > 0) at S(t) (sonar / range)."""
-    clearance = [min(s[i] for i in sonars) * world.sonar_range for sonars in (REAR_SONARS, FRONT_SONARS)]
-    return speed_bound(clearance[0], cfg), speed_bound(clearance[1], cfg)
+def bound(s: tuple[float, ...], sonars: tuple[int, ...], cfg: ActionConfig, world: WorldConfig) -> float:
+    """The speed bound (m/s, > 0) towards ``sonars`` at S(t) (sonar / range)."""
+    return speed_bound(min(s[i] for i in sonars) * world.sonar_range, cfg)
 
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """Clip v (m/s) to the bound of the clearance in its direction; s is S(t) (sonar / range)."""
-    backward, forward = bounds(s, cfg, world)
-    return min(v, forward) if v > 0 else max(v, -backward)
+    if v > 0:
+        return min(v, bound(s, FRONT_SONARS, cfg, world))
+    return max(v, -bound(s, REAR_SONARS, cfg, world))
 
 
 def allowed_translational(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
     """The normalised translational commands within the bounds at S(t): [v_low, v_high] of
     [0, 1] (v = (2·a - 1)·max_translational), never empty (the creep speed is > 0)."""
-    backward, forward = bounds(s, cfg, world)
+    backward, forward = bound(s, REAR_SONARS, cfg, world), bound(s, FRONT_SONARS, cfg, world)
     vmax = world.max_translational
     return (1.0 - min(1.0, backward / vmax)) / 2.0, (1.0 + min(1.0, forward / vmax)) / 2.0

@@ -40,6 +40,8 @@ class MotorSpace:
     @property
     def unrestricted(self) -> MotorSpace:
         """The same space with every translational command allowed."""
+        if self.v_low == 0.0 and self.v_high == 1.0:
+            return self
         return dataclasses.replace(self, v_low=0.0, v_high=1.0)
 
     def _range(self, d: int) -> tuple[float, float]:

@@ -103,8 +103,9 @@ class PaperLP:
 
 
 @dataclass(frozen=True)
-class RobustLP:
-    """r^l = max(0, LP - z·SE) + optimism / sqrt(1 + n) (see the module docstring)."""
+class _Counted:
+    """Progress counted beyond z standard errors, plus the count-based exploration bonus
+    optimism / sqrt(1 + n) (n every error the cell has seen; a new cell is worth ``prior``)."""
 
     z: float = 1.0
     optimism: float = 0.01
@@ -113,11 +114,19 @@ class RobustLP:
     def prior(self) -> float:
         return self.optimism
 
+    def bonus(self, history: ErrorHistory) -> float:
+        return self.optimism / math.sqrt(1.0 + history.seen)
+
+
+@dataclass(frozen=True)
+class RobustLP(_Counted):
+    """r^l = max(0, LP - z·SE) + optimism / sqrt(1 + n) (see the module docstring)."""
+
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
         mean, lp = history.stats()
         errs = history.errors
         n = len(errs)
-        bonus = self.optimism / math.sqrt(1.0 + history.seen)
+        bonus = self.bonus(history)
         if n <= history.tau:
             return mean, bonus
         w = history.theta + 1
@@ -130,20 +139,14 @@ class RobustLP:
 
 
 @dataclass(frozen=True)
-class TrendLP:
+class TrendLP(_Counted):
     """r^l = max(0, (-slope - z·SE)·n) + optimism / sqrt(1 + n'): the fall of the error's
     least-squares trend over the cell's last n <= window errors (in error units over those
     n), counted only beyond z standard errors of the slope, plus RobustLP's bonus (n' every
     error the cell has seen). Noise has no trend and a mastered cell a flat one; a slow
     learner's fall shows over hundreds of errors where two 26-error windows miss it."""
 
-    z: float = 1.0
-    optimism: float = 0.01
     window: int = 200
-
-    @property
-    def prior(self) -> float:
-        return self.optimism
 
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
         errs = history.errors
@@ -151,7 +154,7 @@ class TrendLP:
         w = history.theta + 1
         now = errs[-w:] if errs else errs
         mean = sum(now) / len(now) if len(now) else 0.0
-        bonus = self.optimism / math.sqrt(1.0 + history.seen)
+        bonus = self.bonus(history)
         if n < 10:
             return mean, bonus
         e = np.frombuffer(errs, dtype=np.float64)[len(errs) - n :]  # the array's own memory, no copy
