@@ -111,6 +111,13 @@ class MotivationConfig:
     difference, of the trend)."""
     optimism: float = 0.01
     """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    lp_errors: str = "arrival"
+    """the error series LP is measured on: 'arrival' (each exemplar's error when it arrives,
+    IAC's) or 'loo' (after each exemplar, the mean leave-one-out error of the current expert
+    on up to loo_sample of its cell's exemplars: the cell's competence, re-measured on the
+    same exemplars, so a fall is what the expert has learnt; services/motivation/learner.py)."""
+    loo_sample: int = 32
+    """loo: the most exemplars of a cell re-predicted after each exemplar (evenly spaced in its leaf)."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
@@ -119,6 +126,10 @@ class MotivationConfig:
     def __post_init__(self) -> None:
         if self.progress not in ("robust", "paper", "trend"):
             raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
+        if self.lp_errors not in ("arrival", "loo"):
+            raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
+        if self.loo_sample < 2:
+            raise ConfigError(f"[motivation] loo_sample must be at least 2, not {self.loo_sample}")
         if self.trend_window < 10:
             raise ConfigError(f"[motivation] trend_window must be at least 10, not {self.trend_window}")
         if self.k < 1:

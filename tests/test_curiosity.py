@@ -9,6 +9,7 @@ import pytest
 
 from curiobot.activities import run
 from curiobot.services.motivation import Learner
+from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ConfigError, MotivationConfig
@@ -44,8 +45,9 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
     [
         MotivationConfig(split_threshold=60, progress="robust"),
         MotivationConfig(split_threshold=60, progress="trend", trend_window=120),
+        MotivationConfig(split_threshold=60, lp_errors="loo", loo_sample=8),
     ],
-    ids=["robust", "trend"],
+    ids=["robust", "trend", "loo"],
 )
 def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)
@@ -60,6 +62,49 @@ def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     first.save(tmp_path / "state.npz")
     resumed = Learner.load(tmp_path / "state.npz")
     assert [resumed.observe(x, y) for x, y in data[400:]] == expected[400:]
+
+
+@pytest.mark.parametrize("weighted", [True, False])
+def test_leave_one_out_errors_are_each_exemplars_error_predicted_from_the_others(weighted):
+    rng = np.random.default_rng(4)
+    default = np.full(2, 0.5)
+    for n in (1, 2, 3, 4, 30):
+        mem = Memory(5, 2)
+        for _ in range(n):
+            mem.add(rng.uniform(0, 1, 5).astype(np.float32), rng.uniform(0, 1, 2))
+        by_hand = []
+        for i in range(n):
+            others = Memory.from_arrays(np.delete(mem.x[:n], i, 0), np.delete(mem.y[:n], i, 0))
+            diff = mem.y[i].astype(np.float64) - predict(others, mem.x[i], 3, weighted, default)
+            by_hand.append(diff @ diff)
+        got = loo_errors(mem, np.arange(n), 3, weighted, default)
+        np.testing.assert_allclose(got, by_hand, rtol=1e-5, atol=1e-9)  # float32 distances
+
+
+def test_the_loo_series_falls_on_the_learnable_and_stays_flat_on_noise_and_the_mastered():
+    # lp_errors = "loo": a cell's errors are its expert's leave-one-out errors on its own
+    # exemplars, re-measured after each one; competence that grows shows as a fall
+    cfg = MotivationConfig(split_threshold=1000, lp_errors="loo")
+    rng = np.random.default_rng(5)
+    series = {}
+    for name, f in (
+        ("noise", lambda x: rng.uniform(0, 1, 2)),
+        ("mastered", lambda x: np.array([0.5, 0.5])),
+        ("learnable", lambda x: 0.5 + 0.4 * np.array([np.sin(2 * np.pi * x[0]), np.cos(3 * x[1])])),
+    ):
+        learner = Learner(5, 2, cfg, seed=0)
+        series[name] = [learner.observe(x, f(x)).mean_error for x in rng.uniform(0, 1, (400, 5))]
+    early, late = (lambda s: np.mean(s[30:80])), (lambda s: np.mean(s[-50:]))
+    assert late(series["learnable"]) < 0.5 * early(series["learnable"])
+    assert late(series["mastered"]) == early(series["mastered"]) == 0.0
+    assert abs(late(series["noise"]) - early(series["noise"])) < 0.15 * early(series["noise"])
+
+
+def test_unknown_lp_errors_and_a_tiny_loo_sample_are_config_errors():
+    with pytest.raises(ConfigError, match="lp_errors"):
+        MotivationConfig(lp_errors="future")
+    with pytest.raises(ConfigError, match="loo_sample"):
+        MotivationConfig(lp_errors="loo", loo_sample=1)
 
 
 def test_an_unknown_progress_measure_is_a_config_error():

@@ -92,3 +92,29 @@ def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndar
     w = 1.0 / dist
     estimate: np.ndarray = (w @ ys) / w.sum()
     return estimate
+
+
+def loo_errors(mem: Memory, rows: np.ndarray, k: int, weighted: bool, default: np.ndarray) -> np.ndarray:
+    """The squared error of the kNN estimate of each exemplar in ``rows`` from the memory's
+    other exemplars (leave-one-out), the same estimate as ``predict`` gives a new point."""
+    n = mem.n
+    x, y = mem.x[:n], mem.y[:n]
+    target = y[rows].astype(np.float64)
+    if n < 2:
+        diff = target - default
+        return np.asarray(np.einsum("ij,ij->i", diff, diff))
+    q = x[rows]
+    d2 = mem.norms[None, :n] - 2.0 * (q @ x.T)
+    d2[np.arange(len(rows)), rows] = np.inf  # never its own neighbour
+    kk = min(k, n - 1)
+    idx = np.argpartition(d2, kk - 1, axis=1)[:, :kk] if n - 1 > kk else np.argsort(d2, axis=1)[:, :kk]
+    ys = y[idx]  # (m, kk, ydim)
+    if weighted:
+        near = np.take_along_axis(d2, idx, axis=1)
+        dist = np.sqrt(np.maximum(near + _squared_norms(q)[:, None], 0.0)) + 1e-6
+        w = 1.0 / dist
+        estimate = np.einsum("mk,mkd->md", w, ys) / w.sum(axis=1, keepdims=True)
+    else:
+        estimate = ys.mean(axis=1, dtype=np.float64)
+    diff = target - estimate
+    return np.asarray(np.einsum("ij,ij->i", diff, diff))

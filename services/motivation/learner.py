@@ -10,7 +10,13 @@
 All inputs are expected normalised to [0, 1]. Learning progress is kept per (leaf,
 motor bin) (``curiobot.shared.bins``; one bin by default, IAC as published): the error of an
 exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
-split hands every history to both children. Everything is deterministic: the seed is
+split hands every history to both children. With ``[motivation] lp_errors = "loo"`` the
+histories take, instead of the new exemplar's error on arrival, the mean leave-one-out
+error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars after it has
+learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
+stays at 0, and a fall is what the expert has learnt (the issue's "progress measured on
+the same exemplars"; IAC's arrival errors also rise whenever new states enter a cell).
+Everything is deterministic: the seed is
 kept in the state for callers that derive their own generators from it.
 """
 
@@ -26,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from curiobot.services.motivation.expert import Memory, predict
+from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, kept_errors, progress_for
 from curiobot.services.motivation.regions import Region, best_cut, split
 from curiobot.shared.bins import MotorBins, one_bin
@@ -116,14 +122,32 @@ class Learner:
         diff = target - guess
         error = float(diff @ diff)
         b = self.bins.of(q) if self.bins.count > 1 else 0
-        leaf.history.add(error)
-        history = leaf.bins[b]
-        history.add(error)
         mem.add(q, target)
+        history = leaf.bins[b]
+        if self.cfg.lp_errors == "loo":
+            leaf.history.add(self._loo(leaf, None))
+            history.add(self._loo(leaf, b))
+        else:
+            leaf.history.add(error)
+            history.add(error)
         self.steps += 1
         event = self._maybe_split(leaf)
         mean, lp = self.progress(history)
         return Observation(leaf.id, error, mean, lp, event, b, history.seen)
+
+    def _loo(self, leaf: Region, b: int | None) -> float:
+        """The mean leave-one-out error of the leaf's expert on up to ``loo_sample`` of the
+        exemplars of motor bin ``b`` in it (None: of any bin), evenly spaced in arrival order."""
+        mem = leaf.mem
+        rows = np.arange(mem.n)
+        if b is not None and self.bins.count > 1:
+            o = self.bins.offset
+            rows = rows[self.bins.of_motor(mem.x[: mem.n, o : o + 3]) == b]
+        m = self.cfg.loo_sample
+        if len(rows) > m:
+            rows = rows[np.linspace(0, len(rows) - 1, m).round().astype(int)]
+        errors = loo_errors(mem, rows, self.cfg.k, self.cfg.distance_weighted, self._default)
+        return float(errors.mean())
 
     def _maybe_split(self, leaf: Region) -> Split | None:
         mem = leaf.mem
