@@ -11,7 +11,8 @@ pieces as on the robot, without the robot.
 ``run`` reports the share of choices of each activity after a warm-up and the test
 error of the learnable map at the end; ``compare`` sets curiosity (a given LP measure)
 against a uniform-random chooser with the same number of samples. ``curiobot bench
-curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP.
+curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP, and for
+the signed and trend LP measured on leave-one-out errors (``[motivation] lp_errors = "loo"``).
 """
 
 from __future__ import annotations
@@ -134,8 +135,16 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
     out: dict = {}
-    for name in ("paper", "robust", "trend"):
-        cfg = dataclasses.replace(base, progress=name)
+    # (progress, lp_errors): the three measures on arrival errors, and two on leave-one-out errors
+    for progress, errors in (
+        ("paper", "arrival"),
+        ("robust", "arrival"),
+        ("trend", "arrival"),
+        ("paper", "loo"),
+        ("trend", "loo"),
+    ):
+        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors)
+        name = progress if errors == "arrival" else f"{progress}_{errors}"
         for key, value in compare(cfg, range(20), steps).items():
             out[f"{name}_{key}"] = value
     return out
