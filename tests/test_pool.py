@@ -1,0 +1,84 @@
+"""``curiobot pool``: blocks of one experiment on other seeds, as one experiment over all of them."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import run_cli
+
+
+def experiment(out, first_seed: int, seeds: int, *extra: str):
+    done = run_cli(
+        "experiment",
+        "--scenarios",
+        "reach_goal",
+        "--conditions",
+        "random,intrinsic",
+        "--set",
+        "motivation.k=3,5",
+        "--seeds",
+        str(seeds),
+        "--first-seed",
+        str(first_seed),
+        "--out",
+        str(out),
+        "--jobs",
+        "2",
+        "--quiet",
+        *extra,
+    )
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def blocks(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pool")
+    return (
+        experiment(root / "a", 0, 2),
+        experiment(root / "b", 2, 2),
+        experiment(root / "whole", 0, 4),
+    )
+
+
+def tables(path) -> list[str]:
+    """summary.md without its first lines (the command, the seeds)."""
+    return (path / "summary.md").read_text().split("Steps to goal", 1)[1].splitlines()
+
+
+def test_pooling_two_blocks_gives_what_one_experiment_over_their_seeds_gives(blocks, tmp_path):
+    a, b, whole = blocks
+    done = run_cli("pool", str(a), str(b), "--out", str(tmp_path / "pooled"), "--quiet")
+    assert done.returncode == 0, done.stderr
+    pooled = tmp_path / "pooled"
+    assert (pooled / "results.csv").read_bytes() == (whole / "results.csv").read_bytes()
+    assert tables(pooled) == tables(whole)
+    assert "4 seeds a cell (seeds 0-3)" in (pooled / "summary.md").read_text()
+    assert json.loads((pooled / "cells.json").read_text()) == json.loads((whole / "cells.json").read_text())
+    assert (pooled / "steps_to_goal.png").stat().st_size > 0
+
+
+def test_blocks_that_are_not_one_experiment_are_refused_in_one_line(blocks, tmp_path):
+    a, b, whole = blocks
+    other = experiment(tmp_path / "other", 10, 2, "--config", "deploy/overlays/restrict-safety.toml")
+    for args, why in (
+        ((str(a), str(a)), "seed 0 of reach_goal/random is in both"),
+        ((str(a), str(whole)), "is in both"),
+        ((str(a), str(other)), "different configurations"),
+        ((str(a), str(tmp_path / "nowhere")), "no results.csv"),
+        ((str(a),), "two or more"),
+    ):
+        done = run_cli("pool", *args, "--out", str(tmp_path / "out"))
+        assert done.returncode == 2, (args, done.stdout)
+        assert why in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+        assert "Traceback" not in done.stderr
+
+
+def test_the_seeds_line_names_runs_of_seeds():
+    from curiobot.experiment.pool import _ranges
+
+    assert _ranges([0, 1, 2, 7]) == "seeds 0-2, 7"
+    assert _ranges([1, 3, 4]) == "seeds 1, 3-4"
+    assert _ranges([5]) == "seeds 5"
