@@ -111,6 +111,10 @@ class MotivationConfig:
     difference, of the trend)."""
     optimism: float = 0.01
     """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    lp_absolute: bool = False
+    """trend: a significant rise of a cell's error counts as much as a fall (absolute
+    progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no
+    trend and the mastered a flat one, so both stay at 0)."""
     lp_errors: str = "arrival"
     """the error series LP is measured on: 'arrival' (each exemplar's error when it arrives,
     IAC's) or 'loo' (after each exemplar, the mean leave-one-out error of the current expert

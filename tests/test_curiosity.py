@@ -151,6 +151,17 @@ def test_trend_lp_sees_a_slow_fall_that_two_short_windows_miss_and_not_noise_or_
     assert mastered(ErrorHistory(25, 15, keep=200))[1] == mastered.prior == 0.04
 
 
+def test_absolute_trend_lp_counts_a_rise_as_well_as_a_fall_and_still_not_noise():
+    rng = np.random.default_rng(6)
+    fall, rise = TrendLP(z=1.0, optimism=0.0), TrendLP(z=1.0, optimism=0.0, absolute=True)
+    rising = long_history(np.linspace(0.2, 0.6, 200) + rng.normal(0, 0.02, 200))
+    assert fall(rising)[1] == 0.0 and rise(rising)[1] > 0.3
+    falling = long_history(np.linspace(0.6, 0.2, 200) + rng.normal(0, 0.02, 200))
+    assert rise(falling)[1] == pytest.approx(fall(falling)[1])
+    noisy = [rise(long_history(rng.uniform(0, 1, 200)))[1] for _ in range(200)]
+    assert np.mean([v == 0.0 for v in noisy]) > 0.6  # two-sided: a little more noise passes
+
+
 def test_a_trend_window_below_ten_errors_is_a_config_error():
     with pytest.raises(ConfigError, match="trend_window"):
         MotivationConfig(progress="trend", trend_window=3)

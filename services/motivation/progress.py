@@ -147,6 +147,8 @@ class TrendLP(_Counted):
     learner's fall shows over hundreds of errors where two 26-error windows miss it."""
 
     window: int = 200
+    absolute: bool = False
+    """count a significant rise of the error as well as a fall (``lp_absolute``)."""
 
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
         errs = history.errors
@@ -163,7 +165,8 @@ class TrendLP(_Counted):
         slope = float(t @ e) / stt
         resid = e - e.mean() - slope * t
         se = math.sqrt(float(resid @ resid) / (n - 2) / stt)
-        return mean, max(0.0, (-slope - self.z * se) * n) + bonus
+        change = abs(slope) if self.absolute else -slope
+        return mean, max(0.0, (change - self.z * se) * n) + bonus
 
 
 def progress_for(cfg: MotivationConfig) -> Progress:
@@ -171,7 +174,7 @@ def progress_for(cfg: MotivationConfig) -> Progress:
     if cfg.progress == "paper":
         return PaperLP()
     if cfg.progress == "trend":
-        return TrendLP(cfg.lp_z, cfg.optimism, cfg.trend_window)
+        return TrendLP(cfg.lp_z, cfg.optimism, cfg.trend_window, cfg.lp_absolute)
     return RobustLP(cfg.lp_z, cfg.optimism)
 
 
