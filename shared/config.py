@@ -111,6 +111,11 @@ class MotivationConfig:
     difference, of the trend)."""
     optimism: float = 0.01
     """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    split_histories: str = "parent"
+    """what a new leaf's error histories are: 'parent' (IAC: a copy of the parent's, so LP
+    runs on across a split) or 'own' (the errors its own exemplars arrived with, in arrival
+    order: the parent's early errors, and the LP of its first few errors, stay with the
+    exemplars they belong to)."""
     lp_absolute: bool = False
     """trend: a significant rise of a cell's error counts as much as a fall (absolute
     progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no
@@ -130,6 +135,8 @@ class MotivationConfig:
     def __post_init__(self) -> None:
         if self.progress not in ("robust", "paper", "trend"):
             raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
+        if self.split_histories not in ("parent", "own"):
+            raise ConfigError(f"[motivation] split_histories must be 'parent' or 'own', not {self.split_histories!r}")
         if self.lp_errors not in ("arrival", "loo"):
             raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
         if self.loo_sample < 2:

@@ -4,7 +4,7 @@ Exact search: a leaf holds at most a few hundred exemplars, and a KD-tree would 
 to be rebuilt on every insertion (``curiobot bench learner`` measures both). Squared
 distances use ||x||² - 2 x·q + ||q||² with cached norms, so a prediction is one
 matrix-vector product plus a partial sort. Exemplars are stored as float32
-(53 floats = 212 bytes for SM 28-d -> S 25-d).
+(53 floats = 212 bytes for SM 28-d -> S 25-d), and beside each its error on arrival (8 bytes).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 class Memory:
     """Growable exemplar storage of one leaf: inputs X, outputs Y, cached squared norms."""
 
-    __slots__ = ("limit", "n", "norms", "x", "y")
+    __slots__ = ("e", "limit", "n", "norms", "x", "y")
 
     def __init__(self, x_dim: int, y_dim: int, capacity: int = 32, limit: int = 1 << 30) -> None:
         """``limit``: the most rows this memory will ever hold (growth stops there)."""
@@ -24,24 +24,31 @@ class Memory:
         self.x = np.empty((capacity, x_dim), dtype=np.float32)
         self.y = np.empty((capacity, y_dim), dtype=np.float32)
         self.norms = np.empty(capacity, dtype=np.float32)
+        self.e = np.zeros(capacity, dtype=np.float64)
+        """the error each exemplar was recorded with when it arrived (its cell's history value)."""
         self.n = 0
 
     @classmethod
-    def from_arrays(cls, x: np.ndarray, y: np.ndarray, slack: int = 16, limit: int = 1 << 30) -> Memory:
+    def from_arrays(
+        cls, x: np.ndarray, y: np.ndarray, slack: int = 16, limit: int = 1 << 30, e: np.ndarray | None = None
+    ) -> Memory:
         mem = cls(x.shape[1], y.shape[1], capacity=max(len(x), min(len(x) + slack, limit)), limit=limit)
         mem.n = len(x)
         mem.x[: mem.n] = x
         mem.y[: mem.n] = y
         mem.norms[: mem.n] = _squared_norms(mem.x[: mem.n])
+        if e is not None:
+            mem.e[: mem.n] = e
         return mem
 
-    def add(self, x: np.ndarray, y: np.ndarray) -> None:
+    def add(self, x: np.ndarray, y: np.ndarray, e: float = 0.0) -> None:
         if self.n == len(self.x):
             self._grow()
         i = self.n
         self.x[i] = x
         self.y[i] = y
         self.norms[i] = _squared_norms(self.x[i : i + 1])[0]
+        self.e[i] = e
         self.n = i + 1
 
     def drop_oldest(self) -> None:
@@ -50,6 +57,7 @@ class Memory:
         self.x[: n - 1] = self.x[1:n]
         self.y[: n - 1] = self.y[1:n]
         self.norms[: n - 1] = self.norms[1:n]
+        self.e[: n - 1] = self.e[1:n]
         self.n = n - 1
 
     def _grow(self) -> None:
@@ -62,9 +70,12 @@ class Memory:
         norms = np.empty(cap, dtype=np.float32)
         norms[: self.n] = self.norms[: self.n]
         self.norms = norms
+        e = np.zeros(cap, dtype=np.float64)
+        e[: self.n] = self.e[: self.n]
+        self.e = e
 
     def nbytes(self) -> int:
-        return self.x.nbytes + self.y.nbytes + self.norms.nbytes
+        return self.x.nbytes + self.y.nbytes + self.norms.nbytes + self.e.nbytes
 
 
 def _squared_norms(rows: np.ndarray) -> np.ndarray:

@@ -122,11 +122,12 @@ class Learner:
         diff = target - guess
         error = float(diff @ diff)
         b = self.bins.of(q) if self.bins.count > 1 else 0
-        mem.add(q, target)
+        mem.add(q, target, error)
         history = leaf.bins[b]
         if self.cfg.lp_errors == "loo":
             leaf.history.add(self._loo(leaf, None))
-            history.add(self._loo(leaf, b))
+            mem.e[mem.n - 1] = value = self._loo(leaf, b)
+            history.add(value)
         else:
             leaf.history.add(error)
             history.add(error)
@@ -149,6 +150,22 @@ class Learner:
         errors = loo_errors(mem, rows, self.cfg.k, self.cfg.distance_weighted, self._default)
         return float(errors.mean())
 
+    def _own_histories(self, leaf: Region) -> None:
+        """``split_histories = "own"``: a new leaf's histories are the errors its own
+        exemplars arrived with, in arrival order (per motor bin, and all of them)."""
+        mem, keep = leaf.mem, kept_errors(self.cfg)
+        errors = mem.e[: mem.n]
+        leaf.history = ErrorHistory(self.cfg.theta, self.cfg.tau, errors.tolist(), keep=keep)
+        if self.bins.count > 1:
+            o = self.bins.offset
+            of = self.bins.of_motor(mem.x[: mem.n, o : o + 3])
+        else:
+            of = np.zeros(mem.n, dtype=int)
+        leaf.bins = [
+            ErrorHistory(self.cfg.theta, self.cfg.tau, errors[of == b].tolist(), keep=keep)
+            for b in range(self.bins.count)
+        ]
+
     def _maybe_split(self, leaf: Region) -> Split | None:
         mem = leaf.mem
         if mem.n <= self.cfg.split_threshold or mem.n == leaf.uncuttable_at:
@@ -164,6 +181,9 @@ class Learner:
             return None
         dim, value, _ = cut
         low, high = split(leaf, dim, value, self._next_id, self._limit)
+        if self.cfg.split_histories == "own":
+            for child in (low, high):
+                self._own_histories(child)
         self._next_id += 2
         self._by_id[low.id], self._by_id[high.id] = low, high
         return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
@@ -237,6 +257,7 @@ class Learner:
             arrays[f"lower_{r.id}"], arrays[f"upper_{r.id}"] = r.lower, r.upper
             if r.memory is not None:
                 arrays[f"x_{r.id}"], arrays[f"y_{r.id}"] = r.memory.x[: r.memory.n], r.memory.y[: r.memory.n]
+                arrays[f"e_{r.id}"] = r.memory.e[: r.memory.n]
             nodes.append(node)
             if not r.is_leaf:
                 stack.extend(r.children())
@@ -310,7 +331,9 @@ class Learner:
                 uncuttable_at=node["uncuttable_at"],
             )
             if f"x_{rid}" in arrays:
-                r.memory = Memory.from_arrays(arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit)
+                r.memory = Memory.from_arrays(
+                    arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit, e=arrays.get(f"e_{rid}")
+                )
             regions[rid] = r
         for node in header["nodes"]:
             if node["low"] >= 0:
