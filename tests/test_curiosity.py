@@ -46,8 +46,9 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
         MotivationConfig(split_threshold=60, progress="robust"),
         MotivationConfig(split_threshold=60, progress="trend", trend_window=120),
         MotivationConfig(split_threshold=60, lp_errors="loo", loo_sample=8),
+        MotivationConfig(split_threshold=60, split_histories="own"),
     ],
-    ids=["robust", "trend", "loo"],
+    ids=["robust", "trend", "loo", "own"],
 )
 def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)
@@ -98,6 +99,35 @@ def test_the_loo_series_falls_on_the_learnable_and_stays_flat_on_noise_and_the_m
     assert late(series["learnable"]) < 0.5 * early(series["learnable"])
     assert late(series["mastered"]) == early(series["mastered"]) == 0.0
     assert abs(late(series["noise"]) - early(series["noise"])) < 0.15 * early(series["noise"])
+
+
+@pytest.mark.parametrize("mode", ["parent", "own"])
+def test_a_new_leaf_takes_its_parents_histories_or_its_own_exemplars_errors(mode):
+    cfg = MotivationConfig(split_threshold=40, split_histories=mode)
+    learner = Learner(5, 2, cfg, seed=0, bins=MotorBins(offset=2))
+    rng = np.random.default_rng(7)
+    arrived = []  # (sm, bin, error) of every exemplar, in order
+    for x in rng.uniform(0, 1, (41, 5)):
+        obs = learner.observe(x, np.array([x[0] > 0.5, x[1]], dtype=float))
+        arrived.append((x, obs.bin, obs.error))
+    assert obs.split is not None  # the 41st exemplar cut the root
+    root = learner.region(0)
+    for child in (learner.region(obs.split.low), learner.region(obs.split.high)):
+        mine = [(b, e) for x, b, e in arrived if learner.region_of(x) == child.id]
+        assert child.mem.n == len(mine)
+        if mode == "parent":
+            assert list(child.history.errors) == list(root.history.errors)
+            assert child.history.seen == 41
+        else:
+            assert list(child.history.errors) == [e for _, e in mine][-child.history.size :]
+            for b, history in enumerate(child.bins):
+                assert list(history.errors) == [e for bb, e in mine if bb == b][-history.size :]
+                assert history.seen == sum(bb == b for bb, _ in mine)
+
+
+def test_unknown_split_histories_are_a_config_error():
+    with pytest.raises(ConfigError, match="split_histories"):
+        MotivationConfig(split_histories="grandparent")
 
 
 def test_unknown_lp_errors_and_a_tiny_loo_sample_are_config_errors():

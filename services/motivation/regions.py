@@ -99,7 +99,7 @@ def split(region: Region, dim: int, value: float, next_id: int, limit: int) -> t
     for child_id, mask, bound in ((next_id, below, "upper"), (next_id + 1, ~below, "lower")):
         lower, upper = region.lower.copy(), region.upper.copy()
         (upper if bound == "upper" else lower)[dim] = value
-        memory = Memory.from_arrays(x[mask], y[mask], limit=limit)
+        memory = Memory.from_arrays(x[mask], y[mask], limit=limit, e=mem.e[: mem.n][mask])
         bins = [h.copy() for h in region.bins]
         children.append(Region(child_id, lower, upper, region.history.copy(), bins, memory))
     region.dim, region.value = dim, value
