@@ -111,6 +111,9 @@ class MotivationConfig:
     difference, of the trend)."""
     optimism: float = 0.01
     """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    lp_windows: str = "partial"
+    """paper: 'partial' (LP from a cell's 16th error on, its windows shorter and overlapping
+    until it has theta + tau + 1) or 'full' (LP 0 until both windows are full)."""
     split_histories: str = "parent"
     """what a new leaf's error histories are: 'parent' (IAC: a copy of the parent's, so LP
     runs on across a split) or 'own' (the errors its own exemplars arrived with, in arrival
@@ -135,6 +138,8 @@ class MotivationConfig:
     def __post_init__(self) -> None:
         if self.progress not in ("robust", "paper", "trend"):
             raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
+        if self.lp_windows not in ("partial", "full"):
+            raise ConfigError(f"[motivation] lp_windows must be 'partial' or 'full', not {self.lp_windows!r}")
         if self.split_histories not in ("parent", "own"):
             raise ConfigError(f"[motivation] split_histories must be 'parent' or 'own', not {self.split_histories!r}")
         if self.lp_errors not in ("arrival", "loo"):

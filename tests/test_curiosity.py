@@ -125,6 +125,16 @@ def test_a_new_leaf_takes_its_parents_histories_or_its_own_exemplars_errors(mode
                 assert history.seen == sum(bb == b for bb, _ in mine)
 
 
+def test_full_windows_hold_lp_at_0_until_both_windows_are_full():
+    errors = [3.0] + [0.01] * 40  # an empty expert's guess, then a learnt cell
+    partial, full = PaperLP(), PaperLP(full_windows=True)
+    assert partial(history(errors[:20]))[1] > 0.4  # the first error still in the past window
+    assert full(history(errors[:20]))[1] == 0.0 and full(history(errors[:40]))[1] == 0.0
+    assert full(history(errors))[1] == partial(history(errors))[1]
+    with pytest.raises(ConfigError, match="lp_windows"):
+        MotivationConfig(lp_windows="half")
+
+
 def test_unknown_split_histories_are_a_config_error():
     with pytest.raises(ConfigError, match="split_histories"):
         MotivationConfig(split_histories="grandparent")

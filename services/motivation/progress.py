@@ -97,9 +97,15 @@ class PaperLP:
     """r^l = LP(t) = <e(t - tau)> - <e(t)>, signed (the paper, IAC)."""
 
     prior: float = 0.0
+    full_windows: bool = False
+    """LP 0 until both windows are full (n >= tau + theta + 1), not from n > tau on partial,
+    overlapping windows (``lp_windows = "full"``)."""
 
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
-        return history.stats()
+        mean, lp = history.stats()
+        if self.full_windows and len(history.errors) < history.tau + history.theta + 1:
+            return mean, 0.0
+        return mean, lp
 
 
 @dataclass(frozen=True)
@@ -172,7 +178,7 @@ class TrendLP(_Counted):
 def progress_for(cfg: MotivationConfig) -> Progress:
     """The measure named by ``[motivation] progress`` (read once, here)."""
     if cfg.progress == "paper":
-        return PaperLP()
+        return PaperLP(full_windows=cfg.lp_windows == "full")
     if cfg.progress == "trend":
         return TrendLP(cfg.lp_z, cfg.optimism, cfg.trend_window, cfg.lp_absolute)
     return RobustLP(cfg.lp_z, cfg.optimism)
