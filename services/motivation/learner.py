@@ -10,7 +10,9 @@
 All inputs are expected normalised to [0, 1]. Learning progress is kept per (leaf,
 motor bin) (``curiobot.shared.bins``; one bin by default, IAC as published): the error of an
 exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
-split hands every history to both children. With ``[motivation] lp_errors = "loo"`` the
+split hands every history to both children (with ``[motivation] split_histories = "own"``,
+each child takes instead the errors its own exemplars arrived with, which every leaf's memory
+keeps beside them). With ``[motivation] lp_errors = "loo"`` the
 histories take, instead of the new exemplar's error on arrival, the mean leave-one-out
 error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars after it has
 learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
