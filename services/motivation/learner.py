@@ -18,8 +18,8 @@ error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars afte
 learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
 stays at 0, and a fall is what the expert has learnt (the issue's "progress measured on
 the same exemplars"; IAC's arrival errors also rise whenever new states enter a cell).
-Everything is deterministic: the seed is
-kept in the state for callers that derive their own generators from it.
+Everything is deterministic: the seed is kept in the state for callers that derive their
+own generators from it.
 """
 
 from __future__ import annotations
