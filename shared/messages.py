@@ -134,6 +134,27 @@ class Split:
     value: float
     low: int
     high: int
+    low_bin_lp: tuple[float, ...] = vec(max_length=4096)
+    """the low child's learning progress per motor bin where it differs from the parent's
+    (``split_histories = "own"``); empty: both children inherit the parent's statistics."""
+    low_bin_mean_error: tuple[float, ...] = vec(max_length=4096)
+    low_bin_seen: tuple[int, ...] = vec(max_length=4096)
+    high_bin_lp: tuple[float, ...] = vec(max_length=4096)
+    high_bin_mean_error: tuple[float, ...] = vec(max_length=4096)
+    high_bin_seen: tuple[int, ...] = vec(max_length=4096)
+
+    def check(self) -> None:
+        n = len(self.low_bin_lp)
+        lengths = (self.low_bin_mean_error, self.low_bin_seen, self.high_bin_lp, self.high_bin_mean_error)
+        if any(len(v) != n for v in (*lengths, self.high_bin_seen)):
+            raise ValueError("split: the children's per-bin statistics differ in length")
+        if any(c < 0 for c in (*self.low_bin_seen, *self.high_bin_seen)):
+            raise ValueError("split: a child's bin_seen holds a negative count")
+
+    @property
+    def carries_children(self) -> bool:
+        """the children's own statistics ride along (else they inherit the parent's)."""
+        return bool(self.low_bin_lp)
 
 
 @dataclass(frozen=True)

@@ -135,6 +135,32 @@ def test_full_windows_hold_lp_at_0_until_both_windows_are_full():
         MotivationConfig(lp_windows="half")
 
 
+@pytest.mark.parametrize("mode", ["parent", "own"])
+def test_action_selections_mirror_holds_the_learners_values_after_every_split(mode):
+    from curiobot.services.action.mirror import RegionMirror
+    from curiobot.shared import codec
+    from curiobot.shared.messages import Learning
+
+    cfg = MotivationConfig(split_threshold=30, split_histories=mode)
+    bins = MotorBins(offset=2)
+    learner = Learner(5, 2, cfg, seed=0, bins=bins)
+    mirror = RegionMirror(sm_dim=5, bins=bins, prior=learner.progress.prior)
+    rng = np.random.default_rng(8)
+    splits = 0
+    for t, x in enumerate(rng.uniform(0, 1, (400, 5))):
+        obs = learner.observe(x, np.array([x[0] > 0.5, x[2] * x[3]], dtype=float))
+        msg = Learning(
+            t, obs.region, obs.error, obs.mean_error, obs.lp, learner.region_count, obs.split, obs.bin, obs.seen
+        )
+        mirror.on_learning(codec.decode(Learning, codec.encode(msg)))  # as it travels
+        splits += obs.split is not None
+        for r in learner.regions():
+            for b in range(bins.count):
+                assert mirror.lp.get((r.id, b), mirror.prior) == r.bin_lp[b], (t, r.id, b)
+                assert mirror.seen.get((r.id, b), 0) == r.bin_seen[b], (t, r.id, b)
+    assert splits >= 5 and not mirror.stale
+
+
 def test_unknown_split_histories_are_a_config_error():
     with pytest.raises(ConfigError, match="split_histories"):
         MotivationConfig(split_histories="grandparent")

@@ -12,7 +12,7 @@ import numpy as np
 
 from curiobot.shared.bins import MotorBins, one_bin
 from curiobot.shared.layout import MOTOR_DIM, SM_DIM
-from curiobot.shared.messages import Learning, RegionTable, Rewards
+from curiobot.shared.messages import Learning, RegionTable, Rewards, Split
 
 Pair = tuple[int, int]
 """(region id, motor bin)."""
@@ -58,14 +58,18 @@ class RegionMirror:
             self.mean_error[(msg.region, msg.bin)] = msg.mean_error
             self.seen[(msg.region, msg.bin)] = msg.seen
         if msg.split is not None:
-            self._split(msg.split.parent, msg.split.dim, msg.split.value, msg.split.low, msg.split.high)
+            self._split(msg.split)
 
-    def _split(self, parent: int, dim: int, value: float, low: int, high: int) -> None:
+    def _split(self, split: Split) -> None:
+        parent, dim, value, low, high = split.parent, split.dim, split.value, split.low, split.high
         known = self._known
         if low in known and high in known and parent not in known:
             return  # already applied (a repeated message)
         if parent not in known or low in known or high in known or not 0 <= dim < self.sm_dim:
             self.stale = True  # a split this mirror cannot place
+            return
+        if split.carries_children and len(split.low_bin_lp) != self.bins.count:
+            self.stale = True  # binned otherwise than this mirror
             return
         i = self.index(parent)
         lo_upper = self.upper[i].copy()
@@ -75,6 +79,17 @@ class RegionMirror:
         lower = np.vstack([np.delete(self.lower, i, 0), self.lower[i], hi_lower])
         upper = np.vstack([np.delete(self.upper, i, 0), lo_upper, self.upper[i]])
         self._set(self.ids[:i] + self.ids[i + 1 :] + [low, high], lower, upper)
+        if split.carries_children:  # each child's own statistics (split_histories = "own")
+            for b in range(self.bins.count):
+                for store in (self.lp, self.mean_error, self.seen):
+                    store.pop((parent, b), None)
+                for child, lps, errors, seen in (
+                    (low, split.low_bin_lp, split.low_bin_mean_error, split.low_bin_seen),
+                    (high, split.high_bin_lp, split.high_bin_mean_error, split.high_bin_seen),
+                ):
+                    self.lp[(child, b)], self.mean_error[(child, b)] = lps[b], errors[b]
+                    self.seen[(child, b)] = seen[b]
+            return
         for b in range(self.bins.count):  # the children inherit every bin's statistics
             for store in (self.lp, self.mean_error):
                 if (parent, b) in store:

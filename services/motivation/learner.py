@@ -183,12 +183,27 @@ class Learner:
             return None
         dim, value, _ = cut
         low, high = split(leaf, dim, value, self._next_id, self._limit)
-        if self.cfg.split_histories == "own":
-            for child in (low, high):
-                self._own_histories(child)
         self._next_id += 2
         self._by_id[low.id], self._by_id[high.id] = low, high
-        return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
+        if self.cfg.split_histories != "own":
+            return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
+        for child in (low, high):
+            self._own_histories(child)
+        # action selection's mirror cannot rebuild these: they ride along with the split
+        lo, hi = ([self.progress(h) for h in c.bins] for c in (low, high))
+        return Split(
+            parent=leaf.id,
+            dim=dim,
+            value=value,
+            low=low.id,
+            high=high.id,
+            low_bin_lp=tuple(p for _, p in lo),
+            low_bin_mean_error=tuple(e for e, _ in lo),
+            low_bin_seen=tuple(h.seen for h in low.bins),
+            high_bin_lp=tuple(p for _, p in hi),
+            high_bin_mean_error=tuple(e for e, _ in hi),
+            high_bin_seen=tuple(h.seen for h in high.bins),
+        )
 
     # --- inspection ------------------------------------------------------------------
     def leaves(self) -> list[Region]:
