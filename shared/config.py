@@ -116,9 +116,10 @@ class MotivationConfig:
     until it has theta + tau + 1) or 'full' (LP 0 until both windows are full)."""
     split_histories: str = "parent"
     """what a new leaf's error histories are: 'parent' (IAC: a copy of the parent's, so LP
-    runs on across a split) or 'own' (the errors its own exemplars arrived with, in arrival
+    runs on across a split), 'own' (the errors its own exemplars arrived with, in arrival
     order: the parent's early errors, and the LP of its first few errors, stay with the
-    exemplars they belong to)."""
+    exemplars they belong to), or 'held' (own histories, but each cell is worth its
+    parent's value until it is tried again)."""
     lp_absolute: bool = False
     """trend: a significant rise of a cell's error counts as much as a fall (absolute
     progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no
@@ -140,8 +141,10 @@ class MotivationConfig:
             raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
         if self.lp_windows not in ("partial", "full"):
             raise ConfigError(f"[motivation] lp_windows must be 'partial' or 'full', not {self.lp_windows!r}")
-        if self.split_histories not in ("parent", "own"):
-            raise ConfigError(f"[motivation] split_histories must be 'parent' or 'own', not {self.split_histories!r}")
+        if self.split_histories not in ("parent", "own", "held"):
+            raise ConfigError(
+                f"[motivation] split_histories must be 'parent', 'own' or 'held', not {self.split_histories!r}"
+            )
         if self.lp_errors not in ("arrival", "loo"):
             raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
         if self.loo_sample < 2:

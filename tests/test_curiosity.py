@@ -47,8 +47,9 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
         MotivationConfig(split_threshold=60, progress="trend", trend_window=120),
         MotivationConfig(split_threshold=60, lp_errors="loo", loo_sample=8),
         MotivationConfig(split_threshold=60, split_histories="own"),
+        MotivationConfig(split_threshold=60, split_histories="held"),
     ],
-    ids=["robust", "trend", "loo", "own"],
+    ids=["robust", "trend", "loo", "own", "held"],
 )
 def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)
@@ -101,7 +102,7 @@ def test_the_loo_series_falls_on_the_learnable_and_stays_flat_on_noise_and_the_m
     assert abs(late(series["noise"]) - early(series["noise"])) < 0.15 * early(series["noise"])
 
 
-@pytest.mark.parametrize("mode", ["parent", "own"])
+@pytest.mark.parametrize("mode", ["parent", "own", "held"])
 def test_a_new_leaf_takes_its_parents_histories_or_its_own_exemplars_errors(mode):
     cfg = MotivationConfig(split_threshold=40, split_histories=mode)
     learner = Learner(5, 2, cfg, seed=0, bins=MotorBins(offset=2))
@@ -123,6 +124,9 @@ def test_a_new_leaf_takes_its_parents_histories_or_its_own_exemplars_errors(mode
             for b, history in enumerate(child.bins):
                 assert list(history.errors) == [e for bb, e in mine if bb == b][-history.size :]
                 assert history.seen == sum(bb == b for bb, _ in mine)
+                # held: worth the parent's value until it is tried again; own: its own
+                expected = learner.progress(root.bins[b]) if mode == "held" else learner.progress(history)
+                assert learner.value(history) == expected
 
 
 def test_full_windows_hold_lp_at_0_until_both_windows_are_full():
@@ -135,7 +139,7 @@ def test_full_windows_hold_lp_at_0_until_both_windows_are_full():
         MotivationConfig(lp_windows="half")
 
 
-@pytest.mark.parametrize("mode", ["parent", "own"])
+@pytest.mark.parametrize("mode", ["parent", "own", "held"])
 def test_action_selections_mirror_holds_the_learners_values_after_every_split(mode):
     from curiobot.services.action.mirror import RegionMirror
     from curiobot.shared import codec

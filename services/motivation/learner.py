@@ -135,7 +135,7 @@ class Learner:
             history.add(error)
         self.steps += 1
         event = self._maybe_split(leaf)
-        mean, lp = self.progress(history)
+        mean, lp = self.value(history)
         return Observation(leaf.id, error, mean, lp, event, b, history.seen)
 
     def _loo(self, leaf: Region, b: int | None) -> float:
@@ -151,6 +151,10 @@ class Learner:
             rows = rows[np.linspace(0, len(rows) - 1, m).round().astype(int)]
         errors = loo_errors(mem, rows, self.cfg.k, self.cfg.distance_weighted, self._default)
         return float(errors.mean())
+
+    def value(self, history: ErrorHistory) -> tuple[float, float]:
+        """(mean error, r^l) of a cell: its measure of progress, or the value it holds."""
+        return history.held if history.held is not None else self.progress(history)
 
     def _own_histories(self, leaf: Region) -> None:
         """``split_histories = "own"``: a new leaf's histories are the errors its own
@@ -185,12 +189,16 @@ class Learner:
         low, high = split(leaf, dim, value, self._next_id, self._limit)
         self._next_id += 2
         self._by_id[low.id], self._by_id[high.id] = low, high
-        if self.cfg.split_histories != "own":
+        if self.cfg.split_histories == "parent":
             return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
+        before = [self.value(h) for h in leaf.bins]
         for child in (low, high):
             self._own_histories(child)
+            if self.cfg.split_histories == "held":
+                for h, v in zip(child.bins, before):
+                    h.held = v
         # action selection's mirror cannot rebuild these: they ride along with the split
-        lo, hi = ([self.progress(h) for h in c.bins] for c in (low, high))
+        lo, hi = ([self.value(h) for h in c.bins] for c in (low, high))
         return Split(
             parent=leaf.id,
             dim=dim,
@@ -220,8 +228,8 @@ class Learner:
         """Leaf regions in id order: box, exemplar count, mean error and LP, also per motor bin."""
         out = []
         for r in sorted(self.leaves(), key=lambda r: r.id):
-            mean, lp = self.progress(r.history)
-            per_bin = [self.progress(h) for h in r.bins]
+            mean, lp = self.value(r.history)
+            per_bin = [self.value(h) for h in r.bins]
             out.append(
                 RegionInfo(
                     id=r.id,
@@ -267,6 +275,7 @@ class Learner:
                 "seen": r.history.seen,
                 "bin_errors": [list(h.errors) for h in r.bins],
                 "bin_seen": [h.seen for h in r.bins],
+                "bin_held": [h.held for h in r.bins],
                 "uncuttable_at": r.uncuttable_at,
                 "low": r.low.id if r.low else -1,
                 "high": r.high.id if r.high else -1,
@@ -347,6 +356,8 @@ class Learner:
                 value=node["value"],
                 uncuttable_at=node["uncuttable_at"],
             )
+            for h, held in zip(r.bins, node.get("bin_held") or ()):
+                h.held = (float(held[0]), float(held[1])) if held is not None else None
             if f"x_{rid}" in arrays:
                 r.memory = Memory.from_arrays(
                     arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit, e=arrays.get(f"e_{rid}")

@@ -37,7 +37,7 @@ class ErrorHistory:
     """The last theta + tau + 1 errors, in a compact array of doubles (a leaf holds one
     history per motor bin: a deque of float objects would cost ~4x the memory)."""
 
-    __slots__ = ("errors", "seen", "size", "tau", "theta")
+    __slots__ = ("errors", "held", "seen", "size", "tau", "theta")
 
     def __init__(
         self,
@@ -53,17 +53,23 @@ class ErrorHistory:
         self.errors = array("d", errors or ())
         self.seen = len(self.errors) if seen is None else seen
         """every error this history has been given (the kept ones are the last ``size``)."""
+        self.held: tuple[float, float] | None = None
+        """(mean error, r^l) to report instead of this history's own until its next error
+        (``split_histories = "held"``: a new leaf's cell keeps its parent's value until tried)."""
         if len(self.errors) > self.size:
             del self.errors[: len(self.errors) - self.size]
 
     def add(self, e: float) -> None:
+        self.held = None
         self.errors.append(e)
         self.seen += 1
         if len(self.errors) > self.size:
             del self.errors[0]
 
     def copy(self) -> ErrorHistory:
-        return ErrorHistory(self.theta, self.tau, self.errors, self.seen, self.size)
+        twin = ErrorHistory(self.theta, self.tau, self.errors, self.seen, self.size)
+        twin.held = self.held
+        return twin
 
     def stats(self) -> tuple[float, float]:
         """(<e(t)>, LP): the mean of the last theta + 1 errors and
