@@ -58,6 +58,9 @@ def test_pooling_two_blocks_gives_what_one_experiment_over_their_seeds_gives(blo
     assert "4 seeds a cell (seeds 0-3)" in (pooled / "summary.md").read_text()
     assert json.loads((pooled / "cells.json").read_text()) == json.loads((whole / "cells.json").read_text())
     assert (pooled / "steps_to_goal.png").stat().st_size > 0
+    provenance = json.loads((pooled / "experiment.json").read_text())
+    assert [b["folder"] for b in provenance["blocks"]] == [str(a), str(b)] and provenance["seeds"] == [0, 1, 2, 3]
+    assert all("--first-seed" in b["command"] for b in provenance["blocks"])
 
 
 def test_blocks_that_are_not_one_experiment_are_refused_in_one_line(blocks, tmp_path):

@@ -6,7 +6,8 @@ each block's ``results.csv`` (and ``experiment.json``), checks that they are the
 matrix — the same cells (scenario, condition, ``--set`` variant), the same resolved
 configuration, no seed run twice — and writes the tables, intervals and comparisons of
 ``curiobot experiment`` over all their runs: ``results.csv`` (the blocks' rows, in the
-experiment's order), ``summary.md``, ``cells.json`` and the steps-to-goal plot. Pooling
+experiment's order), ``summary.md``, ``cells.json``, the steps-to-goal plot and
+``experiment.json`` (this command, and each block's command and commit). Pooling
 seeds 0-19 and 20-39 writes the tables one experiment over seeds 0-39 would (a test).
 """
 
@@ -155,6 +156,12 @@ def cmd_pool(args: argparse.Namespace) -> int:
     summary = summary.replace("\n\n", f"\n\n{len(seeds)} seeds a cell ({_ranges(seeds)}).\n\n", 1)
     (out / "summary.md").write_text(summary)
     (out / "cells.json").write_text(json.dumps(tables.cells(shown, scenarios, labels), indent=1))
+    sources = []
+    for b in args.blocks:
+        meta = read_block(Path(b))[1]
+        sources.append({"folder": b, "command": meta.get("command"), "commit": meta.get("commit")})
+    provenance = {"command": command, "seeds": seeds, "blocks": sources}
+    (out / "experiment.json").write_text(json.dumps(provenance, indent=1) + "\n")
     plot = plots.plot_steps_to_goal(shown, scenarios, labels, out)
     if not args.quiet:
         print(summary)

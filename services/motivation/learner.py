@@ -12,7 +12,8 @@ motor bin) (``curiobot.shared.bins``; one bin by default, IAC as published): the
 exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
 split hands every history to both children (with ``[motivation] split_histories = "own"``,
 each child takes instead the errors its own exemplars arrived with, which every leaf's memory
-keeps beside them). With ``[motivation] lp_errors = "loo"`` the
+keeps beside them; with ``"held"`` likewise, each cell worth its parent's value until tried
+again; either way the ``Split`` carries the children's values to action selection). With ``[motivation] lp_errors = "loo"`` the
 histories take, instead of the new exemplar's error on arrival, the mean leave-one-out
 error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars after it has
 learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
