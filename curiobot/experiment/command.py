@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import importlib.metadata
 import itertools
@@ -14,7 +13,7 @@ import sys
 from pathlib import Path
 
 from curiobot.experiment import events, plots, tables
-from curiobot.experiment.matrix import RESULT_FIELDS, TIMING_FIELDS, Job, run_matrix
+from curiobot.experiment.matrix import RESULT_FIELDS, TIMING_FIELDS, Job, run_matrix, write_rows
 from curiobot.flags import add_config_flag, positive_int, seed_int
 from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
 
@@ -115,10 +114,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     results = run_matrix(jobs, args.jobs, progress=not args.quiet, scheduler=args.scheduler)
     rows = [row for row, _ in results]
     for name, fields in (("results.csv", RESULT_FIELDS), ("timings.csv", TIMING_FIELDS)):
-        with open(out / name, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
-            writer.writeheader()
-            writer.writerows(rows)
+        write_rows(out / name, rows, fields)
     names = tuple(Job("", "", 0, settings=v).variant for v in cells_of_sweep)
     shown_rows = tables.labelled(rows)
     labels = [tables.label(c, v) for c in args.conditions for v in names]

@@ -9,6 +9,7 @@ plots (learning progress per region, gripper closing, the path) and an .rrd.
 
 from __future__ import annotations
 
+import csv
 import importlib.metadata
 import multiprocessing as mp
 import os
@@ -46,6 +47,14 @@ RESULT_FIELDS = (
 """the columns of results.csv: everything a run decides, nothing a machine does (the same
 command gives the same bytes, locally or on a Dask cluster); wall times go to timings.csv."""
 TIMING_FIELDS = ("scenario", "condition", "settings", "seed", "wall_seconds")
+
+
+def write_rows(path: Path, rows: list[dict], fields: tuple[str, ...]) -> None:
+    """A results table as CSV: ``fields`` in order, anything else in a row left out."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from curiobot.experiment import plots, tables
-from curiobot.experiment.matrix import RESULT_FIELDS
+from curiobot.experiment.matrix import RESULT_FIELDS, write_rows
 
 INTS: tuple[str, ...] = ("seed", "goal_step", "steps", "step_limit", "collisions", "grips", "regions", "splits")
 INTS += ("motor_splits", "stalled_steps", "stalled_on_goal", "goal_room_step")
@@ -80,9 +80,10 @@ def _in_order(values: list[str]) -> list[str]:
     return list(dict.fromkeys(values))
 
 
-def pool(folders: list[Path]) -> tuple[list[dict], list[str]]:
-    """The pooled rows in the experiment's order (scenario, condition, variant, seed), and
-    warnings (blocks from different commits); PoolError if the blocks are not one matrix."""
+def pool(folders: list[Path]) -> tuple[list[dict], list[dict], list[str]]:
+    """The pooled rows in the experiment's order (scenario, condition, variant, seed), each
+    block's provenance (folder, command, commit) and warnings (blocks from different
+    commits); PoolError if the blocks are not one matrix."""
     blocks = [(f, *read_block(f)) for f in folders]
     first, first_rows, first_meta = blocks[0]
     cells = sorted({(r["scenario"], r["condition"], r["settings"]) for r in first_rows})
@@ -112,7 +113,10 @@ def pool(folders: list[Path]) -> tuple[list[dict], list[str]]:
         (s, c, v): i for i, (s, c, v) in enumerate((s, c, v) for s in scenarios for c in conditions for v in variants)
     }
     rows.sort(key=lambda r: (order[(r["scenario"], r["condition"], r["settings"])], r["seed"]))
-    return rows, warnings
+    sources = [
+        {"folder": str(f), "command": meta.get("command"), "commit": meta.get("commit")} for f, _, meta in blocks
+    ]
+    return rows, sources, warnings
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -133,7 +137,7 @@ def cmd_pool(args: argparse.Namespace) -> int:
         print("curiobot pool: error: give two or more experiment folders", file=sys.stderr)
         return 2
     try:
-        rows, warnings = pool([Path(b) for b in args.blocks])
+        rows, sources, warnings = pool([Path(b) for b in args.blocks])
     except PoolError as exc:
         print(f"curiobot pool: error: {exc}", file=sys.stderr)
         return 2
@@ -141,10 +145,7 @@ def cmd_pool(args: argparse.Namespace) -> int:
         print(f"curiobot pool: warning: {w}", file=sys.stderr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=RESULT_FIELDS, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
+    write_rows(out / "results.csv", rows, RESULT_FIELDS)
     scenarios = _in_order([r["scenario"] for r in rows])
     conditions = _in_order([r["condition"] for r in rows])
     variants = tuple(_in_order([r["settings"] for r in rows]))
@@ -156,10 +157,6 @@ def cmd_pool(args: argparse.Namespace) -> int:
     summary = summary.replace("\n\n", f"\n\n{len(seeds)} seeds a cell ({_ranges(seeds)}).\n\n", 1)
     (out / "summary.md").write_text(summary)
     (out / "cells.json").write_text(json.dumps(tables.cells(shown, scenarios, labels), indent=1))
-    sources = []
-    for b in args.blocks:
-        meta = read_block(Path(b))[1]
-        sources.append({"folder": b, "command": meta.get("command"), "commit": meta.get("commit")})
     provenance = {"command": command, "seeds": seeds, "blocks": sources}
     (out / "experiment.json").write_text(json.dumps(provenance, indent=1) + "\n")
     plot = plots.plot_steps_to_goal(shown, scenarios, labels, out)

@@ -144,14 +144,20 @@ class Learner:
         exemplars of motor bin ``b`` in it (None: of any bin), evenly spaced in arrival order."""
         mem = leaf.mem
         rows = np.arange(mem.n)
-        if b is not None and self.bins.count > 1:
-            o = self.bins.offset
-            rows = rows[self.bins.of_motor(mem.x[: mem.n, o : o + 3]) == b]
+        if b is not None:
+            rows = rows[self._bins_of(mem) == b]
         m = self.cfg.loo_sample
         if len(rows) > m:
             rows = rows[np.linspace(0, len(rows) - 1, m).round().astype(int)]
         errors = loo_errors(mem, rows, self.cfg.k, self.cfg.distance_weighted, self._default)
         return float(errors.mean())
+
+    def _bins_of(self, mem: Memory) -> np.ndarray:
+        """The motor bin of each exemplar in a leaf's memory, in arrival order."""
+        if self.bins.count == 1:
+            return np.zeros(mem.n, dtype=int)
+        o = self.bins.offset
+        return self.bins.of_motor(mem.x[: mem.n, o : o + 3])
 
     def value(self, history: ErrorHistory) -> tuple[float, float]:
         """(mean error, r^l) of a cell: its measure of progress, or the value it holds."""
@@ -163,11 +169,7 @@ class Learner:
         mem, keep = leaf.mem, kept_errors(self.cfg)
         errors = mem.e[: mem.n]
         leaf.history = ErrorHistory(self.cfg.theta, self.cfg.tau, errors.tolist(), keep=keep)
-        if self.bins.count > 1:
-            o = self.bins.offset
-            of = self.bins.of_motor(mem.x[: mem.n, o : o + 3])
-        else:
-            of = np.zeros(mem.n, dtype=int)
+        of = self._bins_of(mem)
         leaf.bins = [
             ErrorHistory(self.cfg.theta, self.cfg.tau, errors[of == b].tolist(), keep=keep)
             for b in range(self.bins.count)
@@ -192,12 +194,11 @@ class Learner:
         self._by_id[low.id], self._by_id[high.id] = low, high
         if self.cfg.split_histories == "parent":
             return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
-        before = [self.value(h) for h in leaf.bins]
+        held = [self.value(h) for h in leaf.bins] if self.cfg.split_histories == "held" else None
         for child in (low, high):
             self._own_histories(child)
-            if self.cfg.split_histories == "held":
-                for h, v in zip(child.bins, before):
-                    h.held = v
+            for h, v in zip(child.bins, held or ()):
+                h.held = v
         # action selection's mirror cannot rebuild these: they ride along with the split
         lo, hi = ([self.value(h) for h in c.bins] for c in (low, high))
         return Split(
@@ -360,6 +361,8 @@ class Learner:
             for h, held in zip(r.bins, node.get("bin_held") or ()):
                 h.held = (float(held[0]), float(held[1])) if held is not None else None
             if f"x_{rid}" in arrays:
+                # (a file from before the arrival errors were kept has none: they load as 0,
+                # which only "own"/"held" histories of later splits would read)
                 r.memory = Memory.from_arrays(
                     arrays[f"x_{rid}"], arrays[f"y_{rid}"], limit=self._limit, e=arrays.get(f"e_{rid}")
                 )
