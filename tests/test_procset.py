@@ -159,25 +159,34 @@ def test_a_motivation_killed_after_its_checkpoints_replays_only_what_came_since(
 
     from curiobot.shared.journal import Journal
 
-    args = ("--steps", "1600", "--seed", "3", "--scenario", "full", "--condition", "intrinsic")
+    args = ("--steps", "4000", "--seed", "3", "--scenario", "full", "--condition", "intrinsic")
     ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
+    checkpoint = ps.run_dir / "motivation.npz"
     try:
         ps.wait_step(1000, timeout=120)
-        assert (ps.run_dir / "motivation.npz").exists()  # a checkpoint every 2 s: several by now
+        # kill just after the next checkpoint (one every 2 s; the set's speed decides how many
+        # records a period holds: ~2 a step, 700-1,400 at 170-350 steps/s)
+        before = checkpoint.stat().st_mtime_ns if checkpoint.exists() else None
+        deadline = time.monotonic() + 10
+        while not checkpoint.exists() or checkpoint.stat().st_mtime_ns == before:
+            assert ps.proc.poll() is None and time.monotonic() < deadline, ps.output()
+            time.sleep(0.02)
         os.kill(ps.pid_of("motivation"), signal.SIGKILL)
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
     log = (ps.run_dir / "logs" / "motivation.log").read_text()
-    resumed = re.search(r"journal generation (\d+), (\d+) records to replay", log)
+    resumed = re.search(r"\((\d+) exemplars; journal generation (\d+), (\d+) records to replay", log)
     assert resumed is not None, log[-2000:]
-    generation, replayed = int(resumed.group(1)), int(resumed.group(2))
-    assert generation >= 1 and replayed < 1000  # not the whole run
+    exemplars, generation, replayed = (int(g) for g in resumed.groups())
+    # resumed from a checkpoint taken after step 1000, replaying only the records since: a
+    # fraction of a second's, against ~2,000 for the first 1,000 steps
+    assert exemplars >= 900 and generation >= 1 and replayed < 500, log[-2000:]
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
     journal = Journal(ps.run_dir / "journal" / "motivation.bin")
-    assert journal.generation > generation and journal.count < 1600  # compacted at the last checkpoint too
+    assert journal.generation > generation and journal.count < 4000  # compacted at the last checkpoint too
     journal.close()
 
 
