@@ -215,18 +215,26 @@ class ActionConfig:
     """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
     creep_speed: float = 0.05
     """m/s allowed at any clearance, so the robot can still reach the goal object."""
+    hold: int = 1
+    """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
+    step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
+    unchanged, then chooses again (a command the filter would cut ends the hold)."""
     safety: str = "clip"
     """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
-    bound) or "restrict" (only commands within the bounds are chosen, so the command executed
-    is the command chosen and its region learns; services/action/safety.py)."""
+    bound), "restrict" (only commands within the bounds are chosen, so the command executed
+    is the command chosen and its region learns; services/action/safety.py) or
+    "restrict_greedy" (eq. 3 chooses within the bounds, random actions are drawn in the whole
+    space and clipped: restrict's two halves apart)."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.epsilon <= 1.0:
             raise ConfigError(f"[action] epsilon must lie in [0, 1], not {self.epsilon}")
-        if self.safety not in ("clip", "restrict"):
-            raise ConfigError(f"[action] safety must be 'clip' or 'restrict', not {self.safety!r}")
+        if self.safety not in ("clip", "restrict", "restrict_greedy"):
+            raise ConfigError(f"[action] safety must be 'clip', 'restrict' or 'restrict_greedy', not {self.safety!r}")
         if not self.creep_speed > 0.0:
             raise ConfigError(f"[action] creep_speed must be above 0, not {self.creep_speed}")
+        if self.hold < 1:
+            raise ConfigError(f"[action] hold must be at least 1 step, not {self.hold}")
 
 
 @dataclass(frozen=True)

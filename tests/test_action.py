@@ -308,15 +308,18 @@ def test_the_exact_selector_matches_the_oracle_within_a_restricted_translational
     assert select_exact(mirror, S, 0, best, only_low, rng).region == 1
 
 
-@pytest.mark.parametrize("safety", ["clip", "restrict"])
+@pytest.mark.parametrize("safety", ["clip", "restrict", "restrict_greedy"])
 def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     import dataclasses
 
     from curiobot.runner import run
     from curiobot.shared import messages as m
 
-    # reach_goal splits every 8 exemplars, so its leaves soon cut the translational command
-    cfg = load_run_config(scenario="reach_goal", condition="intrinsic", seed=105)
+    # reach_goal splits every 8 exemplars, so its leaves soon cut the translational command;
+    # with copied histories (as measured, README Results) the robot fails and runs all 600 steps
+    cfg = load_run_config(
+        scenario="reach_goal", condition="intrinsic", seed=105, settings={"motivation.split_histories": "parent"}
+    )
     cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
     chosen, learnt = {}, {}
 
@@ -327,8 +330,63 @@ def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     run(cfg, 600, observers=(observe,))
     compared = [t for t in chosen if t in learnt]
     elsewhere = sum(learnt[t] != chosen[t] for t in compared)
-    assert len(compared) > 300
-    if safety == "restrict":
+    assert len(compared) > (300 if safety == "clip" else 20)  # restrict_greedy reaches the goal sooner here
+    if safety != "clip":
         assert elsewhere == 0
     else:  # the paper's clipping: a clipped command learns in another region than the one chosen
         assert elsewhere > len(compared) // 2
+
+
+def test_restrict_greedy_draws_random_actions_as_clip_does():
+    import dataclasses
+
+    from curiobot.runner import run
+
+    def summary(condition: str, safety: str) -> dict:
+        cfg = load_run_config(scenario="full", condition=condition, seed=3)
+        cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
+        out = run(cfg, 400).summary()
+        return {k: v for k, v in out.items() if k not in ("wall_seconds", "steps_per_second")}
+
+    # the random condition never calls eq. 3: restrict_greedy is clip there, restrict is not
+    assert summary("random", "restrict_greedy") == summary("random", "clip")
+    assert summary("random", "restrict")["final_pose"] != summary("random", "clip")["final_pose"]
+    # with eq. 3 in the loop the greedy half differs
+    assert summary("intrinsic", "restrict_greedy")["final_pose"] != summary("intrinsic", "clip")["final_pose"]
+
+
+def _spells(condition: str, hold: int, steps: int = 600) -> list[int]:
+    """The lengths of the runs of identical consecutive motor commands in a full run."""
+    import dataclasses
+
+    from curiobot.runner import run
+    from curiobot.shared import messages as m
+
+    cfg = load_run_config(scenario="full", condition=condition, seed=4)
+    cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, hold=hold))
+    motors: list[m.Motor] = []
+    run(cfg, steps, observers=(lambda bus: bus.subscribe(m.Motor, motors.append),))
+    commands = [(x.translational, x.rotational, x.gripper) for x in motors]
+    spells, n = [], 1
+    for before, now in zip(commands, commands[1:]):
+        if now == before:
+            n += 1
+        else:
+            spells.append(n)
+            n = 1
+    return spells + [n]
+
+
+@pytest.mark.parametrize("condition", ["intrinsic", "random"])
+def test_hold_keeps_a_command_for_up_to_k_steps_while_the_filter_passes_it(condition):
+    assert max(_spells(condition, 1)) == 1  # the paper: a new command every step
+    held = _spells(condition, 3)
+    assert max(held) == 3 and held.count(3) > 50  # held, eq. 3's and random ones, never longer than k
+    assert held.count(1) + held.count(2) > 10  # and cut short where the filter would clip it
+
+
+def test_hold_below_one_step_is_a_config_error():
+    from curiobot.shared.config import ActionConfig, ConfigError
+
+    with pytest.raises(ConfigError, match="hold"):
+        ActionConfig(hold=0)

@@ -1,9 +1,11 @@
 """The action core: joins percept(t), learning(t) and rewards(t), returns motor(t).
 
 Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
-condition; otherwise (and always in the random baseline) a uniform allowed action.
+condition; otherwise (and always in the random baseline) a uniform allowed action. With
+``[action] hold = k`` a command is kept for up to k steps while the filter passes it as is.
 The translational command then passes the safety filter (under ``[action] safety =
-"restrict"`` both choices are made among the commands within its bounds already).
+"restrict"`` both choices are made among the commands within its bounds already; under
+"restrict_greedy" only eq. 3's).
 """
 
 from __future__ import annotations
@@ -40,6 +42,9 @@ class ActionCore:
         self.mirror = RegionMirror(bins=bins, prior=prior)
         self._inputs: dict[int, dict[str, Any]] = {}
         self._last: Motor | None = None
+        # the command being held (``[action] hold``): its normalised action, whether eq. 3 chose it
+        self._held: tuple[np.ndarray, bool] | None = None
+        self._hold_left = 0
 
     def on_percept(self, msg: Percept) -> list[Motor]:
         return self._join(msg.t, "percept", msg)
@@ -75,20 +80,44 @@ class ActionCore:
         return [self._last]
 
     def decide(self, t: int, s: tuple[float, ...]) -> Motor:
+        if self._hold_left > 0 and self._held is not None:
+            held = self._keep(t, s, *self._held)
+            if held is not None:
+                self._hold_left -= 1
+                return held
         explore = self.rng.random() < self.cfg.epsilon
-        space = self.motor_space
-        if self.cfg.safety == "restrict" and space.translational:
+        space = greedy_space = self.motor_space
+        if self.cfg.safety != "clip" and space.translational:
             v_low, v_high = allowed_translational(s, self.cfg, self.world)
-            space = dataclasses.replace(space, v_low=v_low, v_high=v_high)
+            greedy_space = dataclasses.replace(space, v_low=v_low, v_high=v_high)
+            if self.cfg.safety == "restrict":
+                space = greedy_space
         choice = None
         if self.valuation.greedy and not explore:
-            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, space, self.rng)
+            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, greedy_space, self.rng)
         if choice is None:
             action = space.sample(self.rng)
             region, b = self.mirror.cell_of(np.concatenate([s, action]))
             expected, greedy = self.valuation.value(self.mirror, region, b, t), False
         else:
             action, region, b, expected, greedy = choice.action, choice.region, choice.bin, choice.value, True
+        self._held, self._hold_left = (action, greedy), self.cfg.hold - 1
+        return self._motor(t, s, action, region, b, expected, greedy)
+
+    def _keep(self, t: int, s: tuple[float, ...], action: np.ndarray, greedy: bool) -> Motor | None:
+        """The held command again at S(t), valued in the cell it now falls in; None if the
+        safety filter would cut its speed (then a new choice is made)."""
+        w = self.world
+        v = denormalise_motor(action, w.max_translational, w.max_rotational)[0]
+        if safe_translational(v, s, self.cfg, w) != v:
+            return None
+        region, b = self.mirror.cell_of(np.concatenate([s, action]))
+        return self._motor(t, s, action, region, b, self.valuation.value(self.mirror, region, b, t), greedy)
+
+    def _motor(
+        self, t: int, s: tuple[float, ...], action: np.ndarray, region: int, b: int, expected: float, greedy: bool
+    ) -> Motor:
+        """motor(t): the normalised ``action`` in m/s and rad/s, its speed through the safety filter."""
         w = self.world
         v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
         v = safe_translational(v, s, self.cfg, w)

@@ -12,7 +12,9 @@ chosen. Under "clip", where the leaves cut the translational command, a command 
 the creep speed lands in another region than the one eq. 3 chose: that region learns, the
 chosen one never does, and its value stays what it was when last tried, a choice the robot
 repeats (reach_goal, seed 105: 301 of 422 greedy commands learnt elsewhere). And near a wall
-every forward command, random ones included, becomes a creep into it.
+every forward command, random ones included, becomes a creep into it. "restrict_greedy" takes
+restrict's two halves apart: eq. 3 chooses within the bounds, the random actions (epsilon, the
+random condition) are drawn in the whole space and clipped, as under "clip".
 """
 
 from __future__ import annotations
