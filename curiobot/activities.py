@@ -135,16 +135,24 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
     out: dict = {}
-    # (progress, lp_errors): the three measures on arrival errors, and two on leave-one-out errors
-    for progress, errors in (
-        ("paper", "arrival"),
-        ("robust", "arrival"),
-        ("trend", "arrival"),
-        ("paper", "loo"),
-        ("trend", "loo"),
+    # (progress, lp_errors, split_histories): the three measures on arrival errors as they
+    # were chosen (IAC's copied histories), two on leave-one-out errors, and signed and trend
+    # LP with held histories (the default since)
+    for progress, errors, histories in (
+        ("paper", "arrival", "parent"),
+        ("robust", "arrival", "parent"),
+        ("trend", "arrival", "parent"),
+        ("paper", "loo", "parent"),
+        ("trend", "loo", "parent"),
+        ("paper", "arrival", "held"),
+        ("trend", "arrival", "held"),
     ):
-        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors)
-        name = progress if errors == "arrival" else f"{progress}_{errors}"
+        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors, split_histories=histories)
+        name = (
+            progress
+            + ("" if errors == "arrival" else f"_{errors}")
+            + ("" if histories == "parent" else f"_{histories}")
+        )
         for key, value in compare(cfg, range(20), steps).items():
             out[f"{name}_{key}"] = value
     return out

@@ -114,12 +114,13 @@ class MotivationConfig:
     lp_windows: str = "partial"
     """paper: 'partial' (LP from a cell's 16th error on, its windows shorter and overlapping
     until it has theta + tau + 1) or 'full' (LP 0 until both windows are full)."""
-    split_histories: str = "parent"
-    """what a new leaf's error histories are: 'parent' (IAC: a copy of the parent's, so LP
-    runs on across a split), 'own' (the errors its own exemplars arrived with, in arrival
-    order: the parent's early errors, and the LP of its first few errors, stay with the
-    exemplars they belong to), or 'held' (own histories, but each cell is worth its
-    parent's value until it is tried again)."""
+    split_histories: str = "held"
+    """what a new leaf's error histories are: 'held' (the default: the errors its own
+    exemplars arrived with, in arrival order, per motor bin, and each cell worth its parent's
+    value until it is tried again; the parent's early errors, and the LP they imply, stay with
+    the exemplars they belong to), 'own' (the same without the held value) or 'parent' (IAC
+    as published, the default before: a copy of the parent's, so LP runs on across a split;
+    deploy/overlays/parent-histories.toml)."""
     lp_absolute: bool = False
     """trend: a significant rise of a cell's error counts as much as a fall (absolute
     progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no

@@ -136,7 +136,7 @@ class Split:
     high: int
     low_bin_lp: tuple[float, ...] = vec(max_length=4096)
     """the low child's learning progress per motor bin where it differs from the parent's
-    (``split_histories = "own"``); empty: both children inherit the parent's statistics."""
+    (``split_histories = "own"`` or ``"held"``); empty: both children inherit the parent's statistics."""
     low_bin_mean_error: tuple[float, ...] = vec(max_length=4096)
     low_bin_seen: tuple[int, ...] = vec(max_length=4096)
     high_bin_lp: tuple[float, ...] = vec(max_length=4096)

@@ -182,7 +182,7 @@ def test_an_unknown_progress_measure_is_a_config_error():
         MotivationConfig(progress="absolute")
 
 
-BASE = MotivationConfig(split_threshold=100)
+BASE = MotivationConfig(split_threshold=100, split_histories="parent")  # as these were measured
 
 
 def test_a_random_chooser_spreads_its_choices_evenly():
@@ -193,7 +193,8 @@ def test_a_random_chooser_spreads_its_choices_evenly():
 def test_signed_lp_avoids_the_noise_but_robust_lp_does_not_tell_it_from_the_learnable():
     # the measured behaviour of both (README Results, curiosity), so a change shows up here
     paper = [run(BASE, steps=2000, seed=s) for s in (100, 101)]
-    assert all(r.shares[0] <= 0.15 for r in paper)
+    held = [run(dataclasses.replace(BASE, split_histories="held"), steps=2000, seed=s) for s in (100, 101)]
+    assert all(r.shares[0] <= 0.15 for r in paper + held)
     robust = [run(dataclasses.replace(BASE, progress="robust"), steps=2000, seed=s) for s in (100, 101)]
     assert all(r.shares[0] > 0.15 for r in robust)
 

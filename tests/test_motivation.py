@@ -58,7 +58,7 @@ def test_split_cuts_the_dimension_the_output_depends_on_near_its_threshold():
 
 def test_children_start_with_the_parents_error_history():
     rng = np.random.default_rng(1)
-    learner = Learner(2, 1, MotivationConfig(split_threshold=50, progress="paper"))
+    learner = Learner(2, 1, MotivationConfig(split_threshold=50, progress="paper", split_histories="parent"))
     parent_errors = None
     for _ in range(200):
         x = rng.uniform(0, 1, 2)
@@ -132,7 +132,9 @@ def choose_greedily(score, seeds=range(10), steps=600, epsilon=0.2) -> np.ndarra
     counts = np.zeros(3, dtype=int)
     for seed in seeds:
         rng = np.random.default_rng(seed)
-        learner = Learner(3, 3, MotivationConfig(split_threshold=30, progress="paper"), seed=seed)
+        # IAC as published (DESIGN §6): children copy their parent's histories
+        cfg = MotivationConfig(split_threshold=30, progress="paper", split_histories="parent")
+        learner = Learner(3, 3, cfg, seed=seed)
         for _ in range(steps):
             xs = rng.uniform(0, 1, (3, 2))
             if rng.random() < epsilon:
@@ -199,7 +201,8 @@ def test_save_load_continue_equals_never_stopping_with_motor_bins(tmp_path):
 
 def test_lp_is_kept_per_motor_bin_and_children_inherit_every_bin():
     bins = MotorBins(offset=1)  # sm = [s, v, w, gripper]
-    learner = Learner(4, 1, MotivationConfig(split_threshold=40, theta=3, tau=2, progress="paper"), bins=bins)
+    cfg = MotivationConfig(split_threshold=40, theta=3, tau=2, progress="paper", split_histories="parent")
+    learner = Learner(4, 1, cfg, bins=bins)
     forward, backward = [0.5, 0.9, 0.5, 0.5], [0.5, 0.1, 0.5, 0.5]
     obs = [learner.observe(forward if i % 2 else backward, [0.2 if i % 2 else 0.8 * (i % 4 == 0)]) for i in range(30)]
     assert {o.bin for o in obs} == {bins.of(forward), bins.of(backward)}

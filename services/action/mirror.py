@@ -79,7 +79,7 @@ class RegionMirror:
         lower = np.vstack([np.delete(self.lower, i, 0), self.lower[i], hi_lower])
         upper = np.vstack([np.delete(self.upper, i, 0), lo_upper, self.upper[i]])
         self._set(self.ids[:i] + self.ids[i + 1 :] + [low, high], lower, upper)
-        if split.carries_children:  # each child's own statistics (split_histories = "own")
+        if split.carries_children:  # each child's own statistics (split_histories = "own" or "held")
             for b in range(self.bins.count):
                 for store in (self.lp, self.mean_error, self.seen):
                     store.pop((parent, b), None)

@@ -10,10 +10,11 @@
 All inputs are expected normalised to [0, 1]. Learning progress is kept per (leaf,
 motor bin) (``curiobot.shared.bins``; one bin by default, IAC as published): the error of an
 exemplar goes to its leaf's history and to the history of its bin in that leaf, and a
-split hands every history to both children (with ``[motivation] split_histories = "own"``,
-each child takes instead the errors its own exemplars arrived with, which every leaf's memory
-keeps beside them; with ``"held"`` likewise, each cell worth its parent's value until tried
-again; either way the ``Split`` carries the children's values to action selection). With ``[motivation] lp_errors = "loo"`` the
+split gives each child the errors its own exemplars arrived with (every leaf's memory keeps
+them beside the exemplars), each of its cells worth its parent's value until tried again
+(``[motivation] split_histories = "held"``, the default; ``"own"`` without the held value;
+``"parent"``, IAC as published, hands every history of the parent to both children); the
+``Split`` carries the children's values to action selection. With ``[motivation] lp_errors = "loo"`` the
 histories take, instead of the new exemplar's error on arrival, the mean leave-one-out
 error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars after it has
 learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
@@ -164,7 +165,7 @@ class Learner:
         return history.held if history.held is not None else self.progress(history)
 
     def _own_histories(self, leaf: Region) -> None:
-        """``split_histories = "own"``: a new leaf's histories are the errors its own
+        """``split_histories = "own"`` or ``"held"``: a new leaf's histories are the errors its own
         exemplars arrived with, in arrival order (per motor bin, and all of them)."""
         mem, keep = leaf.mem, kept_errors(self.cfg)
         errors = mem.e[: mem.n]
