@@ -85,3 +85,15 @@ def test_the_seeds_line_names_runs_of_seeds():
     assert _ranges([0, 1, 2, 7]) == "seeds 0-2, 7"
     assert _ranges([1, 3, 4]) == "seeds 1, 3-4"
     assert _ranges([5]) == "seeds 5"
+
+
+def test_the_goal_room_plot_draws_a_line_per_cell_of_full_runs(tmp_path):
+    from curiobot.experiment.plots import plot_goal_room
+
+    rows = [
+        {"scenario": "full", "condition": c, "step_limit": "100", "goal_room_step": s}
+        for c, s in (("random", ""), ("random", "40"), ("intrinsic", "10"), ("intrinsic", 20))
+    ]
+    path = plot_goal_room(rows, ["random", "intrinsic"], tmp_path)
+    assert path == tmp_path / "goal_room.png" and path.stat().st_size > 1000
+    assert plot_goal_room([{**r, "scenario": "reach_goal"} for r in rows], ["random"], tmp_path / "none") is None

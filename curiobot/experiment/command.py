@@ -121,6 +121,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     summary = tables.markdown(shown_rows, args.scenarios, args.conditions, command=_command(args), variants=names)
     (out / "summary.md").write_text(summary)
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
+    room = plots.plot_goal_room(shown_rows, labels, out)
+    if room is not None:
+        made.append(room)
     gripping = [trace for job, (_, trace) in zip(jobs, results) if trace is not None and job.scenario == "gripping"]
     if gripping:
         made.append(
@@ -192,7 +195,8 @@ def _command(args: argparse.Namespace) -> str:
     config += "".join(
         " --set " + shlex.quote(f"{k}={','.join(toml_value(v) for v in values)}") for k, values in args.set or ()
     )
+    shown = f" --plot-condition {args.plot_condition}" if args.plot_condition else ""
     return (
         f"curiobot experiment{config} --scenarios {','.join(args.scenarios)} "
-        f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}"
+        f"--conditions {','.join(args.conditions)} --seeds {args.seeds} --first-seed {args.first_seed}{shown}"
     )

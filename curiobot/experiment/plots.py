@@ -34,6 +34,30 @@ def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[
     return save_figure(fig, out / "steps_to_goal.png")
 
 
+def plot_goal_room(rows: list[dict], labels: list[str], out: Path) -> Path | None:
+    """Exploration across runs: the share of full runs that have entered the goal object's
+    room by each step, a line per cell (``labelled`` rows); None without full runs."""
+    full = [r for r in rows if r["scenario"] == "full"]
+    if not full:
+        return None
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    limit = max(int(r["step_limit"]) for r in full)
+    steps = np.arange(limit + 1)
+    for name in labels:
+        cell = [r for r in full if r["condition"] == name]
+        if not cell:
+            continue
+        entered = np.sort([int(r["goal_room_step"]) for r in cell if r["goal_room_step"] not in (None, "", "None")])
+        share = np.searchsorted(entered, steps, side="right") / len(cell)
+        style = "--" if name.startswith("random") else "-"  # the baseline dashed
+        ax.step(steps, share, style, where="post", lw=1.4, label=f"{name} ({len(entered)}/{len(cell)} runs)")
+    ax.set(xlabel="step", ylabel="share of runs that entered", ylim=(0, 1.02), xlim=(0, limit))
+    ax.set_title("Entering the goal object's room (full)")
+    ax.legend(fontsize=7, loc="upper left")
+    return save_figure(fig, out / "goal_room.png")
+
+
 def plot_gripping(trace: Trace, out: Path, title: str, window: int = 100, top: int = 4) -> Path:
     """Fig. 2: LP of the busiest (region, motor bin) cells over time, and how often the gripper is closed."""
     plt = pyplot()

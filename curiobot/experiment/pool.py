@@ -159,10 +159,12 @@ def cmd_pool(args: argparse.Namespace) -> int:
     (out / "cells.json").write_text(json.dumps(tables.cells(shown, scenarios, labels), indent=1))
     provenance = {"command": command, "seeds": seeds, "blocks": sources}
     (out / "experiment.json").write_text(json.dumps(provenance, indent=1) + "\n")
-    plot = plots.plot_steps_to_goal(shown, scenarios, labels, out)
+    made = [plots.plot_steps_to_goal(shown, scenarios, labels, out), plots.plot_goal_room(shown, labels, out)]
     if not args.quiet:
         print(summary)
-    print(f"plot: {plot}")
+    for plot in made:
+        if plot is not None:
+            print(f"plot: {plot}")
     print(f"results: {out / 'results.csv'}")
     return 0
 
