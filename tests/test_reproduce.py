@@ -1,0 +1,60 @@
+"""Committed results stay one command away: rows of README Results, run again.
+
+The defaults' rows come from ``docs/results`` (held histories); rows measured before held
+histories became the default come back with ``deploy/overlays/parent-histories.toml`` (here
+from ``docs/results-restrict``, whose command set only the filter); and a row each of the
+settings added since (``hold``, ``restrict_greedy``).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from curiobot.experiment.matrix import Job, run_job
+
+ROOT = Path(__file__).resolve().parents[1]
+PARENT = str(ROOT / "deploy" / "overlays" / "parent-histories.toml")
+
+
+def committed(path: str, scenario: str, condition: str, seed: int, settings: str = "") -> dict:
+    with open(ROOT / path, newline="") as f:
+        for row in csv.DictReader(f):
+            if (row["scenario"], row["condition"], row["seed"], row.get("settings", "")) == (
+                scenario,
+                condition,
+                str(seed),
+                settings,
+            ):
+                return row
+    raise LookupError(f"{path} has no row {scenario}/{condition}/{seed} {settings!r}")
+
+
+@pytest.mark.parametrize(
+    "path, seed, config, settings",
+    [
+        ("docs/results/results.csv", 0, (), ()),
+        ("docs/results/results.csv", 1, (), ()),
+        ("docs/results-restrict/seeds-0-19/results.csv", 0, (PARENT,), (("action.safety", "clip"),)),
+        ("docs/results-restrict/seeds-0-19/results.csv", 2, (PARENT,), (("action.safety", "restrict"),)),
+        ("docs/results-hold/seeds-0-19/results.csv", 0, (), (("action.hold", 3),)),
+        ("docs/results-restrict-greedy/seeds-0-19/results.csv", 1, (), (("action.safety", "restrict_greedy"),)),
+    ],
+    ids=["defaults-0", "defaults-1", "parent-clip-0", "parent-restrict-2", "hold-3", "restrict-greedy"],
+)
+def test_a_committed_reach_goal_row_is_written_again(path, seed, config, settings):
+    job = Job("reach_goal", "intrinsic", seed, config=config, settings=settings)
+    row, _ = run_job(job)
+    want = committed(path, "reach_goal", "intrinsic", seed, job.variant)
+    got = {k: "" if v is None else str(v) for k, v in row.items() if k in want and k != "settings"}
+    assert got == {k: want[k] for k in got}
+    assert len(got) >= 15  # every outcome column was compared
+
+
+def test_the_defaults_differ_from_the_copied_histories_on_a_row_that_learns():
+    # seed 0 fails reach_goal with copied histories and succeeds with held ones (README Results)
+    held, _ = run_job(Job("reach_goal", "intrinsic", 0, settings=(("action.safety", "clip"),)))
+    parent, _ = run_job(Job("reach_goal", "intrinsic", 0, config=(PARENT,), settings=(("action.safety", "clip"),)))
+    assert held["goal_reached"] and not parent["goal_reached"]
