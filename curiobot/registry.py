@@ -99,6 +99,10 @@ class ServiceSpec:
     journals: bool = True
     """journals every input in a process set and replays the journal on restart
     (``curiobot.shared.journal``); the world checkpoints its own state instead."""
+    checkpoints: bool = False
+    """snapshots its whole core every 2 s into ``<run dir>/<name>.ckpt`` and starts a new
+    journal generation, so the journal and a restart's replay stay short
+    (``curiobot.shared.checkpoint``; motivation checkpoints its learner its own way)."""
     acks_steps: bool = False
     """publishes ``recorded(t)``; a lock-step world that waited for it at the start steps past
     t only with it (the recorder: no step lost to a kill)."""
@@ -232,7 +236,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         journals=False,
         publishes=("world/raw", "control"),
     ),
-    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True, publishes=("percept",)),
+    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True, checkpoints=True, publishes=("percept",)),
     ServiceSpec(
         "motivation",
         lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir),
@@ -242,7 +246,9 @@ SPECS: tuple[ServiceSpec, ...] = (
         publishes=("learning", "regions"),
         answers_on=("regions",),
     ),
-    ServiceSpec("rewards", _generic, _rewards, seeded=True, in_loop=True, publishes=("rewards", "tutor/ack")),
+    ServiceSpec(
+        "rewards", _generic, _rewards, seeded=True, in_loop=True, checkpoints=True, publishes=("rewards", "tutor/ack")
+    ),
     ServiceSpec(
         "action",
         lambda s, ctx: action_node(_core(s), _bus(ctx), ask=not ctx.resumed),
@@ -250,6 +256,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         priority=12,
         seeded=True,
         in_loop=True,
+        checkpoints=True,
         publishes=("motor",),
     ),
     ServiceSpec(
@@ -259,6 +266,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         priority=15,
         seeded=True,
         in_loop=True,
+        checkpoints=True,
         when=lambda cfg: cfg.condition == "interactive",
         person_may_replace=True,
         publishes=("tutor/reward", "tutor/seen"),

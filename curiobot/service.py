@@ -14,9 +14,11 @@ from pathlib import Path
 
 from curiobot import registry
 from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
+from curiobot.shared import checkpoint
 from curiobot.shared.bus import STEP_WINDOW, ZenohBus
 from curiobot.shared.config import RunConfig
 from curiobot.shared.journal import Journal
+from curiobot.shared.node import Node
 
 log = logging.getLogger("curiobot.service")
 WRITE_FAILED = 74
@@ -100,6 +102,11 @@ def _serve(args: argparse.Namespace, spec: registry.ServiceSpec, cfg: RunConfig,
         Path(args.secure) if args.secure else None,
     )
     node = spec.node(service, ctx)
+    if spec.checkpoints and journal is not None and service is not None:
+        assert isinstance(node, Node), spec.name  # the generic loop, which ticks
+        checkpoint.resume_and_checkpoint(
+            spec.name, service.core, node, Path(args.run_dir) / f"{spec.name}.ckpt", journal
+        )
     if resumed and bus is not None:
         n = bus.replay()
         log.info("%s: resumed from its journal (%d messages)", spec.name, n)

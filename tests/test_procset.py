@@ -150,44 +150,54 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
     assert leftover_processes(str(ps.run_dir)) == []
 
 
-def test_a_motivation_killed_after_its_checkpoints_replays_only_what_came_since(tmp_path):
-    """Each checkpoint of the motivation core starts a new journal generation: killed late in
-    a run, it resumes from the checkpoint, replays only the records since, and the run still
-    ends exactly as in one process."""
+@pytest.mark.parametrize("victim", ["fusion", "motivation", "rewards", "action", "tutor"])
+def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp_path, victim):
+    """Each checkpoint of a core starts a new journal generation (motivation: its learner's
+    file; the others: ``curiobot.shared.checkpoint``): killed late in a run, the service
+    resumes from the checkpoint, replays only the records since, and the run still ends
+    exactly as in one process."""
     import os
     import re
 
     from curiobot.shared.journal import Journal
 
-    args = ("--steps", "4000", "--seed", "3", "--scenario", "full", "--condition", "intrinsic")
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
-    checkpoint = ps.run_dir / "motivation.npz"
+    args = ("--steps", "2500", "--seed", "3", "--scenario", "full", "--condition", "interactive")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
+    checkpoint = ps.run_dir / ("motivation.npz" if victim == "motivation" else f"{victim}.ckpt")
     try:
         ps.wait_step(1000, timeout=120)
         # kill just after the next checkpoint (one every 2 s; the set's speed decides how many
-        # records a period holds: ~2 a step, 700-1,400 at 170-350 steps/s)
+        # records a period holds: 2-5 a step, 700-3,500 at 170-350 steps/s)
         before = checkpoint.stat().st_mtime_ns if checkpoint.exists() else None
         deadline = time.monotonic() + 10
         while not checkpoint.exists() or checkpoint.stat().st_mtime_ns == before:
             assert ps.proc.poll() is None and time.monotonic() < deadline, ps.output()
             time.sleep(0.02)
-        os.kill(ps.pid_of("motivation"), signal.SIGKILL)
+        os.kill(ps.pid_of(victim), signal.SIGKILL)
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
-    log = (ps.run_dir / "logs" / "motivation.log").read_text()
-    resumed = re.search(r"\((\d+) exemplars; journal generation (\d+), (\d+) records to replay", log)
+    log = (ps.run_dir / "logs" / f"{victim}.log").read_text()
+    resumed = re.search(
+        r"resumed from \S+ \((?:(\d+) exemplars; )?journal generation (\d+), (\d+) records to replay", log
+    )
     assert resumed is not None, log[-2000:]
-    exemplars, generation, replayed = (int(g) for g in resumed.groups())
+    exemplars, generation, replayed = (int(g) if g else None for g in resumed.groups())
     # resumed from a checkpoint taken after step 1000, replaying only the records since: a
-    # fraction of a second's, against ~2,000 for the first 1,000 steps
-    assert exemplars >= 900 and generation >= 1 and replayed < 500, log[-2000:]
+    # fraction of a second's, against 2,000-5,000 for the first 1,000 steps
+    assert generation is not None and replayed is not None
+    assert generation >= 1 and replayed < 500, log[-2000:]
+    if victim == "motivation":
+        assert exemplars is not None and exemplars >= 900, log[-2000:]
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
-    journal = Journal(ps.run_dir / "journal" / "motivation.bin")
-    assert journal.generation > generation and journal.count < 4000  # compacted at the last checkpoint too
-    journal.close()
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
+    for name in ("fusion", "motivation", "rewards", "action", "tutor"):  # every journal compacted at the end
+        journal = Journal(ps.run_dir / "journal" / f"{name}.bin")
+        assert journal.generation >= 1 and journal.count < 2500, name
+        journal.close()
 
 
 def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
