@@ -97,3 +97,38 @@ def test_the_goal_room_plot_draws_a_line_per_cell_of_full_runs(tmp_path):
     path = plot_goal_room(rows, ["random", "intrinsic"], tmp_path)
     assert path == tmp_path / "goal_room.png" and path.stat().st_size > 1000
     assert plot_goal_room([{**r, "scenario": "reach_goal"} for r in rows], ["random"], tmp_path / "none") is None
+
+
+def test_tradeoff_puts_the_cells_of_several_folders_on_one_plot(tmp_path):
+    # the committed 40-seed blocks: the figures README Results quotes
+    done = run_cli(
+        "tradeoff",
+        "defaults=docs/results-own/seeds-0-39",
+        "docs/results-hold/seeds-0-39",
+        "--conditions",
+        "random,intrinsic",
+        "--out",
+        str(tmp_path / "t.png"),
+        "--json",
+    )
+    assert done.returncode == 0, done.stderr
+    pts = {(p["folder"], p["cell"]): p for p in json.loads(done.stdout)}
+    hold = "results-hold/seeds-0-39"
+    assert pts[(hold, "random [action.hold=3]")]["goal_room"] == 27 / 40
+    assert pts[(hold, "random [action.hold=5]")]["goal_room"] == 32 / 40
+    paper_random = pts[("defaults", "random [motivation.split_histories=held, action.safety=clip]")]
+    assert paper_random["runs"] == 40 and paper_random["stalled_ci"][0] < paper_random["stalled"]
+    # the unheld cells of the hold folder are the defaults' runs: named, not drawn twice
+    assert (hold, "random [action.hold=1]") not in pts and (hold, "intrinsic [action.hold=1]") not in pts
+    assert f"{hold}: random [action.hold=1]" in paper_random["same_runs"]
+    assert (tmp_path / "t.png").stat().st_size > 10_000
+
+
+def test_tradeoff_refuses_what_it_cannot_plot_in_one_line(tmp_path):
+    for args, said in (
+        (("docs/results-hold/seeds-0-39", "--out", str(tmp_path / "t.svg")), "give a .png file"),
+        ((str(tmp_path), "--out", str(tmp_path / "t.png")), "no results.csv"),
+        (("docs/results-hold/seeds-0-39", "--conditions", "extrinsic", "--out", str(tmp_path / "t.png")), "no full"),
+    ):
+        done = run_cli("tradeoff", *args)
+        assert done.returncode == 2 and said in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr

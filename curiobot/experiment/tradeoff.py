@@ -1,0 +1,181 @@
+"""``curiobot tradeoff [NAME=]DIR ... --out FILE.png``: exploration against stalls, cell by cell.
+
+Issue 11 asks two things of curiosity in the full scenario that pull apart: explore more
+than chance (enter the goal object's room) and stall against walls no more than twice as
+often as chance. Each setting measured answers both, in its own experiment folder; this
+command puts every (condition, ``--set`` variant) cell of several folders on one plot —
+the share of runs that entered the goal's room against the stalled steps a run, each
+with a bootstrap 95% interval over the runs — and prints the same as a table (or JSON).
+A folder may be named for the legend (``NAME=DIR``); by default its name, or its
+parent's with it when it is a block of seeds (``results-hold/seeds-0-39``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from curiobot.experiment import tables
+from curiobot.experiment.pool import PoolError, read_block
+from curiobot.experiment.stats import bootstrap_ci
+from curiobot.services.recorder.plots import pyplot, save_figure
+
+
+def _name(spec: str) -> tuple[str, Path]:
+    name, sep, folder = spec.partition("=")
+    if sep:
+        return name, Path(folder)
+    path = Path(spec)
+    return (f"{path.parent.name}/{path.name}" if path.name.startswith("seeds") else path.name), path
+
+
+def points(specs: list[str], scenario: str = "full", conditions: tuple[str, ...] = ()) -> list[dict]:
+    """A point per (folder, condition, variant) cell with runs of ``scenario``: the share
+    of runs that entered the goal's room and the mean stalled steps a run (and those not
+    against the goal object, where the folder has them), with 95% intervals. A cell whose
+    runs are those of an earlier point (random ignores the motivation settings) is named
+    in that point's ``same_runs`` instead of drawn again."""
+    out: list[dict] = []
+    for spec in specs:
+        name, folder = _name(spec)
+        rows = [r for r in read_block(folder)[0] if r["scenario"] == scenario]
+        missing = [k for k in ("goal_room_step", "stalled_steps") if rows and k not in rows[0]]
+        if missing:
+            raise PoolError(f"{folder}: its results.csv has no {' or '.join(missing)} column (an older experiment)")
+        cells = dict.fromkeys((r["condition"], r["settings"]) for r in rows)
+        for condition, variant in cells:
+            if conditions and condition not in conditions:
+                continue
+            cell = [r for r in rows if (r["condition"], r["settings"]) == (condition, variant)]
+            entered = np.array([r["goal_room_step"] is not None for r in cell], dtype=float)
+            stalled = np.array([r["stalled_steps"] for r in cell], dtype=float)
+            on_goal = [r.get("stalled_on_goal") for r in cell]
+            elsewhere = None if None in on_goal else float(np.mean(stalled - np.array(on_goal, dtype=float)))
+            runs = sorted((r["seed"], r["goal_room_step"], r["stalled_steps"]) for r in cell)
+            twin = next((p for p in out if p["condition"] == condition and p["_runs"] == runs), None)
+            if twin is not None:  # the same runs in another folder or variant (random ignores motivation)
+                twin["same_runs"].append(f"{name}: {tables.label(condition, variant)}")
+                continue
+            out.append(
+                {
+                    "_runs": runs,
+                    "same_runs": [],
+                    "folder": name,
+                    "condition": condition,
+                    "cell": tables.label(condition, variant),
+                    "runs": len(cell),
+                    "goal_room": float(entered.mean()),
+                    "goal_room_ci": bootstrap_ci(entered, np.mean),
+                    "stalled": float(stalled.mean()),
+                    "stalled_ci": bootstrap_ci(stalled, np.mean),
+                    "stalled_elsewhere": elsewhere,
+                }
+            )
+    for p in out:
+        del p["_runs"]
+    return out
+
+
+def plot(pts: list[dict], out: Path, scenario: str) -> Path:
+    """Goal-room share against stalled steps (log scale), a marker per folder, random hollow."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5.6))
+    folders = list(dict.fromkeys(p["folder"] for p in pts))
+    markers = "osD^vP*X<>"
+    for p in pts:
+        i = folders.index(p["folder"])
+        colour = f"C{i % 10}"
+        x, (xlo, xhi) = max(p["stalled"], 0.5), p["stalled_ci"]
+        y, (ylo, yhi) = p["goal_room"], p["goal_room_ci"]
+        ax.errorbar(
+            x,
+            y,
+            xerr=[[x - max(xlo, 0.5)], [max(xhi, 0.5) - x]],
+            yerr=[[y - ylo], [yhi - y]],
+            fmt=markers[i % len(markers)],
+            color=colour,
+            mfc="white" if p["condition"] == "random" else colour,
+            ms=7,
+            capsize=2,
+            lw=0.8,
+        )
+        ax.annotate(p["cell"], (x, y), xytext=(4, 3), textcoords="offset points", fontsize=6, color=colour)
+    for i, folder in enumerate(folders):
+        ax.plot([], [], markers[i % len(markers)], color=f"C{i % 10}", label=folder)
+    ax.plot([], [], "o", color="grey", mfc="white", label="random (hollow)")
+    reference = next((p for p in pts if p["condition"] == "random"), None)
+    if reference is not None:  # issue 11's bound: at most twice random's stalls
+        ax.axvline(max(2 * reference["stalled"], 0.5), color="grey", ls=":", lw=1)
+        ax.annotate(
+            f"2x the stalls of {reference['folder']}: {reference['cell']}",
+            (max(2 * reference["stalled"], 0.5), 1.03),
+            xytext=(3, -8),
+            textcoords="offset points",
+            fontsize=6,
+            color="grey",
+        )
+    ax.set_xscale("log")
+    ax.set(xlabel="stalled steps a run, mean (log scale)", ylabel="share of runs that entered the goal's room")
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_title(f"Exploration against stalls ({scenario}), 95% intervals over runs")
+    ax.legend(fontsize=7, loc="lower right")
+    return save_figure(fig, out)
+
+
+def markdown(pts: list[dict]) -> str:
+    lines = [
+        "| folder | cell | runs | entered the goal's room [95% CI] | stalled steps a run [95% CI] "
+        "| not against the object | the same runs |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for p in pts:
+        (glo, ghi), (slo, shi) = p["goal_room_ci"], p["stalled_ci"]
+        elsewhere = "" if p["stalled_elsewhere"] is None else f"{p['stalled_elsewhere']:.0f}"
+        lines.append(
+            f"| {p['folder']} | {p['cell']} | {p['runs']} | {p['goal_room']:.0%} [{glo:.0%}, {ghi:.0%}] "
+            f"| {p['stalled']:.0f} [{slo:.0f}, {shi:.0f}] | {elsewhere} | {'; '.join(p['same_runs'])} |"
+        )
+    return "\n".join(lines)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "tradeoff",
+        help="plot exploration against stalls for every cell of several experiments",
+        description="Put every (condition, --set variant) cell of several `curiobot experiment` or `curiobot pool` "
+        "folders on one plot: the share of runs that entered the goal object's room against the stalled steps "
+        "a run, with bootstrap 95%% intervals; and print them as a table.",
+    )
+    p.add_argument("folders", nargs="+", metavar="[NAME=]DIR", help="an experiment's or pool's --out folder")
+    p.add_argument("--out", required=True, metavar="FILE.png", help="the plot to write")
+    p.add_argument("--scenario", default="full", help="the scenario whose runs are plotted (default: full)")
+    p.add_argument("--conditions", default="", help="only these conditions, comma-separated (default: all)")
+    p.add_argument("--json", action="store_true", help="print the points as JSON instead of a table")
+    p.set_defaults(func=cmd_tradeoff)
+
+
+def cmd_tradeoff(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        print(f"curiobot tradeoff: error: --out {args.out}: give a .png file", file=sys.stderr)
+        return 2
+    conditions = tuple(c for c in args.conditions.split(",") if c)
+    try:
+        pts = points(args.folders, args.scenario, conditions)
+    except PoolError as exc:
+        print(f"curiobot tradeoff: error: {exc}", file=sys.stderr)
+        return 2
+    if not pts:
+        print(
+            f"curiobot tradeoff: error: no {args.scenario} runs of those conditions in these folders", file=sys.stderr
+        )
+        return 2
+    out.parent.mkdir(parents=True, exist_ok=True)
+    plot(pts, out, args.scenario)
+    print(json.dumps(pts, indent=1) if args.json else markdown(pts))
+    print(f"plot: {out}", file=sys.stderr if args.json else sys.stdout)
+    return 0
