@@ -132,3 +132,20 @@ def test_tradeoff_refuses_what_it_cannot_plot_in_one_line(tmp_path):
     ):
         done = run_cli("tradeoff", *args)
         assert done.returncode == 2 and said in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def test_every_experiment_and_pool_with_full_runs_draws_the_tradeoff(tmp_path):
+    from curiobot.experiment.plots import plot_tradeoff_of
+
+    rows = [
+        {"scenario": "full", "condition": c, "settings": "", "seed": s, "goal_room_step": g, "stalled_steps": n}
+        for c, s, g, n in (
+            ("random", 0, None, 3),
+            ("random", 1, 40, 9),
+            ("intrinsic", 0, 10, 150),
+            ("intrinsic", 1, 20, 90),
+        )
+    ]
+    path = plot_tradeoff_of(rows, tmp_path)
+    assert path == tmp_path / "tradeoff.png" and path.stat().st_size > 1000
+    assert plot_tradeoff_of([{**r, "scenario": "reach_goal"} for r in rows], tmp_path / "none") is None

@@ -121,9 +121,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     summary = tables.markdown(shown_rows, args.scenarios, args.conditions, command=_command(args), variants=names)
     (out / "summary.md").write_text(summary)
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
-    room = plots.plot_goal_room(shown_rows, labels, out)
-    if room is not None:
-        made.append(room)
+    made += [p for p in (plots.plot_goal_room(shown_rows, labels, out), plots.plot_tradeoff_of(rows, out)) if p]
     gripping = [trace for job, (_, trace) in zip(jobs, results) if trace is not None and job.scenario == "gripping"]
     if gripping:
         made.append(

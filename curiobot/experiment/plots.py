@@ -1,4 +1,4 @@
-"""Experiment plots: steps to goal per condition, the paper's Fig. 2 and Fig. 4."""
+"""Experiment plots: steps to goal per condition, the paper's Fig. 2 and Fig. 4, goal-room entry, exploration against stalls."""
 
 from __future__ import annotations
 
@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from curiobot.experiment import tables
 from curiobot.experiment.matrix import Trace
-from curiobot.experiment.stats import steps_to_goal
+from curiobot.experiment.stats import bootstrap_ci, steps_to_goal
 from curiobot.services.recorder.plots import pyplot, save_figure
 from curiobot.shared.worlds import load_arena
 
@@ -146,3 +147,89 @@ def plot_grip_lp(curves: dict[str, np.ndarray], out: Path, title: str) -> Path:
     ax.set(xlabel="steps from the grip", ylabel="LP of the grip's (region, bin), from just before", title=title)
     ax.legend(fontsize=8)
     return save_figure(fig, out / "grip_lp.png")
+
+
+def add_points(out: list[dict], rows: list[dict], name: str, conditions: tuple[str, ...] = ()) -> None:
+    """Append the points of one folder's ``rows`` (of one scenario) to ``out``."""
+    cells = dict.fromkeys((r["condition"], r.get("settings") or "") for r in rows)
+    for condition, variant in cells:
+        if conditions and condition not in conditions:
+            continue
+        cell = [r for r in rows if (r["condition"], r.get("settings") or "") == (condition, variant)]
+        runs = sorted((r["seed"], r["goal_room_step"], r["stalled_steps"]) for r in cell)
+        twin = next((p for p in out if p["condition"] == condition and p["_runs"] == runs), None)
+        if twin is not None:  # the same runs in another folder or variant (random ignores motivation)
+            twin["same_runs"].append(f"{name}: {tables.label(condition, variant)}")
+            continue
+        entered = np.array([r["goal_room_step"] is not None for r in cell], dtype=float)
+        stalled = np.array([r["stalled_steps"] for r in cell], dtype=float)
+        on_goal = [r.get("stalled_on_goal") for r in cell]
+        elsewhere = None if None in on_goal else float(np.mean(stalled - np.array(on_goal, dtype=float)))
+        out.append(
+            {
+                "_runs": runs,
+                "same_runs": [],
+                "folder": name,
+                "condition": condition,
+                "cell": tables.label(condition, variant),
+                "runs": len(cell),
+                "goal_room": float(entered.mean()),
+                "goal_room_ci": bootstrap_ci(entered, np.mean),
+                "stalled": float(stalled.mean()),
+                "stalled_ci": bootstrap_ci(stalled, np.mean),
+                "stalled_elsewhere": elsewhere,
+            }
+        )
+
+
+def plot_tradeoff_of(rows: list[dict], out: Path) -> Path | None:
+    """``tradeoff.png`` (``curiobot tradeoff``) of one experiment's (or pool's) full runs in ``out``; None without them."""
+    pts: list[dict] = []
+    add_points(pts, [r for r in rows if r["scenario"] == "full"], out.name)
+    return plot_tradeoff(pts, out / "tradeoff.png", "full") if pts else None
+
+
+def plot_tradeoff(pts: list[dict], out: Path, scenario: str) -> Path:
+    """Goal-room share against stalled steps (log scale), a marker per folder, random hollow."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 5.6))
+    folders = list(dict.fromkeys(p["folder"] for p in pts))
+    markers = "osD^vP*X<>"
+    for p in pts:
+        i = folders.index(p["folder"])
+        colour = f"C{i % 10}"
+        x, (xlo, xhi) = max(p["stalled"], 0.5), p["stalled_ci"]
+        y, (ylo, yhi) = p["goal_room"], p["goal_room_ci"]
+        ax.errorbar(
+            x,
+            y,
+            xerr=[[x - max(xlo, 0.5)], [max(xhi, 0.5) - x]],
+            yerr=[[y - ylo], [yhi - y]],
+            fmt=markers[i % len(markers)],
+            color=colour,
+            mfc="white" if p["condition"] == "random" else colour,
+            ms=7,
+            capsize=2,
+            lw=0.8,
+        )
+        ax.annotate(p["cell"], (x, y), xytext=(4, 3), textcoords="offset points", fontsize=6, color=colour)
+    for i, folder in enumerate(folders):
+        ax.plot([], [], markers[i % len(markers)], color=f"C{i % 10}", label=folder)
+    ax.plot([], [], "o", color="grey", mfc="white", label="random (hollow)")
+    reference = next((p for p in pts if p["condition"] == "random"), None)
+    if reference is not None:  # issue 11's bound: at most twice random's stalls
+        ax.axvline(max(2 * reference["stalled"], 0.5), color="grey", ls=":", lw=1)
+        ax.annotate(
+            f"2x the stalls of {reference['folder']}: {reference['cell']}",
+            (max(2 * reference["stalled"], 0.5), 1.03),
+            xytext=(3, -8),
+            textcoords="offset points",
+            fontsize=6,
+            color="grey",
+        )
+    ax.set_xscale("log")
+    ax.set(xlabel="stalled steps a run, mean (log scale)", ylabel="share of runs that entered the goal's room")
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_title(f"Exploration against stalls ({scenario}), 95% intervals over runs")
+    ax.legend(fontsize=7, loc="lower right")
+    return save_figure(fig, out)

@@ -160,6 +160,7 @@ def cmd_pool(args: argparse.Namespace) -> int:
     provenance = {"command": command, "seeds": seeds, "blocks": sources}
     (out / "experiment.json").write_text(json.dumps(provenance, indent=1) + "\n")
     made = [plots.plot_steps_to_goal(shown, scenarios, labels, out), plots.plot_goal_room(shown, labels, out)]
+    made.append(plots.plot_tradeoff_of(rows, out))
     if not args.quiet:
         print(summary)
     for plot in made:

@@ -17,12 +17,8 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from curiobot.experiment import tables
+from curiobot.experiment import plots
 from curiobot.experiment.pool import PoolError, read_block
-from curiobot.experiment.stats import bootstrap_ci
-from curiobot.services.recorder.plots import pyplot, save_figure
 
 
 def _name(spec: str) -> tuple[str, Path]:
@@ -46,84 +42,10 @@ def points(specs: list[str], scenario: str = "full", conditions: tuple[str, ...]
         missing = [k for k in ("goal_room_step", "stalled_steps") if rows and k not in rows[0]]
         if missing:
             raise PoolError(f"{folder}: its results.csv has no {' or '.join(missing)} column (an older experiment)")
-        cells = dict.fromkeys((r["condition"], r["settings"]) for r in rows)
-        for condition, variant in cells:
-            if conditions and condition not in conditions:
-                continue
-            cell = [r for r in rows if (r["condition"], r["settings"]) == (condition, variant)]
-            entered = np.array([r["goal_room_step"] is not None for r in cell], dtype=float)
-            stalled = np.array([r["stalled_steps"] for r in cell], dtype=float)
-            on_goal = [r.get("stalled_on_goal") for r in cell]
-            elsewhere = None if None in on_goal else float(np.mean(stalled - np.array(on_goal, dtype=float)))
-            runs = sorted((r["seed"], r["goal_room_step"], r["stalled_steps"]) for r in cell)
-            twin = next((p for p in out if p["condition"] == condition and p["_runs"] == runs), None)
-            if twin is not None:  # the same runs in another folder or variant (random ignores motivation)
-                twin["same_runs"].append(f"{name}: {tables.label(condition, variant)}")
-                continue
-            out.append(
-                {
-                    "_runs": runs,
-                    "same_runs": [],
-                    "folder": name,
-                    "condition": condition,
-                    "cell": tables.label(condition, variant),
-                    "runs": len(cell),
-                    "goal_room": float(entered.mean()),
-                    "goal_room_ci": bootstrap_ci(entered, np.mean),
-                    "stalled": float(stalled.mean()),
-                    "stalled_ci": bootstrap_ci(stalled, np.mean),
-                    "stalled_elsewhere": elsewhere,
-                }
-            )
+        plots.add_points(out, rows, name, conditions)
     for p in out:
         del p["_runs"]
     return out
-
-
-def plot(pts: list[dict], out: Path, scenario: str) -> Path:
-    """Goal-room share against stalled steps (log scale), a marker per folder, random hollow."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(9, 5.6))
-    folders = list(dict.fromkeys(p["folder"] for p in pts))
-    markers = "osD^vP*X<>"
-    for p in pts:
-        i = folders.index(p["folder"])
-        colour = f"C{i % 10}"
-        x, (xlo, xhi) = max(p["stalled"], 0.5), p["stalled_ci"]
-        y, (ylo, yhi) = p["goal_room"], p["goal_room_ci"]
-        ax.errorbar(
-            x,
-            y,
-            xerr=[[x - max(xlo, 0.5)], [max(xhi, 0.5) - x]],
-            yerr=[[y - ylo], [yhi - y]],
-            fmt=markers[i % len(markers)],
-            color=colour,
-            mfc="white" if p["condition"] == "random" else colour,
-            ms=7,
-            capsize=2,
-            lw=0.8,
-        )
-        ax.annotate(p["cell"], (x, y), xytext=(4, 3), textcoords="offset points", fontsize=6, color=colour)
-    for i, folder in enumerate(folders):
-        ax.plot([], [], markers[i % len(markers)], color=f"C{i % 10}", label=folder)
-    ax.plot([], [], "o", color="grey", mfc="white", label="random (hollow)")
-    reference = next((p for p in pts if p["condition"] == "random"), None)
-    if reference is not None:  # issue 11's bound: at most twice random's stalls
-        ax.axvline(max(2 * reference["stalled"], 0.5), color="grey", ls=":", lw=1)
-        ax.annotate(
-            f"2x the stalls of {reference['folder']}: {reference['cell']}",
-            (max(2 * reference["stalled"], 0.5), 1.03),
-            xytext=(3, -8),
-            textcoords="offset points",
-            fontsize=6,
-            color="grey",
-        )
-    ax.set_xscale("log")
-    ax.set(xlabel="stalled steps a run, mean (log scale)", ylabel="share of runs that entered the goal's room")
-    ax.set_ylim(-0.02, 1.05)
-    ax.set_title(f"Exploration against stalls ({scenario}), 95% intervals over runs")
-    ax.legend(fontsize=7, loc="lower right")
-    return save_figure(fig, out)
 
 
 def markdown(pts: list[dict]) -> str:
@@ -175,7 +97,7 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
         )
         return 2
     out.parent.mkdir(parents=True, exist_ok=True)
-    plot(pts, out, args.scenario)
+    plots.plot_tradeoff(pts, out, args.scenario)
     print(json.dumps(pts, indent=1) if args.json else markdown(pts))
     print(f"plot: {out}", file=sys.stderr if args.json else sys.stdout)
     return 0
