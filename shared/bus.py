@@ -219,6 +219,16 @@ class ZenohBus:
         self._newest = -1
         self._ahead_run: list[int] = []
 
+    @property
+    def newest(self) -> int:
+        """the newest step this bus has delivered (-1: none yet); the step window's anchor."""
+        return self._newest
+
+    def resume_clock(self, t: int) -> None:
+        """A restarted service's newest step from its checkpoint: the step window holds from
+        the first message on, as it would after replaying the whole journal."""
+        self._newest = max(self._newest, t)
+
     # --- pub/sub ---------------------------------------------------------------
     def publish(self, msg: object) -> None:
         cls = type(msg)

@@ -40,23 +40,26 @@ def _kind(core: Any) -> str:
     return f"{type(core).__module__}.{type(core).__qualname__}"
 
 
-def save(core: Any, path: Path, journal: Journal) -> None:
-    """Snapshot ``core`` with the records of ``journal`` it holds, then start a new
-    journal generation (a full disk keeps the last good checkpoint and its journal)."""
+def save(core: Any, path: Path, journal: Journal, newest: int = -1) -> None:
+    """Snapshot ``core`` with the records of ``journal`` it holds (and ``newest``, the bus's
+    newest step), then start a new journal generation (a full disk keeps the last good
+    checkpoint and its journal)."""
     saved = {
         "core": _kind(core),
         "state": vars(core),
         "journal_generation": journal.generation,
         "journal_records": journal.count,
+        "newest": newest,
     }
     data = MAGIC + pickle.dumps(saved, protocol=pickle.HIGHEST_PROTOCOL)
     replace_atomically(path, lambda tmp: tmp.write_bytes(data))
     journal.reset(journal.generation + 1)
 
 
-def load(core: Any, path: Path, journal: Journal) -> None:
+def load(core: Any, path: Path, journal: Journal) -> int:
     """Restore ``core`` from ``path`` and tell ``journal`` which of its records the
-    checkpoint already holds; CheckpointError if the file is not this core's."""
+    checkpoint already holds; returns the bus's newest step then (-1 if not saved).
+    CheckpointError if the file is not this core's."""
     data = path.read_bytes()
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a curiobot core checkpoint")
@@ -64,6 +67,7 @@ def load(core: Any, path: Path, journal: Journal) -> None:
         saved = pickle.loads(data[len(MAGIC) :])
         kind, state = saved["core"], saved["state"]
         generation, records = int(saved["journal_generation"]), int(saved["journal_records"])
+        newest = int(saved.get("newest", -1))
     except Exception as exc:  # whatever a damaged pickle raises
         raise CheckpointError(f"{path} cannot be read: {exc}") from exc
     if kind != _kind(core):
@@ -75,27 +79,32 @@ def load(core: Any, path: Path, journal: Journal) -> None:
     vars(core).update(state)
     # the same generation: killed before the new one began, so skip what the checkpoint holds
     journal.skip = records if generation == journal.generation else 0
+    return newest
 
 
 def resume_and_checkpoint(name: str, core: Any, node: Node, path: Path, journal: Journal, every: float = 2.0) -> None:
     """Resume ``core`` from ``path`` if it exists, then checkpoint it every ``every`` seconds
     (when it has handled something since) and at exit."""
+    bus = node.bus
     if path.exists():
         try:
-            load(core, path, journal)
+            newest = load(core, path, journal)
+            if hasattr(bus, "resume_clock"):  # the step window (ZenohBus) holds from the first message on
+                bus.resume_clock(newest)
             log.info(
-                "%s: resumed from %s (journal generation %d, %d records to replay)",
+                "%s: resumed from %s (journal generation %d, %d records to replay, newest step %d)",
                 name,
                 path,
                 journal.generation,
                 journal.count - journal.skip,
+                newest,
             )
         except CheckpointError as exc:
             log.warning("%s: checkpoint refused, rebuilding from the journal alone: %s", name, exc)
 
     def checkpoint() -> None:
         if journal.count > journal.skip:  # something handled since the last checkpoint
-            save(core, path, journal)
+            save(core, path, journal, getattr(bus, "newest", -1))
 
     node.every(every, checkpoint)
     node.on_exit.append(checkpoint)

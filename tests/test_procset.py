@@ -189,6 +189,9 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
     assert generation >= 1 and replayed < 500, log[-2000:]
     if victim == "motivation":
         assert exemplars is not None and exemplars >= 900, log[-2000:]
+    # its step window restored with it, not left for the first message to set
+    newest = re.search(r"newest step (\d+)\)", log)
+    assert newest is not None and int(newest.group(1)) >= 1000, log[-2000:]
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]

@@ -52,12 +52,16 @@ def resume_and_checkpoint(
             core.learner = learner
             if journal is not None and meta.get("journal_generation") == journal.generation:
                 journal.skip = int(meta.get("journal_records", 0))
+            if hasattr(node.bus, "resume_clock"):  # the step window holds from the first message on
+                node.bus.resume_clock(int(meta.get("newest", -1)))
             log.info(
-                "motivation: resumed from %s (%d exemplars; journal generation %d, %d records to replay)",
+                "motivation: resumed from %s (%d exemplars; journal generation %d, %d records to replay,"
+                " newest step %d)",
                 path,
                 core.learner.exemplar_count,
                 journal.generation if journal else 0,
                 (journal.count - journal.skip) if journal else 0,
+                int(meta.get("newest", -1)),
             )
         except LearnerFileError as exc:
             log.warning("motivation: checkpoint unusable, starting afresh: %s", exc)
@@ -68,7 +72,7 @@ def resume_and_checkpoint(
         if core.learner.steps == saved["steps"]:
             return
         saved["steps"] = core.learner.steps
-        meta: dict[str, object] = {"core": core.snapshot()}
+        meta: dict[str, object] = {"core": core.snapshot(), "newest": getattr(node.bus, "newest", -1)}
         if journal is not None:
             meta |= {"journal_generation": journal.generation, "journal_records": journal.count}
         # a full disk keeps the last good checkpoint (and the journal it needs)
