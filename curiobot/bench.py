@@ -1,7 +1,8 @@
 """Benchmarks: commands that print figures (``curiobot bench NAME``, ``make bench``).
 
 One table, ``BENCHES``: the world with fusion, the learner, action selection, the whole
-loop in one process, and the process set over zenoh. Each returns a flat dict of
+loop in one process, the process set over zenoh, the three-activity curiosity test and
+what the services' checkpoints cost. Each returns a flat dict of
 figures; ``print_report`` shows it as a table. On a noisy machine compare ratios
 measured in one run, not absolute numbers across runs.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import queue
 import statistics
@@ -24,6 +26,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from curiobot import registry
 from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
 from curiobot.processes import free_port
@@ -33,10 +36,11 @@ from curiobot.services.fusion.core import FusionConfig, FusionCore
 from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
-from curiobot.shared import codec
+from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus, zenoh_config
 from curiobot.shared.config import DEPLOY, ConfigError, load_run_config
+from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
 
 
@@ -382,6 +386,44 @@ class StageClock:
             self.bus.close()
 
 
+def bench_checkpoint(args: argparse.Namespace) -> dict:
+    """What a checkpoint of each core costs after ``steps`` steps of full, interactive (the
+    scripted tutor): bytes and milliseconds (median of 5, pickling and writing the file by
+    rename and starting a new journal generation; motivation: the learner's file), against
+    the 2 s period at which a running set takes them."""
+    steps = args.steps or 10_000
+    cfg = load_run_config(scenario="full", condition="interactive", seed=0)
+    cfg = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, end_at_goal=False))
+    result = run(cfg, steps)
+    out: dict[str, float | int] = {"steps": result.tally.steps, "regions": result.summary()["regions"]}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for name, service in result.services.items():
+            core = service.core
+            if registry.spec(name).checkpoints:
+                path = folder / f"{name}.ckpt"
+                save = functools.partial(checkpoint.save, core, path, Journal(folder / f"{name}.bin"))
+            elif hasattr(core, "learner"):  # the learner's own file, as its node writes it
+                path = folder / f"{name}.npz"
+                save = functools.partial(core.learner.save, path, {"core": core.snapshot()})
+            else:
+                continue
+            out[f"{name}_ms"] = round(1000 * _median_seconds(save), 2)
+            out[f"{name}_bytes"] = path.stat().st_size
+    # each service checkpoints in its own process: the largest cost is the largest pause
+    out["largest_share_of_period"] = round(max(v for k, v in out.items() if k.endswith("_ms")) / 2000, 4)
+    return out
+
+
+def _median_seconds(fn: Callable[[], object], repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
 BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "world": bench_world,
     "learner": bench_learner,
@@ -389,6 +431,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "loop": bench_loop,
     "zenoh": bench_zenoh,
     "curiosity": bench_curiosity,
+    "checkpoint": bench_checkpoint,
 }
 
 
