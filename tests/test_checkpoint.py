@@ -63,6 +63,7 @@ def test_a_core_restored_from_its_checkpoint_continues_as_if_never_stopped(tmp_p
     restarted, again = build(name), Journal(tmp_path / "j.bin")
     load(restarted.core, tmp_path / "c.ckpt", again)
     assert feed(restarted, list(again.messages())) == since  # the replay (the bus drops what it publishes)
+    again.close()
     out += since + feed(restarted, msgs[half + 10 :])
     assert len(out) > 100 and out == expected
 
@@ -82,6 +83,7 @@ def test_a_kill_between_the_snapshot_and_the_new_generation_skips_what_the_snaps
     assert (again.generation, again.count) == (0, 110)
     load(restarted.core, tmp_path / "c.ckpt", again)
     replay = list(again.messages())
+    again.close()
     assert len(replay) == 10
     out += feed(restarted, replay) + feed(restarted, msgs[110:])
     assert out == expected
