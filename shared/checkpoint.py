@@ -40,45 +40,59 @@ def _kind(core: Any) -> str:
     return f"{type(core).__module__}.{type(core).__qualname__}"
 
 
-def save(core: Any, path: Path, journal: Journal, newest: int = -1) -> None:
-    """Snapshot ``core`` with the records of ``journal`` it holds (and ``newest``, the bus's
-    newest step), then start a new journal generation (a full disk keeps the last good
-    checkpoint and its journal)."""
-    saved = {
-        "core": _kind(core),
-        "state": vars(core),
-        "journal_generation": journal.generation,
-        "journal_records": journal.count,
-        "newest": newest,
-    }
+def position(journal: Journal | None, bus: object = None) -> dict[str, int]:
+    """What a checkpoint records beside a core: the journal generation and how many of its
+    records the core has handled, and the bus's newest step (its step window's anchor)."""
+    out = {"newest": getattr(bus, "newest", -1)}
+    if journal is not None:
+        out |= {"journal_generation": journal.generation, "journal_records": journal.count}
+    return out
+
+
+def resume_position(saved: dict[str, Any], journal: Journal | None, bus: object = None) -> int:
+    """The other half: tell ``journal`` which of its records the checkpoint holds (the same
+    generation: killed before the new one began) and restore the bus's step window, so it
+    holds from the first message on; returns the newest step. CheckpointError, before
+    anything changes, if the checkpoint belongs to neither this generation nor the last."""
+    if journal is not None and "journal_generation" in saved:
+        generation, records = int(saved["journal_generation"]), int(saved["journal_records"])
+        if generation not in (journal.generation, journal.generation - 1):
+            raise CheckpointError(
+                f"the checkpoint holds journal generation {generation}, the journal is at {journal.generation}"
+            )
+        journal.skip = records if generation == journal.generation else 0
+    newest = int(saved.get("newest", -1))
+    if hasattr(bus, "resume_clock"):  # ZenohBus
+        bus.resume_clock(newest)
+    return newest
+
+
+def save(core: Any, path: Path, journal: Journal, bus: object = None) -> None:
+    """Snapshot ``core`` with its ``position``, then start a new journal generation (a full
+    disk keeps the last good checkpoint and its journal)."""
+    saved = {"core": _kind(core), "state": vars(core), **position(journal, bus)}
     data = MAGIC + pickle.dumps(saved, protocol=pickle.HIGHEST_PROTOCOL)
     replace_atomically(path, lambda tmp: tmp.write_bytes(data))
     journal.reset(journal.generation + 1)
 
 
-def load(core: Any, path: Path, journal: Journal) -> int:
-    """Restore ``core`` from ``path`` and tell ``journal`` which of its records the
-    checkpoint already holds; returns the bus's newest step then (-1 if not saved).
-    CheckpointError if the file is not this core's."""
+def load(core: Any, path: Path, journal: Journal, bus: object = None) -> int:
+    """Restore ``core`` from ``path`` and its position (``resume_position``); returns the
+    newest step. CheckpointError if the file is not this core's."""
     data = path.read_bytes()
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a curiobot core checkpoint")
     try:
         saved = pickle.loads(data[len(MAGIC) :])
         kind, state = saved["core"], saved["state"]
-        generation, records = int(saved["journal_generation"]), int(saved["journal_records"])
-        newest = int(saved.get("newest", -1))
     except Exception as exc:  # whatever a damaged pickle raises
         raise CheckpointError(f"{path} cannot be read: {exc}") from exc
     if kind != _kind(core):
         raise CheckpointError(f"{path} holds a {kind}, not a {_kind(core)}")
     if set(state) != set(vars(core)):
         raise CheckpointError(f"{path} was written by another version of {kind} (its attributes differ)")
-    if generation not in (journal.generation, journal.generation - 1):
-        raise CheckpointError(f"{path} holds journal generation {generation}, the journal is at {journal.generation}")
+    newest = resume_position(saved, journal, bus)
     vars(core).update(state)
-    # the same generation: killed before the new one began, so skip what the checkpoint holds
-    journal.skip = records if generation == journal.generation else 0
     return newest
 
 
@@ -88,9 +102,7 @@ def resume_and_checkpoint(name: str, core: Any, node: Node, path: Path, journal:
     bus = node.bus
     if path.exists():
         try:
-            newest = load(core, path, journal)
-            if hasattr(bus, "resume_clock"):  # the step window (ZenohBus) holds from the first message on
-                bus.resume_clock(newest)
+            newest = load(core, path, journal, bus)
             log.info(
                 "%s: resumed from %s (journal generation %d, %d records to replay, newest step %d)",
                 name,
@@ -104,7 +116,7 @@ def resume_and_checkpoint(name: str, core: Any, node: Node, path: Path, journal:
 
     def checkpoint() -> None:
         if journal.count > journal.skip:  # something handled since the last checkpoint
-            save(core, path, journal, getattr(bus, "newest", -1))
+            save(core, path, journal, bus)
 
     node.every(every, checkpoint)
     node.on_exit.append(checkpoint)

@@ -103,6 +103,10 @@ def test_a_checkpoint_of_another_core_or_version_or_a_damaged_one_is_refused(tmp
     path.write_bytes(MAGIC + b"not a pickle")
     with pytest.raises(CheckpointError, match="cannot be read"):
         load(build("fusion").core, path, journal)
+    save(build("fusion").core, path, journal)  # generation 1 -> 2
+    journal.reset(5)  # a journal that moved on without it
+    with pytest.raises(CheckpointError, match="holds journal generation 1, the journal is at 5"):
+        load(build("fusion").core, path, journal)
     path.write_bytes(b"PK\x03\x04 something else")
     with pytest.raises(CheckpointError, match="not a curiobot core checkpoint"):
         load(build("fusion").core, path, journal)

@@ -163,8 +163,8 @@ def add_points(out: list[dict], rows: list[dict], name: str, conditions: tuple[s
             continue
         entered = np.array([r["goal_room_step"] is not None for r in cell], dtype=float)
         stalled = np.array([r["stalled_steps"] for r in cell], dtype=float)
-        on_goal = [r.get("stalled_on_goal") for r in cell]
-        elsewhere = None if None in on_goal else float(np.mean(stalled - np.array(on_goal, dtype=float)))
+        apart = [r["stalled_elsewhere"] for r in tables.with_stalls_elsewhere(cell) if "stalled_elsewhere" in r]
+        elsewhere = float(np.mean(apart)) if len(apart) == len(cell) else None
         out.append(
             {
                 "_runs": runs,

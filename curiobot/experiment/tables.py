@@ -133,7 +133,7 @@ def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: t
     return out
 
 
-def _with_stalls_elsewhere(rows: list[dict]) -> list[dict]:
+def with_stalls_elsewhere(rows: list[dict]) -> list[dict]:
     """The rows with ``stalled_elsewhere``: stalled steps against walls and obstacles (where
     a run counted the ones against the object)."""
     out = []
@@ -149,7 +149,7 @@ def _with_stalls_elsewhere(rows: list[dict]) -> list[dict]:
 def _exploration_differences(a: list[dict], b: list[dict]) -> str:
     """The exploration columns compared, each with its bootstrap interval (issue 11's criteria)."""
     parts = []
-    a, b = _with_stalls_elsewhere(a), _with_stalls_elsewhere(b)
+    a, b = with_stalls_elsewhere(a), with_stalls_elsewhere(b)
     for what, key, stat, censor, fmt in (
         ("first entry into the goal's room (never: the limit), median", "goal_room_step", np.median, True, ".0f"),
         ("closest to the object (m), median", "min_goal_distance", np.median, False, ".2f"),

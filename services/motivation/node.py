@@ -14,6 +14,7 @@ from pathlib import Path
 from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.learner import Learner, LearnerFileError
 from curiobot.shared.bus import Bus
+from curiobot.shared.checkpoint import CheckpointError, position, resume_position
 from curiobot.shared.files import replace_atomically
 from curiobot.shared.journal import Journal
 from curiobot.shared.node import Clock, Node, Service
@@ -47,13 +48,10 @@ def resume_and_checkpoint(
     if path.exists():
         try:
             learner, meta = Learner.load(path), Learner.read_meta(path)
+            newest = resume_position(meta, journal, node.bus)
             if "core" in meta:
                 core.restore(meta["core"])
             core.learner = learner
-            if journal is not None and meta.get("journal_generation") == journal.generation:
-                journal.skip = int(meta.get("journal_records", 0))
-            if hasattr(node.bus, "resume_clock"):  # the step window holds from the first message on
-                node.bus.resume_clock(int(meta.get("newest", -1)))
             log.info(
                 "motivation: resumed from %s (%d exemplars; journal generation %d, %d records to replay,"
                 " newest step %d)",
@@ -61,9 +59,9 @@ def resume_and_checkpoint(
                 core.learner.exemplar_count,
                 journal.generation if journal else 0,
                 (journal.count - journal.skip) if journal else 0,
-                int(meta.get("newest", -1)),
+                newest,
             )
-        except LearnerFileError as exc:
+        except (LearnerFileError, CheckpointError) as exc:
             log.warning("motivation: checkpoint unusable, starting afresh: %s", exc)
 
     saved = {"steps": core.learner.steps}
@@ -72,9 +70,7 @@ def resume_and_checkpoint(
         if core.learner.steps == saved["steps"]:
             return
         saved["steps"] = core.learner.steps
-        meta: dict[str, object] = {"core": core.snapshot(), "newest": getattr(node.bus, "newest", -1)}
-        if journal is not None:
-            meta |= {"journal_generation": journal.generation, "journal_records": journal.count}
+        meta: dict[str, object] = {"core": core.snapshot(), **position(journal, node.bus)}
         # a full disk keeps the last good checkpoint (and the journal it needs)
         replace_atomically(path, lambda tmp: core.learner.save(tmp, meta))
         if journal is not None:
