@@ -220,6 +220,14 @@ class ActionConfig:
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
     unchanged, then chooses again (a command the filter would cut ends the hold)."""
+    horizon: float = 0.0
+    """gamma of a value with a horizon: 0 values a cell by eq. 1 alone, the reward expected
+    of the next step (the paper); 0 < gamma < 1 adds gamma · C(cell), C the best value
+    eq. 3 found at the S(t+1) each time after the cell was executed (a running mean at
+    ``horizon_rate``), so a cell is also worth where it leads: Q-learning's target over the
+    (leaf, bin) cells (services/action/core.py)."""
+    horizon_rate: float = 0.1
+    """the rate of that running mean, in (0, 1]."""
     safety: str = "clip"
     """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
     bound), "restrict" (only commands within the bounds are chosen, so the command executed
@@ -234,6 +242,10 @@ class ActionConfig:
             raise ConfigError(f"[action] safety must be 'clip', 'restrict' or 'restrict_greedy', not {self.safety!r}")
         if not self.creep_speed > 0.0:
             raise ConfigError(f"[action] creep_speed must be above 0, not {self.creep_speed}")
+        if not 0.0 <= self.horizon < 1.0:
+            raise ConfigError(f"[action] horizon must lie in [0, 1), not {self.horizon}")
+        if not 0.0 < self.horizon_rate <= 1.0:
+            raise ConfigError(f"[action] horizon_rate must lie in (0, 1], not {self.horizon_rate}")
         if self.hold < 1:
             raise ConfigError(f"[action] hold must be at least 1 step, not {self.hold}")
 

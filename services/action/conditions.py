@@ -20,7 +20,8 @@ from curiobot.shared.config import RewardsConfig
 @dataclass(frozen=True)
 class RewardSum:
     """Eq. 1 for one (region n, motor bin): alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)
-    (LP with the revisit bonus when ``rewards.revisit`` > 0)."""
+    (LP with the revisit bonus when ``rewards.revisit`` > 0), plus gamma · the cell's
+    continuation when ``[action] horizon`` = gamma > 0 (RegionMirror.continuation)."""
 
     name: str
     kinds: tuple[str, ...]
@@ -46,6 +47,8 @@ class RewardSum:
                 entry = terms.get(kind)
                 if entry is not None:
                     v += alpha * (entry[0] * phi ** (t - entry[1]))
+        if mirror.horizon:
+            v += mirror.horizon * mirror.continuation.get(cell, 0.0)
         return v
 
 

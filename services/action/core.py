@@ -3,6 +3,9 @@
 Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
 condition; otherwise (and always in the random baseline) a uniform allowed action. With
 ``[action] hold = k`` a command is kept for up to k steps while the filter passes it as is.
+With ``[action] horizon = gamma`` > 0 a cell is also worth gamma · its continuation: each step
+the cell executed last is moved toward eq. 3's best value at the new S(t) (Q-learning's
+target over cells, at ``horizon_rate``), so the valuation looks one choice past the next step.
 The translational command then passes the safety filter (under ``[action] safety =
 "restrict"`` both choices are made among the commands within its bounds already; under
 "restrict_greedy" only eq. 3's).
@@ -18,7 +21,7 @@ import numpy as np
 from curiobot.services.action.conditions import Valuation
 from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.safety import allowed_translational, safe_translational
-from curiobot.services.action.select import MotorSpace, select_exact
+from curiobot.services.action.select import MotorSpace, best_value, select_exact
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
 from curiobot.shared.layout import denormalise_motor
@@ -39,12 +42,14 @@ class ActionCore:
         self.cfg, self.world, self.valuation = cfg, world, valuation
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
-        self.mirror = RegionMirror(bins=bins, prior=prior)
+        self.mirror = RegionMirror(bins=bins, prior=prior, horizon=cfg.horizon if valuation.greedy else 0.0)
         self._inputs: dict[int, dict[str, Any]] = {}
         self._last: Motor | None = None
         # the command being held (``[action] hold``): its normalised action, whether eq. 3 chose it
         self._held: tuple[np.ndarray, bool] | None = None
         self._hold_left = 0
+        self._executed: np.ndarray | None = None
+        """SM of the last command as the filter passed it (normalised), while a horizon is on."""
 
     def on_percept(self, msg: Percept) -> list[Motor]:
         return self._join(msg.t, "percept", msg)
@@ -80,18 +85,20 @@ class ActionCore:
         return [self._last]
 
     def decide(self, t: int, s: tuple[float, ...]) -> Motor:
-        if self._hold_left > 0 and self._held is not None:
-            held = self._keep(t, s, *self._held)
-            if held is not None:
-                self._hold_left -= 1
-                return held
-        explore = self.rng.random() < self.cfg.epsilon
         space = greedy_space = self.motor_space
         if self.cfg.safety != "clip" and space.translational:
             v_low, v_high = allowed_translational(s, self.cfg, self.world)
             greedy_space = dataclasses.replace(space, v_low=v_low, v_high=v_high)
             if self.cfg.safety == "restrict":
                 space = greedy_space
+        if self.mirror.horizon:
+            self._learn_continuation(t, s, greedy_space)
+        if self._hold_left > 0 and self._held is not None:
+            held = self._keep(t, s, *self._held)
+            if held is not None:
+                self._hold_left -= 1
+                return held
+        explore = self.rng.random() < self.cfg.epsilon
         choice = None
         if self.valuation.greedy and not explore:
             choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, greedy_space, self.rng)
@@ -103,6 +110,17 @@ class ActionCore:
             action, region, b, expected, greedy = choice.action, choice.region, choice.bin, choice.value, True
         self._held, self._hold_left = (action, greedy), self.cfg.hold - 1
         return self._motor(t, s, action, region, b, expected, greedy)
+
+    def _learn_continuation(self, t: int, s: tuple[float, ...], space: MotorSpace) -> None:
+        """Move the continuation of the cell executed last toward eq. 3's best value at S(t)."""
+        if self._executed is None:
+            return
+        best = best_value(self.mirror, np.asarray(s), t, self.valuation, space)
+        cell = self.mirror.cell_of(self._executed)
+        if best is None or cell[0] < 0:
+            return
+        c = self.mirror.continuation.get(cell, 0.0)
+        self.mirror.continuation[cell] = c + self.cfg.horizon_rate * (best - c)
 
     def _keep(self, t: int, s: tuple[float, ...], action: np.ndarray, greedy: bool) -> Motor | None:
         """The held command again at S(t), valued in the cell it now falls in; None if the
@@ -120,7 +138,13 @@ class ActionCore:
         """motor(t): the normalised ``action`` in m/s and rad/s, its speed through the safety filter."""
         w = self.world
         v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
-        v = safe_translational(v, s, self.cfg, w)
+        safe = safe_translational(v, s, self.cfg, w)
+        if self.mirror.horizon:  # the SM this step's command makes, as executed
+            executed = action.copy()
+            if safe != v:
+                executed[0] = (safe / w.max_translational + 1.0) / 2.0
+            self._executed = np.concatenate([s, executed])
+        v = safe
         return Motor(
             t=t,
             translational=float(v),

@@ -19,7 +19,9 @@ Pair = tuple[int, int]
 
 
 class RegionMirror:
-    def __init__(self, sm_dim: int = SM_DIM, bins: MotorBins | None = None, prior: float = 0.0) -> None:
+    def __init__(
+        self, sm_dim: int = SM_DIM, bins: MotorBins | None = None, prior: float = 0.0, horizon: float = 0.0
+    ) -> None:
         self.sm_dim = sm_dim
         self.s_dim = sm_dim - MOTOR_DIM
         """the sensor part of SM comes first, the motor part last."""
@@ -40,6 +42,11 @@ class RegionMirror:
         self.seen: dict[Pair, int] = {}
         """errors each cell has seen (the revisit bonus; a cell not named has seen none)."""
         self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
+        self.horizon = horizon
+        """gamma of ``[action] horizon``: a cell is worth eq. 1 plus gamma · its continuation."""
+        self.continuation: dict[Pair, float] = {}
+        """action selection's own estimate of the best value found after each cell (a cell
+        not tried has 0; a split's children start from their parent's, like held histories)."""
         self.cells: dict[tuple[int, object], list[tuple[int, float, float, float]]] = {}
         """(region, motor space) -> [(bin, measure > 0, the cell's v range)]: action selection's
         cache (boxes are immutable)."""
@@ -72,6 +79,9 @@ class RegionMirror:
             self.stale = True  # binned otherwise than this mirror
             return
         i = self.index(parent)
+        for b in range(self.bins.count):  # each child starts from its parent's continuation
+            if (parent, b) in self.continuation:
+                self.continuation[(low, b)] = self.continuation[(high, b)] = self.continuation.pop((parent, b))
         lo_upper = self.upper[i].copy()
         lo_upper[dim] = value
         hi_lower = self.lower[i].copy()
@@ -115,6 +125,7 @@ class RegionMirror:
             return
         regions = sorted(table.regions, key=lambda r: r.id)
         self.cells.clear()  # ids of another learner may name other boxes
+        self.continuation.clear()
         self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
         self.lp = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_lp)}
         self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}

@@ -121,6 +121,31 @@ def select_exact(
 ) -> Choice | None:
     """The exact fast form of eq. 3 over (leaf, motor bin) cells (None if no cell admits an
     allowed action). A cell is the leaf's motor box cut by the bin's box."""
+    best, best_value = _best_cells(mirror, s, t, valuation, motor)
+    if not best:
+        return None
+    if len(best) == 1:
+        i, b, _ = best[0]
+    else:  # the first of many uniform samples to land in a tied cell lands in proportion to volume
+        weights = np.array([m for _, _, m in best])
+        i, b, _ = best[int(rng.choice(len(best), p=weights / weights.sum()))]
+    ns = len(s)
+    lo = np.maximum(mirror.lower[i, ns:], mirror.bin_lower[b])
+    hi = np.minimum(mirror.upper_open[i, ns:], mirror.bin_upper[b])
+    action = motor.sample_in(rng, lo, hi)
+    return Choice(mirror.ids[i], action, float(best_value), b)
+
+
+def best_value(mirror: RegionMirror, s: np.ndarray, t: int, valuation: Valuation, motor: MotorSpace) -> float | None:
+    """Eq. 3's maximum at S(t) without choosing (no draw): None if no cell admits an allowed action."""
+    best, value = _best_cells(mirror, s, t, valuation, motor)
+    return float(value) if best else None
+
+
+def _best_cells(
+    mirror: RegionMirror, s: np.ndarray, t: int, valuation: Valuation, motor: MotorSpace
+) -> tuple[list[tuple[int, int, float]], float]:
+    """The cells of greatest value at S(t) as (leaf index, bin, allowed measure), and that value."""
     ns = len(s)
     best: list[tuple[int, int, float]] = []
     best_value = -np.inf
@@ -140,17 +165,7 @@ def select_exact(
                 best, best_value = [(i, b, m)], v
             elif v == best_value:
                 best.append((i, b, m))
-    if not best:
-        return None
-    if len(best) == 1:
-        i, b, _ = best[0]
-    else:  # the first of many uniform samples to land in a tied cell lands in proportion to volume
-        weights = np.array([m for _, _, m in best])
-        i, b, _ = best[int(rng.choice(len(best), p=weights / weights.sum()))]
-    lo = np.maximum(mirror.lower[i, ns:], mirror.bin_lower[b])
-    hi = np.minimum(mirror.upper_open[i, ns:], mirror.bin_upper[b])
-    action = motor.sample_in(rng, lo, hi)
-    return Choice(mirror.ids[i], action, float(best_value), b)
+    return best, best_value
 
 
 def _cells(
