@@ -390,3 +390,92 @@ def test_hold_below_one_step_is_a_config_error():
 
     with pytest.raises(ConfigError, match="hold"):
         ActionConfig(hold=0)
+
+
+def _horizon_core(horizon: float, condition_name: str = "intrinsic", safety: str = "clip") -> ActionCore:
+    cfg = load_run_config(condition=condition_name)
+    action = ActionConfig(epsilon=0.0, horizon=horizon, horizon_rate=0.25, safety=safety)
+    return ActionCore(action, cfg.world, cfg.scenario, condition(condition_name, cfg.rewards), 3, bins=BINS)
+
+
+def test_a_horizon_moves_the_executed_cells_continuation_toward_eq_3s_best_value_after_it():
+    core = _horizon_core(0.5)
+    rng = np.random.default_rng(2)
+    for b in range(BINS.count):
+        core.mirror.lp[(0, b)] = float(rng.normal(0.0, 0.1))
+    s1, s2 = (0.9,) * 25, (0.8,) * 25
+    first = core.decide(0, s1)
+    assert core.mirror.continuation == {}  # nothing executed before the first step
+    cell = (first.region, first.bin)
+    best = max(core.valuation.value(core.mirror, 0, b, 1) for b in range(BINS.count))  # all 0 continuations yet
+    second = core.decide(1, s2)
+    assert core.mirror.continuation == {cell: pytest.approx(0.25 * best)}
+    # the next step moves the cell executed at step 1 the same way, and eq. 1 gains gamma · C
+    third_best = max(core.valuation.value(core.mirror, 0, b, 2) for b in range(BINS.count))
+    before = core.mirror.continuation.get((second.region, second.bin), 0.0)
+    core.decide(2, s1)
+    moved = core.mirror.continuation[(second.region, second.bin)]
+    assert moved == pytest.approx(before + 0.25 * (third_best - before))
+    lp = core.mirror.lp[(0, second.bin)]
+    assert core.valuation.value(core.mirror, 0, second.bin, 3) == pytest.approx(lp + 0.5 * moved)
+
+
+def test_a_clipped_command_moves_the_cell_it_was_executed_in():
+    core = _horizon_core(0.9)
+    wall = [1.0] * 25
+    for i in FRONT:
+        wall[i] = 0.0  # every forward command is clipped to the creep speed
+    split = Split(parent=0, dim=25, value=0.6, low=1, high=2)  # v >= .6 (0.1 m/s) is faster than the creep
+    core.on_learning(Learning(t=0, region=0, error=0, mean_error=0, lp=0, region_count=2, split=split))
+    core.mirror.lp = {(2, b): 1.0 for b in range(BINS.count)}  # eq. 3 wants to drive on
+    chosen = core.decide(1, tuple(wall))
+    assert chosen.region == 2 and 0 < chosen.translational <= ActionConfig().creep_speed + 1e-12
+    core.decide(2, tuple(wall))
+    assert set(core.mirror.continuation) == {(1, chosen.bin)}  # the creep's cell, not the chosen one
+
+
+def test_a_splits_children_start_from_their_parents_continuation_and_a_table_clears_it():
+    from curiobot.shared.messages import RegionInfo, RegionTable
+
+    mirror = RegionMirror(bins=BINS, horizon=0.5)
+    mirror.continuation[(0, 3)] = 0.2
+    split = Split(parent=0, dim=0, value=0.5, low=1, high=2)
+    mirror.on_learning(Learning(t=2, region=0, error=0, mean_error=0, lp=0, region_count=2, bin=3, split=split))
+    assert mirror.continuation == {(1, 3): 0.2, (2, 3): 0.2}
+    info = RegionInfo(4, (0.0,) * 28, (1.0,) * 28, 5, 0.1, 0.2, (0.1,) * 12, (0.2,) * 12, tuple(range(12)))
+    mirror.load(RegionTable(t=10, sm_dim=28, regions=(info,), bins=12))
+    assert mirror.continuation == {}  # another learner's ids may name other boxes
+
+
+def test_the_exact_selector_matches_the_oracle_with_a_horizon():
+    from curiobot.shared.config import RewardsConfig
+
+    mirror = mirror_with_splits(BINS)
+    mirror.horizon = 0.9
+    rng = np.random.default_rng(12)
+    val = condition("intrinsic", RewardsConfig())
+    for _ in range(4):
+        for rid in (1, 3, 5, 6):
+            for b in range(BINS.count):
+                mirror.lp[(rid, b)] = float(rng.normal(0.0, 0.01))
+                mirror.continuation[(rid, b)] = float(rng.normal(0.0, 0.1))
+        exact = select_exact(mirror, S, 7, val, MotorSpace(), rng)
+        oracle = select_sampled(mirror, S, 7, val, MotorSpace(), rng, candidates=100_000)
+        assert (exact.region, exact.bin, exact.value) == (oracle.region, oracle.bin, oracle.value)
+
+
+def test_no_horizon_by_default_and_none_for_the_random_condition():
+    from curiobot.runner import run
+    from curiobot.shared.config import ConfigError
+
+    assert ActionConfig().horizon == 0.0
+    assert _horizon_core(0.9, "random").mirror.horizon == 0.0  # random never values a cell
+    summaries = []
+    for horizon in (0.0, 0.9):
+        cfg = load_run_config(scenario="full", condition="intrinsic", seed=6, settings={"action.horizon": horizon})
+        out = run(cfg, 300).summary()
+        summaries.append({k: v for k, v in out.items() if k not in ("wall_seconds", "steps_per_second")})
+    assert summaries[0]["final_pose"] != summaries[1]["final_pose"]  # it steers
+    for bad in ({"horizon": 1.0}, {"horizon": -0.1}, {"horizon_rate": 0.0}, {"horizon_rate": 1.5}):
+        with pytest.raises(ConfigError, match="horizon"):
+            ActionConfig(**bad)

@@ -3,7 +3,7 @@
 The defaults' rows come from ``docs/results`` (held histories); rows measured before held
 histories became the default come back with ``deploy/overlays/parent-histories.toml`` (here
 from ``docs/results-restrict``, whose command set only the filter); and a row each of the
-settings added since (``hold``, ``restrict_greedy``).
+settings added since (``hold``, ``restrict_greedy``, and a full row with ``horizon``).
 """
 
 from __future__ import annotations
@@ -58,3 +58,15 @@ def test_the_defaults_differ_from_the_copied_histories_on_a_row_that_learns():
     held, _ = run_job(Job("reach_goal", "intrinsic", 0, settings=(("action.safety", "clip"),)))
     parent, _ = run_job(Job("reach_goal", "intrinsic", 0, config=(PARENT,), settings=(("action.safety", "clip"),)))
     assert held["goal_reached"] and not parent["goal_reached"]
+
+
+def test_a_committed_full_row_with_a_horizon_is_written_again():
+    # a full run exercises the horizon (in reach_goal every cell is worth 0, so it changes nothing)
+    settings = (("action.safety", "clip"), ("action.horizon", 0.9))
+    job = Job("full", "intrinsic", 101, settings=settings)
+    row, _ = run_job(job)
+    want = committed("docs/results-horizon/seeds-100-119/results.csv", "full", "intrinsic", 101, job.variant)
+    got = {k: "" if v is None else str(v) for k, v in row.items() if k in want and k != "settings"}
+    assert got == {k: want[k] for k in got} and len(got) >= 15
+    plain, _ = run_job(Job("full", "intrinsic", 101, settings=(("action.safety", "clip"), ("action.horizon", 0))))
+    assert plain["stalled_steps"] != row["stalled_steps"]
