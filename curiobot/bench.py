@@ -34,6 +34,7 @@ from curiobot.runner import run
 from curiobot.services.action.bench import bench_action
 from curiobot.services.fusion.core import FusionConfig, FusionCore
 from curiobot.services.motivation.bench import bench_learner
+from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import checkpoint, codec
@@ -394,10 +395,20 @@ def bench_checkpoint(args: argparse.Namespace) -> dict:
     steps = args.steps or 10_000
     cfg = load_run_config(scenario="full", condition="interactive", seed=0)
     cfg = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, end_at_goal=False))
-    result = run(cfg, steps)
-    out: dict[str, float | int] = {"steps": result.tally.steps, "regions": result.summary()["regions"]}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        recorder = Recorder(cfg, folder / "recording.part0.rrd")
+        result = run(cfg, steps, observers=(recorder.attach,))
+        out: dict[str, float | int] = {"steps": result.tally.steps, "regions": result.summary()["regions"]}
+
+        def save_recorder() -> None:  # as its node does: send the batch, wait for the file, then the state
+            recorder.flush()
+            recorder.rec.flush()
+            checkpoint.save(recorder, folder / "recorder.ckpt", Journal(folder / "recorder.bin"), segment=0)
+
+        out["recorder_ms"] = round(1000 * _median_seconds(save_recorder), 2)
+        out["recorder_bytes"] = (folder / "recorder.ckpt").stat().st_size
+        recorder.close()
         for name, service in result.services.items():
             core = service.core
             if registry.spec(name).checkpoints:

@@ -102,7 +102,8 @@ class ServiceSpec:
     checkpoints: bool = False
     """snapshots its whole core every 2 s into ``<run dir>/<name>.ckpt`` and starts a new
     journal generation, so the journal and a restart's replay stay short
-    (``curiobot.shared.checkpoint``; motivation checkpoints its learner its own way)."""
+    (``curiobot.shared.checkpoint``; motivation checkpoints its learner, and the recorder its
+    state with its segment's length, their own way, in their nodes)."""
     acks_steps: bool = False
     """publishes ``recorded(t)``; a lock-step world that waited for it at the start steps past
     t only with it (the recorder: no step lost to a kill)."""

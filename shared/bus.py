@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import queue
+import threading
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -198,7 +199,7 @@ class ZenohBus:
         self.keys = keys or Keys()
         self.stats: Counter[str] = Counter()
         self.session: Any = zenoh.open(config if config is not None else zenoh_config())
-        self._inbox: queue.Queue[tuple[str, Any, Any]] = queue.Queue(maxsize=inbox)
+        self._inbox: queue.Queue[tuple[str, Any, Any, int]] = queue.Queue(maxsize=inbox)
         self._handlers: dict[type, list[Handler]] = {}
         self._publishers: dict[type, Any] = {}
         self._answers: dict[type, Callable[[], object]] = {}
@@ -213,11 +214,23 @@ class ZenohBus:
         self.journal_arrivals = False
         """journal each message as it arrives (zenoh's thread), not as it is handled: an
         observer whose backlog must outlive a kill (the recorder) and that needs no order."""
+        self._journal_lock = threading.Lock()
+        self._handled_upto = 0
+        """which of this process's journal records (its ``written`` then) was the last to be
+        delivered, when journalling on arrival: those after it wait in the inbox."""
         self.ahead: int | None = None
         """refuse a message whose step is more than this many steps ahead of the newest step
         this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
         self._newest = -1
         self._ahead_run: list[int] = []
+
+    @property
+    def handled_upto(self) -> int:
+        """The journal's ``written`` as of the last record this bus delivered (all of them,
+        unless it journals on arrival): ``Journal.handled`` takes it."""
+        if not self.journal_arrivals or self.journal is None:
+            return self.journal.written if self.journal is not None else 0
+        return self._handled_upto
 
     @property
     def newest(self) -> int:
@@ -260,10 +273,17 @@ class ZenohBus:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
         payload = sample.payload.to_bytes()
         if self.journal_arrivals and self.journal is not None and self.write_error is None:
-            try:
-                self.journal.append_bytes(cls, payload)
-            except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
-                self.write_error = exc
+            # journal and inbox in one order (zenoh may call back on several threads), so the
+            # records after the last one delivered are exactly those still in the inbox
+            with self._journal_lock:
+                try:
+                    self.journal.append_bytes(cls, payload)
+                except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
+                    self.write_error = exc
+                else:
+                    self._put(("msg", cls, payload, self.journal.written))
+        else:
+            self._put(("msg", cls, payload, 0))
         hooks = self._arrivals.get(cls)
         if hooks and self.write_error is None:
             try:
@@ -273,8 +293,10 @@ class ZenohBus:
             else:
                 for hook in hooks:
                     hook(msg)
+
+    def _put(self, item: tuple[str, Any, Any, int]) -> None:
         try:
-            self._inbox.put_nowait(("msg", cls, payload))
+            self._inbox.put_nowait(item)
         except queue.Full:
             self.stats["dropped_overflow"] += 1
 
@@ -294,8 +316,10 @@ class ZenohBus:
             except queue.Empty:
                 return n
 
-    def _deliver(self, item: tuple[str, Any, Any]) -> int:
-        kind, cls, payload = item
+    def _deliver(self, item: tuple[str, Any, Any, int]) -> int:
+        kind, cls, payload, number = item
+        if number:
+            self._handled_upto = number
         if kind == "alive":
             for watch in self._watchers:
                 watch(*payload)
@@ -382,7 +406,7 @@ class ZenohBus:
 
         def on_query(query: Any, c: type = cls) -> None:
             try:
-                self._inbox.put_nowait(("query", c, query))
+                self._inbox.put_nowait(("query", c, query, 0))
             except queue.Full:
                 self.stats["dropped_overflow"] += 1
 
@@ -421,7 +445,7 @@ class ZenohBus:
             """Runs on a zenoh thread: hand the event over, nothing else."""
             name = str(sample.key_expr).rsplit("/", 1)[-1]
             try:
-                self._inbox.put_nowait(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT)))
+                self._inbox.put_nowait(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT), 0))
             except queue.Full:
                 self.stats["dropped_overflow"] += 1
 

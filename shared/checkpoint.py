@@ -11,6 +11,11 @@ what came since. A restart restores the core and replays only those records: the
 service is in the state of a never-killed one (a kill between the snapshot and the new
 generation leaves the old generation, whose records the snapshot says to skip).
 
+A core with parts that are not state (the recorder's open recording) says what its state is
+(``checkpoint_state`` / ``restore_state``, its names in ``STATE``), and a service journalling
+on arrival keeps, in its new generation, the records still waiting in its inbox
+(``position`` counts only those it has handled).
+
 The file is the service's own, written and read only by it in its run directory (pickle
 runs code on loading: a run directory is as trusted as the program). A file of another
 core, or of a core whose attributes have changed since (another version), is refused
@@ -37,16 +42,26 @@ class CheckpointError(Exception):
 
 
 def _kind(core: Any) -> str:
-    return f"{type(core).__module__}.{type(core).__qualname__}"
+    cls = core if isinstance(core, type) else type(core)
+    return f"{cls.__module__}.{cls.__qualname__}"
 
 
 def position(journal: Journal | None, bus: object = None) -> dict[str, int]:
     """What a checkpoint records beside a core: the journal generation and how many of its
-    records the core has handled, and the bus's newest step (its step window's anchor)."""
+    records the core has handled (all of them, unless the bus journals on arrival: then
+    those up to the last it delivered), and the bus's newest step (its step window's anchor)."""
     out = {"newest": getattr(bus, "newest", -1)}
     if journal is not None:
-        out |= {"journal_generation": journal.generation, "journal_records": journal.count}
+        upto = getattr(bus, "handled_upto", None)
+        records = journal.count if upto is None else journal.handled(upto)
+        out |= {"journal_generation": journal.generation, "journal_records": records}
     return out
+
+
+def new_generation(journal: Journal, saved: dict[str, Any]) -> None:
+    """After writing a checkpoint with ``position``: start the journal's next generation,
+    keeping the records the checkpoint does not hold (a recorder's inbox backlog)."""
+    journal.reset(journal.generation + 1, keep_after=int(saved["journal_records"]))
 
 
 def resume_position(saved: dict[str, Any], journal: Journal | None, bus: object = None) -> int:
@@ -67,18 +82,27 @@ def resume_position(saved: dict[str, Any], journal: Journal | None, bus: object 
     return newest
 
 
-def save(core: Any, path: Path, journal: Journal, bus: object = None) -> None:
-    """Snapshot ``core`` with its ``position``, then start a new journal generation (a full
-    disk keeps the last good checkpoint and its journal)."""
-    saved = {"core": _kind(core), "state": vars(core), **position(journal, bus)}
+def _state(core: Any) -> dict[str, Any]:
+    """What of ``core`` a checkpoint holds: its ``checkpoint_state()`` if it has one (a core
+    with parts that are not state, such as the recorder's open recording), else its attributes."""
+    method = getattr(core, "checkpoint_state", None)
+    state: dict[str, Any] = method() if method is not None else vars(core)
+    return state
+
+
+def save(core: Any, path: Path, journal: Journal, bus: object = None, **extra: Any) -> None:
+    """Snapshot ``core`` with its ``position`` (and ``extra``, read back by ``read``), then
+    start a new journal generation (a full disk keeps the last good checkpoint and its journal)."""
+    saved = {"core": _kind(core), "state": _state(core), **position(journal, bus), **extra}
     data = MAGIC + pickle.dumps(saved, protocol=pickle.HIGHEST_PROTOCOL)
     replace_atomically(path, lambda tmp: tmp.write_bytes(data))
-    journal.reset(journal.generation + 1)
+    new_generation(journal, saved)
 
 
-def load(core: Any, path: Path, journal: Journal, bus: object = None) -> int:
-    """Restore ``core`` from ``path`` and its position (``resume_position``); returns the
-    newest step. CheckpointError if the file is not this core's."""
+def read(path: Path, core: Any) -> dict[str, Any]:
+    """The checkpoint at ``path``, checked to be ``core``'s (its kind and its state's names;
+    ``core`` may be a class with ``STATE``, the names its ``checkpoint_state`` gives), not
+    yet restored. CheckpointError if it is not."""
     data = path.read_bytes()
     if not data.startswith(MAGIC):
         raise CheckpointError(f"{path} is not a curiobot core checkpoint")
@@ -87,13 +111,31 @@ def load(core: Any, path: Path, journal: Journal, bus: object = None) -> int:
         kind, state = saved["core"], saved["state"]
     except Exception as exc:  # whatever a damaged pickle raises
         raise CheckpointError(f"{path} cannot be read: {exc}") from exc
-    if kind != _kind(core):
-        raise CheckpointError(f"{path} holds a {kind}, not a {_kind(core)}")
-    if set(state) != set(vars(core)):
+    want = _kind(core)
+    if kind != want:
+        raise CheckpointError(f"{path} holds a {kind}, not a {want}")
+    names = set(getattr(core, "STATE", ())) if isinstance(core, type) else set(_state(core))
+    if set(state) != names:
         raise CheckpointError(f"{path} was written by another version of {kind} (its attributes differ)")
+    return dict(saved)
+
+
+def restore(core: Any, saved: dict[str, Any], journal: Journal, bus: object = None) -> int:
+    """Put a checkpoint ``read`` back into ``core`` and its position (``resume_position``);
+    returns the newest step."""
     newest = resume_position(saved, journal, bus)
-    vars(core).update(state)
+    method = getattr(core, "restore_state", None)
+    if method is not None:
+        method(saved["state"])
+    else:
+        vars(core).update(saved["state"])
     return newest
+
+
+def load(core: Any, path: Path, journal: Journal, bus: object = None) -> int:
+    """Restore ``core`` from ``path`` and its position (``resume_position``); returns the
+    newest step. CheckpointError if the file is not this core's."""
+    return restore(core, read(path, core), journal, bus)
 
 
 def resume_and_checkpoint(name: str, core: Any, node: Node, path: Path, journal: Journal, every: float = 2.0) -> None:

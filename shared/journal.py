@@ -39,7 +39,7 @@ class Journal:
             self._file.truncate(self._good)
             self._file.seek(self._good)
         self.written = 0
-        """records appended by this process."""
+        """records appended by this process (to every generation)."""
         self.generation = 0
         """which journal of the service this is: a service that snapshots its whole state
         starts a new generation after each snapshot (``reset``), so the journal holds only
@@ -108,14 +108,28 @@ class Journal:
             self.written += 1
             self.count += 1
 
-    def reset(self, generation: int) -> None:
-        """Start generation ``generation``, empty: call it right after a snapshot of the
-        service's whole state that records the generation it covers and ``count``. The new
-        file replaces the old by rename, so a kill leaves one or the other, whole."""
+    def handled(self, appended_upto: int) -> int:
+        """Records of this generation up to the one this process appended as its
+        ``appended_upto``-th (its ``written`` then): the records a service that journals
+        on arrival has handled, when that was the last it handled."""
+        with self._lock:
+            return self.count - (self.written - appended_upto)
+
+    def reset(self, generation: int, keep_after: int | None = None) -> None:
+        """Start generation ``generation``: call it right after a snapshot of the service's
+        whole state that records the generation it covers and how many of its records.
+        The new generation holds the records after the first ``keep_after`` (None: none;
+        those a service journalling on arrival has not handled yet). The new file replaces
+        the old by rename, so a kill leaves one or the other, whole."""
         rec = GENERATION + b"\0" + generation.to_bytes(8, "little")
-        data = _LEN.pack(len(rec)) + rec
         tmp = self.path.with_name(self.path.name + ".new")
         with self._lock:
+            data = _LEN.pack(len(rec)) + rec
+            tail = 0
+            if keep_after is not None and keep_after < self.count:
+                kept = [r for r in self._records() if not r.startswith(GENERATION + b"\0")][keep_after:]
+                data += b"".join(_LEN.pack(len(r)) + r for r in kept)
+                tail = len(kept)
             try:
                 with open(tmp, "wb") as f:
                     f.write(data)
@@ -129,7 +143,7 @@ class Journal:
             self._file.close()
             self._file = open(self.path, "ab")  # noqa: SIM115 (open for the service's lifetime)
             self._good = len(data)
-            self.generation, self.count, self.skip = generation, 0, 0
+            self.generation, self.count, self.skip = generation, tail, 0
 
     def _cut_back(self) -> None:
         """After a failed write: the file back to its last complete record (a torn one would

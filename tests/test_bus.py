@@ -217,4 +217,7 @@ def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
             time.sleep(0.01)
         # each hook saw its own message already in the journal, and nothing was processed yet
         assert journalled == [(t, t + 1) for t in range(5)]
+        # so a checkpoint now holds none of them, and a new generation keeps all five
+        assert rx.handled_upto == 0 and rx.journal.handled(rx.handled_upto) == 0
         assert rx.process(0.5) == 5
+        assert rx.handled_upto == 5 and rx.journal.handled(rx.handled_upto) == 5

@@ -75,7 +75,7 @@ def test_a_kill_between_the_snapshot_and_the_new_generation_skips_what_the_snaps
     killed = build("rewards")
     out = feed(killed, msgs[:100], journal)
     with monkeypatch.context() as patch:
-        patch.setattr(Journal, "reset", lambda self, generation: None)  # killed before it
+        patch.setattr(Journal, "reset", lambda self, generation, keep_after=None: None)  # killed before it
         save(killed.core, tmp_path / "c.ckpt", journal)
     feed(killed, msgs[100:110], journal)
     journal.close()

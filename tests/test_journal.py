@@ -59,3 +59,23 @@ def test_a_new_generation_starts_empty_and_a_snapshot_skips_what_it_holds(tmp_pa
     assert [msg.t for msg in old.messages()] == [3]
     old.close()
     again.close()
+
+
+def test_a_new_generation_keeps_the_records_not_yet_handled(tmp_path):
+    path = tmp_path / "j.bin"
+    j = Journal(path)
+    for t in range(5):
+        j.append(m.Motor(t=t, translational=0.1, rotational=0.0))
+    # a service journalling on arrival handled up to its 3rd append: records 4 and 5 wait in its inbox
+    assert j.handled(3) == 3
+    j.reset(1, keep_after=j.handled(3))
+    assert (j.generation, j.count) == (1, 2)
+    j.append(m.Motor(t=5, translational=0.1, rotational=0.0))
+    assert j.handled(6) == 3 and j.handled(4) == 1  # counted within the new generation
+    j.close()
+    again = Journal(path)
+    assert (again.generation, again.count) == (1, 3)
+    assert [msg.t for msg in again.messages()] == [3, 4, 5]
+    again.reset(2, keep_after=3)  # all handled: empty, as reset(2)
+    assert again.count == 0 and list(again.messages()) == []
+    again.close()

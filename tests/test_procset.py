@@ -7,9 +7,12 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
+from curiobot.services.recorder import entities as E
+from curiobot.services.recorder.reader import load
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
 from tests.conftest import ROOT, client_bus, free_port, run_cli
@@ -114,6 +117,11 @@ def test_lockstep_with_the_scripted_tutor_is_the_in_process_run(tmp_path):
     assert summary["tutor_rewards_received"] == inproc["tutor_rewards"]
 
 
+def recorded_steps(path: Path) -> list[int]:
+    """The steps of the robot's pose in a recording, in order (a step twice appears twice)."""
+    return sorted(t for t, _ in load(path).points[E.ROBOT])
+
+
 VICTIMS = ["world", "fusion", "motivation", "rewards", "action", "tutor", "recorder"]
 
 
@@ -143,19 +151,20 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
     assert world["t"] == inproc["steps"]
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"], f"killed at step {at}"
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
+    assert recorded_steps(ps.run_dir / "recording.rrd") == list(range(inproc["steps"] + 1))  # each step once
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
-    assert summary["steps"] == inproc["steps"]
-    # each step once: a lost step would lower these counts, a doubled one raise them
+    # and so every event: a lost step would lower these counts, a doubled one raise them
     assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
     assert leftover_processes(str(ps.run_dir)) == []
 
 
-@pytest.mark.parametrize("victim", ["fusion", "motivation", "rewards", "action", "tutor"])
+@pytest.mark.parametrize("victim", ["fusion", "motivation", "rewards", "action", "tutor", "recorder"])
 def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp_path, victim):
     """Each checkpoint of a core starts a new journal generation (motivation: its learner's
-    file; the others: ``curiobot.shared.checkpoint``): killed late in a run, the service
-    resumes from the checkpoint, replays only the records since, and the run still ends
-    exactly as in one process."""
+    file; the recorder: its state and its segment's length; the others:
+    ``curiobot.shared.checkpoint``): killed late in a run, the service resumes from the
+    checkpoint, replays only the records since, and the run still ends exactly as in one
+    process, the recording holding every step once."""
     import os
     import re
 
@@ -195,9 +204,11 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
+    assert recorded_steps(ps.run_dir / "recording.rrd") == list(range(inproc["steps"] + 1))  # each step once
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
     assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
-    for name in ("fusion", "motivation", "rewards", "action", "tutor"):  # every journal compacted at the end
+    for name in ("fusion", "motivation", "rewards", "action", "tutor", "recorder"):  # every journal compacted
         journal = Journal(ps.run_dir / "journal" / f"{name}.bin")
         assert journal.generation >= 1 and journal.count < 2500, name
         journal.close()
@@ -289,7 +300,6 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
 
     from curiobot.processes import rerun_binary
-    from curiobot.services.recorder.reader import load
     from tests.conftest import free_port
 
     ps = fast_realtime_set(tmp_path, "--view")

@@ -127,3 +127,57 @@ def test_a_message_is_recorded_once_per_step_and_a_reward_before_any_step_is_kep
     rec = load(tmp_path / "r.rrd")
     assert len(rec.scalars[E.COLLISION]) == 1
     assert [text for _, text in rec.texts if text.startswith("tutor ana")] == ["tutor ana: +1"]
+
+
+def test_a_recorder_resumed_from_its_checkpoint_records_each_step_once(tmp_path):
+    """Kill after a checkpoint and some more steps: the restart cuts the segment back to the
+    checkpoint's length, restores the state and records the journal's tail into a new segment;
+    merged, every step is there once, and a step re-published after the restart stays out
+    (before the checkpoint: the restored state knows it was recorded)."""
+    from curiobot.services.recorder.node import _resume_segments, finalise
+    from curiobot.shared import checkpoint
+    from curiobot.shared import messages as m
+    from curiobot.shared.bus import LocalBus
+    from curiobot.shared.journal import Journal
+
+    cfg = load_run_config(scenario="gripping", condition="extrinsic", seed=0)
+    raws = []
+    run(cfg, steps=150, observers=(lambda bus: bus.subscribe(m.Raw, raws.append),))
+    first = Recorder(cfg, tmp_path / "recording.part0.rrd")
+    bus, journal = LocalBus(), Journal(tmp_path / "recorder.bin")
+    first.attach(bus)
+    for raw in raws[:100]:
+        journal.append(raw)
+        bus.publish(raw)
+    bus.process()
+    first.flush()
+    first.rec.flush()
+    length = first.path.stat().st_size
+    checkpoint.save(first, tmp_path / "recorder.ckpt", journal, segment=0, segment_bytes=length)
+    for raw in raws[100:]:  # recorded after the checkpoint, then killed: no close, no footer
+        journal.append(raw)
+        bus.publish(raw)
+    bus.process()
+    first.flush()
+    first.rec.flush()
+    assert first.path.stat().st_size > length
+    journal.close()
+
+    again = Journal(tmp_path / "recorder.bin")
+    saved = _resume_segments(tmp_path, tmp_path / "recorder.ckpt", again, None)
+    assert saved is not None and (tmp_path / "recording.part0.rrd").stat().st_size == length
+    second = Recorder(cfg, tmp_path / "recording.part1.rrd")
+    second.restore_state(saved["state"])
+    bus = LocalBus()
+    second.attach(bus)
+    tail = list(again.messages())
+    assert [raw.t for raw in tail] == [raw.t for raw in raws[100:]]
+    # the journal's tail, then a step of each side of the checkpoint again (re-published by the world)
+    for msg in [*tail, raws[120], raws[90]]:
+        bus.publish(msg)
+    bus.process()
+    second.close()
+    again.close()
+    recording = finalise(tmp_path)
+    assert recording is not None
+    assert sorted(t for t, _ in load(recording).points[E.ROBOT]) == [raw.t for raw in raws]

@@ -14,7 +14,7 @@ from pathlib import Path
 from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.learner import Learner, LearnerFileError
 from curiobot.shared.bus import Bus
-from curiobot.shared.checkpoint import CheckpointError, position, resume_position
+from curiobot.shared.checkpoint import CheckpointError, new_generation, position, resume_position
 from curiobot.shared.files import replace_atomically
 from curiobot.shared.journal import Journal
 from curiobot.shared.node import Clock, Node, Service
@@ -74,7 +74,7 @@ def resume_and_checkpoint(
         # a full disk keeps the last good checkpoint (and the journal it needs)
         replace_atomically(path, lambda tmp: core.learner.save(tmp, meta))
         if journal is not None:
-            journal.reset(journal.generation + 1)
+            new_generation(journal, meta)
 
     node.every(every, checkpoint)
     node.on_exit.append(checkpoint)

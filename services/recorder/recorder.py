@@ -154,6 +154,10 @@ class Recorder:
         self._ack_lock = threading.Lock()
         self._bins = motor_bins(cfg.motivation)
         self._closed = False
+        self._seen: dict[str, set[tuple]] = {}
+        self._floor: dict[str, int] = {}
+        """per handler: the (step[, sender, id]) keys recorded, and the step at or below which
+        everything counts as recorded (``_once``)."""
         self._static_world()
 
     def _static_world(self) -> None:
@@ -231,21 +235,47 @@ class Recorder:
     def _once(self, fn):  # noqa: ANN001, ANN202 (a handler)
         """Record one message per (type, step) — per (sender, id) for tutor rewards: a repeated
         answer (a re-published step, a journal replayed after a restart, a forged copy of an
-        old step) is not recorded twice. Pruned far behind the newest step."""
-        seen: set[tuple] = set()
-        floor = [-(2**63)]  # nothing pruned yet (a tutor's reward may carry step -1)
+        old step) is not recorded twice. Pruned far behind the newest step; part of the
+        recorder's checkpoint."""
+        name = fn.__name__
+        self._seen.setdefault(name, set())
+        self._floor.setdefault(name, -(2**63))  # nothing pruned yet (a tutor's reward may carry step -1)
 
         def handle(msg) -> None:  # noqa: ANN001
             key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward) else (msg.t,)
-            if key in seen or msg.t <= floor[0]:
+            seen = self._seen[name]  # looked up each time: a checkpoint's restore replaces it
+            if key in seen or msg.t <= self._floor[name]:
                 return
             seen.add(key)
             if len(seen) > 512:
-                floor[0] = sorted(k[0] for k in seen)[-256]
-                seen.difference_update([k for k in seen if k[0] <= floor[0]])
+                floor = self._floor[name] = sorted(k[0] for k in seen)[-256]
+                seen.difference_update([k for k in seen if k[0] <= floor])
             fn(msg)
 
         return handle
+
+    STATE = (
+        "_path",
+        "_flushed_at",
+        "_last_raw_t",
+        "_goal",
+        "_region_count",
+        "_poses",
+        "_goal_logged",
+        "_seen",
+        "_floor",
+    )
+    """what a checkpoint of the recorder holds (``checkpoint_state``): what it has recorded so
+    far, not the recording (the segment file, flushed first) nor what its config decides."""
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        """The recorder's state after sending everything it buffered (``curiobot.shared.checkpoint``)."""
+        return {name: getattr(self, name) for name in self.STATE}
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        """Continue from a checkpoint's state, into this recorder's own (new) segment."""
+        for name in self.STATE:
+            setattr(self, name, state[name])
 
     def _at(self, t: int) -> None:
         """Set the time for a direct ``rr.log`` (text logs, the path strip)."""
@@ -355,6 +385,10 @@ class Recorder:
         note = f" ({msg.note})" if msg.note else ""
         self._at(t)
         self.rec.log(E.LOG, rr.TextLog(f"tutor {msg.sender}: {msg.value:+g}{note}", level="INFO"))
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
 
     def close(self) -> None:
         if self._closed:
