@@ -82,12 +82,19 @@ def test_splits_are_marked_on_the_lp_plot_and_the_goal_is_labelled(recording):
     assert len(goal_lines) <= 1  # logged once, not every step after
 
 
-def test_the_path_is_coloured_from_old_to_recent(recording):
+def test_the_path_is_drawn_in_chunks_coloured_from_old_to_recent(recording):
     path, _ = recording
-    found = components(path, E.PATH)
-    strips, colours = found["LineStrips2D:strips"][-1], found["LineStrips2D:colors"][-1]
-    assert len(strips) == len(colours) > 2
+    strips, colours = [], []
+    for k in range(10):
+        found = components(path, f"{E.PATH}/{k}")
+        if not found:
+            break
+        strips += found["LineStrips2D:strips"][-1]  # each chunk's last log holds the whole chunk
+        colours += found["LineStrips2D:colors"][-1]
+        assert len(found["LineStrips2D:strips"][0][0]) <= 26  # logged as it grows, not whole at the end
+    assert len(strips) == len(colours) == 2  # 400 steps: chunks of 250
     assert sum(len(s) for s in strips) - (len(strips) - 1) == len(load(path).points[E.ROBOT])  # shared ends
+    assert strips[0][-1] == strips[1][0]
     assert colours[0] != colours[-1]
 
 

@@ -45,8 +45,10 @@ if TYPE_CHECKING:
 STEP_MESSAGES = {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
 """what every step of a running set publishes (motor(t) comes only after the rest; the
 scripted tutor's verdict is one more)."""
-PATH_EVERY = 25
-"""steps between re-logging the whole path strip."""
+PATH_CHUNK = 250
+"""steps of path a path entity holds (``world/path/<k>``): each flush re-logs only the
+newest chunk, so the recorder's work and the recording grow with the steps, not with
+their square (re-logging the whole path took a third of its loop after 7,000 steps)."""
 FLUSH_EVERY = 25
 """steps of per-step data buffered before it is sent as columns."""
 
@@ -139,6 +141,8 @@ class Recorder:
             sinks = (rr.FileSink(str(path)), rr.GrpcServerSink("127.0.0.1", live_port))
             self.rec.set_sinks(*sinks, default_blueprint=blueprint())
         self._path: list[tuple[float, float]] = []
+        """the newest chunk of the path (from the last point of the chunk before)."""
+        self._path_chunk = 0
         self._period = cfg.world.dt * cfg.world.ticks_per_step
         self._buffer = ColumnBuffer(self._period)
         self._flushed_at = 0
@@ -256,6 +260,7 @@ class Recorder:
 
     STATE = (
         "_path",
+        "_path_chunk",
         "_flushed_at",
         "_last_raw_t",
         "_goal",
@@ -321,16 +326,22 @@ class Recorder:
             self.flush()
 
     def flush(self) -> None:
-        """Send the buffered columns and the path so far (re-logged whole, at the last step)."""
+        """Send the buffered columns and the newest chunk of the path (at the last step).
+
+        The path is drawn as one strip per ``PATH_CHUNK`` steps, each its own entity, so the
+        view at step t shows every chunk logged by then; a chunk's colour goes from light to
+        dark with its first step's share of the scenario's step limit (old to recent)."""
         self._buffer.flush(self.rec)
         self._flushed_at = self._last_raw_t
-        if self._path:
+        if len(self._path) > 1 or (self._path and self._path_chunk == 0):
             self._at(self._last_raw_t)
-            # strips of FLUSH_EVERY steps (sharing their end points), light to dark with time
-            strips = [self._path[i : i + FLUSH_EVERY + 1] for i in range(0, len(self._path), FLUSH_EVERY)]
-            shade = np.linspace(0.0, 1.0, len(strips))[:, None] if len(strips) > 1 else np.ones((1, 1))
-            colours = (PATH_OLD + shade * (PATH_NEW - PATH_OLD)).astype(np.uint8)
-            self.rec.log(E.PATH, rr.LineStrips2D(strips, colors=colours, radii=[0.015]))
+            age = min(1.0, self._path_chunk * PATH_CHUNK / max(1, self.cfg.scenario.step_limit))
+            colour = (PATH_OLD + age * (PATH_NEW - PATH_OLD)).astype(np.uint8)
+            strip = rr.LineStrips2D([self._path], colors=[colour], radii=[0.015])
+            self.rec.log(f"{E.PATH}/{self._path_chunk}", strip)
+            if len(self._path) > PATH_CHUNK:  # the next chunk starts where this one ends
+                self._path = self._path[-1:]
+                self._path_chunk += 1
 
     def on_percept(self, p: m.Percept) -> None:
         self._add(E.SENSORS, "scalars", p.t, p.s)
