@@ -132,6 +132,11 @@ class MotivationConfig:
     same exemplars, so a fall is what the expert has learnt; services/motivation/learner.py)."""
     loo_sample: int = 32
     """loo: the most exemplars of a cell re-predicted after each exemplar (evenly spaced in its leaf)."""
+    learn_command: str = "executed"
+    """the translational command in SM(t-1): 'executed' (the default: as the safety filter
+    passed it) or 'chosen' (as eq. 3 or the random draw asked for it, the filter being part of
+    the body: a command clipped at a wall then learns in the cell it was chosen in, so that
+    cell's value follows what choosing it does)."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
@@ -146,6 +151,8 @@ class MotivationConfig:
             raise ConfigError(
                 f"[motivation] split_histories must be 'parent', 'own' or 'held', not {self.split_histories!r}"
             )
+        if self.learn_command not in ("executed", "chosen"):
+            raise ConfigError(f"[motivation] learn_command must be 'executed' or 'chosen', not {self.learn_command!r}")
         if self.lp_errors not in ("arrival", "loo"):
             raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
         if self.loo_sample < 2:

@@ -274,6 +274,8 @@ class Motor:
     expected: float = 0.0
     bin: int = -1
     """the motor bin of the chosen (region, bin) (-1: not chosen by eq. 3)."""
+    requested: float | None = None
+    """m/s asked for before the safety filter cut it (None: the filter passed it as is)."""
 
 
 @dataclass(frozen=True)

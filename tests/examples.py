@@ -63,7 +63,9 @@ EXAMPLES = [
         ),
     ),
     m.Rewards(t=3, region=4, events=(m.RewardEvent("collision", -1.0),), terms=(m.RewardTerm(4, "collision", -1.0),)),
-    m.Motor(t=3, translational=0.2, rotational=-0.1, gripper="close", region=4, greedy=True, expected=0.5),
+    m.Motor(
+        t=3, translational=0.2, rotational=-0.1, gripper="close", region=4, greedy=True, expected=0.5, requested=0.4
+    ),
     m.TutorReward(t=3, value=1.0, note="good", sender="ana", id=7),
     m.TutorSeen(t=3, sender="scripted", reward=4),
     m.Recorded(t=3),

@@ -308,7 +308,7 @@ def test_the_exact_selector_matches_the_oracle_within_a_restricted_translational
     assert select_exact(mirror, S, 0, best, only_low, rng).region == 1
 
 
-@pytest.mark.parametrize("safety", ["clip", "restrict", "restrict_greedy"])
+@pytest.mark.parametrize("safety", ["clip", "restrict", "restrict_greedy", "clip, learning the chosen command"])
 def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     import dataclasses
 
@@ -317,9 +317,10 @@ def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
 
     # reach_goal splits every 8 exemplars, so its leaves soon cut the translational command;
     # with copied histories (as measured, README Results) the robot fails and runs all 600 steps
-    cfg = load_run_config(
-        scenario="reach_goal", condition="intrinsic", seed=105, settings={"motivation.split_histories": "parent"}
-    )
+    settings = {"motivation.split_histories": "parent"}
+    if safety.endswith("chosen command"):  # the filter part of the body: SM(t-1) holds the command chosen
+        safety, settings["motivation.learn_command"] = "clip", "chosen"
+    cfg = load_run_config(scenario="reach_goal", condition="intrinsic", seed=105, settings=settings)
     cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
     chosen, learnt = {}, {}
 
@@ -330,8 +331,9 @@ def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     run(cfg, 600, observers=(observe,))
     compared = [t for t in chosen if t in learnt]
     elsewhere = sum(learnt[t] != chosen[t] for t in compared)
-    assert len(compared) > (300 if safety == "clip" else 20)  # restrict_greedy reaches the goal sooner here
-    if safety != "clip":
+    chosen_learnt = cfg.motivation.learn_command == "chosen"
+    assert len(compared) > (300 if safety == "clip" and not chosen_learnt else 20)  # the others reach the goal sooner
+    if safety != "clip" or chosen_learnt:
         assert elsewhere == 0
     else:  # the paper's clipping: a clipped command learns in another region than the one chosen
         assert elsewhere > len(compared) // 2

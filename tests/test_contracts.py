@@ -107,7 +107,7 @@ def test_wrong_types_give_the_typed_error(msg):
     for key, bad in _mutations(body):
         if isinstance(msg, (m.TutorReward, m.TutorAck)) and key == "value" and isinstance(bad, float):
             continue  # non-finite tutor values are allowed through, for the hub to refuse
-        if key == "split" and bad is None:
+        if key in ("split", "requested") and bad is None:
             continue  # an optional field
         with pytest.raises(codec.DecodeError):
             codec.decode(type(msg), msgpack.packb({**body, key: bad}))

@@ -144,14 +144,14 @@ class ActionCore:
             if safe != v:
                 executed[0] = (safe / w.max_translational + 1.0) / 2.0
             self._executed = np.concatenate([s, executed])
-        v = safe
         return Motor(
             t=t,
-            translational=float(v),
+            translational=float(safe),
             rotational=float(rot),
             gripper=gripper,
             region=int(region),
             greedy=greedy,
             expected=float(expected),
             bin=int(b),
+            requested=None if safe == v else float(v),
         )

@@ -31,9 +31,10 @@ class MotivationCore:
 
     def on_motor(self, msg: Motor) -> list[Learning]:
         w = self.world
-        self._motors[msg.t] = normalise_motor(
-            msg.translational, msg.rotational, msg.gripper, w.max_translational, w.max_rotational
-        )
+        v = msg.translational
+        if self.cfg.learn_command == "chosen" and msg.requested is not None:
+            v = msg.requested  # the command as chosen, before the safety filter cut it
+        self._motors[msg.t] = normalise_motor(v, msg.rotational, msg.gripper, w.max_translational, w.max_rotational)
         pending = self._pending
         if pending is not None and pending.t == msg.t + 1:
             self._pending = None
