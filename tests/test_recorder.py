@@ -188,3 +188,28 @@ def test_a_recorder_resumed_from_its_checkpoint_records_each_step_once(tmp_path)
     recording = finalise(tmp_path)
     assert recording is not None
     assert sorted(t for t, _ in load(recording).points[E.ROBOT]) == [raw.t for raw in raws]
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # read while still being written
+def test_what_is_buffered_goes_out_on_a_timer_before_25_steps(tmp_path):
+    """In real time a step takes 0.5 s: a live viewer must not wait for 25 of them (the node
+    calls ``send_pending`` every ``SEND_EVERY`` seconds)."""
+    from curiobot.services.recorder.node import SEND_EVERY, recorder_node
+    from curiobot.shared import messages as m
+    from curiobot.shared.bus import LocalBus
+
+    cfg = load_run_config(scenario="gripping", condition="extrinsic", seed=0)
+    raws = []
+    run(cfg, steps=3, observers=(lambda bus: bus.subscribe(m.Raw, raws.append),))
+    recorder = Recorder(cfg, tmp_path / "r.rrd")
+    for raw in raws:
+        recorder.on_raw(raw)
+    recorder.rec.flush()
+    assert load(tmp_path / "r.rrd").points.get(E.ROBOT, []) == []  # still buffered
+    recorder.send_pending()
+    recorder.rec.flush()
+    assert sorted(t for t, _ in load(tmp_path / "r.rrd").points[E.ROBOT]) == [raw.t for raw in raws]
+    recorder.close()
+    node = recorder_node(cfg, LocalBus(), tmp_path / "run")
+    assert [(period, fn.__name__) for period, fn in node.ticks] == [(SEND_EVERY, "send_pending")]
+    node.close()

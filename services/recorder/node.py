@@ -38,6 +38,9 @@ from curiobot.shared.node import Node
 log = logging.getLogger("curiobot.recorder")
 CHECKPOINT_EVERY = 2.0
 """seconds between the recorder's checkpoints (in a set that journals)."""
+SEND_EVERY = 0.5
+"""seconds at most between sends of what the recorder buffered: in real time a step takes
+0.5 s, so 25 buffered steps would keep a live viewer 12 s behind."""
 
 
 def segments(run_dir: Path) -> list[Path]:
@@ -71,6 +74,7 @@ def recorder_node(
         recorder.restore_state(saved["state"])
     node = Node("recorder", bus)
     recorder.attach(bus, acks=acks)
+    node.every(SEND_EVERY, recorder.send_pending)
     if journal is not None:
         _checkpoint_every(recorder, part, path, journal, bus, node)
     node.on_exit.append(recorder.close)

@@ -325,6 +325,11 @@ class Recorder:
         if t - self._flushed_at >= FLUSH_EVERY:
             self.flush()
 
+    def send_pending(self) -> None:
+        """``flush`` if anything is buffered (the node calls it on a timer, for live viewers)."""
+        if self._buffer.rows and not self._closed:
+            self.flush()
+
     def flush(self) -> None:
         """Send the buffered columns and the newest chunk of the path (at the last step).
 
