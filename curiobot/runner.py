@@ -21,6 +21,9 @@ from curiobot.shared.layout import SENSOR_DIM
 from curiobot.shared.node import Service, bind
 from curiobot.shared.worlds import Room
 
+NEAR_OBSTACLE = 0.25
+"""m: a step whose nearest sonar reading is shorter counts as near an obstacle (``Tally``)."""
+
 
 @dataclass
 class Tally:
@@ -40,6 +43,9 @@ class Tally:
     """steps in which the robot pushed against something and could not move as commanded."""
     stalled_on_goal: int = 0
     """of those, the steps it pushed against the goal object (how a grip begins)."""
+    near_obstacle: int = 0
+    """steps that began with the nearest sonar reading under ``NEAR_OBSTACLE`` m (a wall, an
+    obstacle or the object): time spent where a push can stall, whoever chooses the command."""
     min_goal_distance: float = math.inf
     """the smallest distance from the robot's centre to the goal object's, m."""
     goal_room_step: int | None = None
@@ -59,6 +65,7 @@ class Tally:
             "motor_splits": self.motor_splits,
             "stalled_steps": self.stalled,
             "stalled_on_goal": self.stalled_on_goal,
+            "near_obstacle_steps": self.near_obstacle,
             "min_goal_distance": round(self.min_goal_distance, 4) if math.isfinite(self.min_goal_distance) else None,
             "goal_room_step": self.goal_room_step,
             "tutor_rewards": self.tutor_rewards,
@@ -68,6 +75,7 @@ class Tally:
     def on_raw(self, raw: m.Raw) -> None:
         self.stalled += raw.stall
         self.stalled_on_goal += raw.stall and "goal" in raw.contacts
+        self.near_obstacle += bool(raw.sonar) and min(raw.sonar) < NEAR_OBSTACLE
         x, y, _ = raw.pose
         d = math.hypot(raw.goal[0] - x, raw.goal[1] - y)
         self.min_goal_distance = min(self.min_goal_distance, d)

@@ -188,3 +188,15 @@ def test_the_tally_counts_stalls_against_the_goal_object_apart():
         )
     counts = tally.counts()
     assert (counts["stalled_steps"], counts["stalled_on_goal"]) == (3, 2)
+    assert counts["near_obstacle_steps"] == 0  # no sonar readings: nothing near
+
+
+def test_the_tally_counts_steps_near_an_obstacle_by_the_nearest_sonar():
+    from curiobot.runner import NEAR_OBSTACLE, Tally
+    from curiobot.shared import messages as m
+
+    tally = Tally()
+    for t, nearest in enumerate((5.0, NEAR_OBSTACLE + 0.01, NEAR_OBSTACLE - 0.01, 0.0)):
+        sonar = (nearest,) + (4.0,) * 15
+        tally.on_raw(m.Raw(t=t, sim_time=0.1 * t, sonar=sonar, pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0)))
+    assert tally.counts()["near_obstacle_steps"] == 2

@@ -43,6 +43,7 @@ RESULT_FIELDS = (
     "stalled_on_goal",
     "min_goal_distance",
     "goal_room_step",
+    "near_obstacle_steps",
 )
 """the columns of results.csv: everything a run decides, nothing a machine does (the same
 command gives the same bytes, locally or on a Dask cluster); wall times go to timings.csv."""

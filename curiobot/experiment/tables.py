@@ -155,6 +155,7 @@ def _exploration_differences(a: list[dict], b: list[dict]) -> str:
         ("closest to the object (m), median", "min_goal_distance", np.median, False, ".2f"),
         ("stalled steps a run, mean", "stalled_steps", np.mean, False, ".0f"),
         ("of them not against the object, mean", "stalled_elsewhere", np.mean, False, ".0f"),
+        ("steps near an obstacle (sonar < 0.25 m), mean", "near_obstacle_steps", np.mean, False, ".0f"),
     ):
         d, lo, hi = field_difference(a, b, key, stat, censor_at_limit=censor)
         if np.isnan(d):
