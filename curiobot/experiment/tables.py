@@ -58,8 +58,9 @@ def markdown(
             f"### {s}",
             "",
             "| condition | runs | success | mean | median [95% CI] | IQR | splits (motor) a run "
-            "| in goal room: runs, median step | min distance (m), median | stalled steps a run (on the object) | grips a run | paper |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+            "| in goal room: runs, median step | min distance (m), median | stalled steps a run (on the object) "
+            "| steps near an obstacle a run | grips a run | paper |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
         for c in (label(c, v) for c in conditions for v in variants):
             sel = [r for r in rows if r["scenario"] == s and r["condition"] == c]
@@ -88,7 +89,8 @@ def _median(values: list[float]) -> float:
 
 
 def _exploration(sel: list[dict]) -> str:
-    """The exploration columns: goal room reached (runs, median first step), closest approach, stalls, grips."""
+    """The exploration columns: goal room reached (runs, median first step), closest approach,
+    stalls, steps near an obstacle (a dash for results from before it was counted), grips."""
     room = _numbers(sel, "goal_room_step")
     room_text = f"{len(room)}/{len(sel)}, {_median(room):.0f}" if room else f"0/{len(sel)}, -"
     dist = _numbers(sel, "min_goal_distance")
@@ -97,7 +99,9 @@ def _exploration(sel: list[dict]) -> str:
     grips = _numbers(sel, "grips")
     mean = lambda v: sum(v) / len(v) if v else float("nan")  # noqa: E731
     stalls = f"{mean(stalled):.0f} ({mean(on_goal):.0f})" if on_goal else f"{mean(stalled):.0f}"
-    return f"{room_text} | {_median(dist):.2f} | {stalls} | {mean(grips):.1f}"
+    near = _numbers(sel, "near_obstacle_steps")
+    near_text = f"{mean(near):.0f}" if near else "—"
+    return f"{room_text} | {_median(dist):.2f} | {stalls} | {near_text} | {mean(grips):.1f}"
 
 
 def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: tuple[str, ...] = ("",)) -> list[str]:
