@@ -20,7 +20,7 @@ CELL = "world/robot/cell"
 """per step: a label beside the robot naming the (region, motor bin) it is learning in."""
 PATH = "world/path"
 """the path so far: ``world/path/<k>``, a strip of PATH_CHUNK steps each (sharing their end
-points), coloured from old (light) to recent (dark)."""
+points), the newest dark, the one before it lighter, older ones lightest."""
 SONAR = "world/sonar"
 GOAL = "world/goal"
 FIDUCIAL = "world/fiducial"

@@ -98,8 +98,8 @@ REWARD_COLOURS = {
     "tutor": [250, 190, 60],
 }
 """one colour per reward kind in the Rewards view (the tutor's credited reward lighter than its sent one)."""
-PATH_OLD, PATH_NEW = np.array([190, 215, 250]), np.array([20, 70, 190])
-"""the path's colour from its oldest strip to its most recent."""
+PATH_OLD, PATH_LAST, PATH_NEW = np.array([190, 215, 250]), np.array([105, 140, 220]), np.array([20, 70, 190])
+"""the path's colours: older chunks, the chunk before the newest, the newest."""
 
 
 def blueprint() -> rerun.blueprint.Blueprint:
@@ -143,6 +143,8 @@ class Recorder:
         self._path: list[tuple[float, float]] = []
         """the newest chunk of the path (from the last point of the chunk before)."""
         self._path_chunk = 0
+        self._path_before: list[tuple[float, float]] = []
+        """the chunk before the newest (drawn lighter once the newest is done)."""
         self._period = cfg.world.dt * cfg.world.ticks_per_step
         self._buffer = ColumnBuffer(self._period)
         self._flushed_at = 0
@@ -261,6 +263,7 @@ class Recorder:
     STATE = (
         "_path",
         "_path_chunk",
+        "_path_before",
         "_flushed_at",
         "_last_raw_t",
         "_goal",
@@ -334,19 +337,22 @@ class Recorder:
         """Send the buffered columns and the newest chunk of the path (at the last step).
 
         The path is drawn as one strip per ``PATH_CHUNK`` steps, each its own entity, so the
-        view at step t shows every chunk logged by then; a chunk's colour goes from light to
-        dark with its first step's share of the scenario's step limit (old to recent)."""
+        view at step t shows every chunk logged by then: the newest dark, the one before it
+        lighter, older ones lightest (each chunk is drawn again at most twice, when it ages)."""
         self._buffer.flush(self.rec)
         self._flushed_at = self._last_raw_t
         if len(self._path) > 1 or (self._path and self._path_chunk == 0):
             self._at(self._last_raw_t)
-            age = min(1.0, self._path_chunk * PATH_CHUNK / max(1, self.cfg.scenario.step_limit))
-            colour = (PATH_OLD + age * (PATH_NEW - PATH_OLD)).astype(np.uint8)
-            strip = rr.LineStrips2D([self._path], colors=[colour], radii=[0.015])
-            self.rec.log(f"{E.PATH}/{self._path_chunk}", strip)
-            if len(self._path) > PATH_CHUNK:  # the next chunk starts where this one ends
-                self._path = self._path[-1:]
+            done = len(self._path) > PATH_CHUNK
+            self._draw_chunk(self._path_chunk, self._path, PATH_LAST if done else PATH_NEW)
+            if done:  # the next chunk starts where this one ends
+                if self._path_before:
+                    self._draw_chunk(self._path_chunk - 1, self._path_before, PATH_OLD)
+                self._path_before, self._path = self._path, self._path[-1:]
                 self._path_chunk += 1
+
+    def _draw_chunk(self, k: int, points: list[tuple[float, float]], colour: np.ndarray) -> None:
+        self.rec.log(f"{E.PATH}/{k}", rr.LineStrips2D([points], colors=[colour], radii=[0.015]))
 
     def on_percept(self, p: m.Percept) -> None:
         self._add(E.SENSORS, "scalars", p.t, p.s)
