@@ -10,7 +10,7 @@ import pytest
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load, splits_at, summarise
-from curiobot.services.recorder.recorder import Recorder
+from curiobot.services.recorder.recorder import FLUSH_EVERY, Recorder
 from curiobot.shared.config import load_run_config
 from tests.conftest import run_cli
 
@@ -91,7 +91,7 @@ def test_the_path_is_drawn_in_chunks_coloured_from_old_to_recent(recording):
             break
         strips += found["LineStrips2D:strips"][-1]  # each chunk's last log holds the whole chunk
         colours += found["LineStrips2D:colors"][-1]
-        assert len(found["LineStrips2D:strips"][0][0]) <= 26  # logged as it grows, not whole at the end
+        assert len(found["LineStrips2D:strips"][0][0]) <= FLUSH_EVERY + 1  # logged as it grows, not at the end
     assert len(strips) == len(colours) == 2  # 400 steps: chunks of 250
     assert sum(len(s) for s in strips) - (len(strips) - 1) == len(load(path).points[E.ROBOT])  # shared ends
     assert strips[0][-1] == strips[1][0]
@@ -191,9 +191,9 @@ def test_a_recorder_resumed_from_its_checkpoint_records_each_step_once(tmp_path)
 
 
 @pytest.mark.filterwarnings("ignore:RRD file has no footer")  # read while still being written
-def test_what_is_buffered_goes_out_on_a_timer_before_25_steps(tmp_path):
-    """In real time a step takes 0.5 s: a live viewer must not wait for 25 of them (the node
-    calls ``send_pending`` every ``SEND_EVERY`` seconds)."""
+def test_what_is_buffered_goes_out_on_a_timer_before_a_batch_is_full(tmp_path):
+    """In real time a step takes 0.5 s: a live viewer must not wait for a batch of
+    ``FLUSH_EVERY`` of them (the node calls ``send_pending`` every ``SEND_EVERY`` seconds)."""
     from curiobot.services.recorder.node import SEND_EVERY, recorder_node
     from curiobot.shared import messages as m
     from curiobot.shared.bus import LocalBus

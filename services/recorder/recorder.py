@@ -46,11 +46,14 @@ STEP_MESSAGES = {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
 """what every step of a running set publishes (motor(t) comes only after the rest; the
 scripted tutor's verdict is one more)."""
 PATH_CHUNK = 250
-"""steps of path a path entity holds (``world/path/<k>``): each flush re-logs only the
+"""steps of path a path entity holds at least (``world/path/<k>``; a chunk ends at the first
+send beyond them): each flush re-logs only the
 newest chunk, so the recorder's work and the recording grow with the steps, not with
 their square (re-logging the whole path took a third of its loop after 7,000 steps)."""
-FLUSH_EVERY = 25
-"""steps of per-step data buffered before it is sent as columns."""
+FLUSH_EVERY = 100
+"""steps of per-step data buffered before it is sent as columns (and at least every 0.5 s:
+the node's timer, ``send_pending``). Each send costs a call per entity, so in lock-step 100
+steps a batch ran the set ~10% faster than 25 (``bench zenoh``, README Benchmarks)."""
 
 
 class ColumnBuffer:
@@ -229,7 +232,7 @@ class Recorder:
         """Count one of step t's messages as it arrives, journalled (a repeat too: the world
         may be waiting for a lost ``recorded(t)``); once all are in, say so. On zenoh's
         threads: the step is safe once journalled, so the loop need not wait for the
-        recording itself (a 25-step batch of rerun conversions would stall it)."""
+        recording itself (a batch of rerun conversions would stall it)."""
         with self._ack_lock:
             have = self._have.setdefault(msg.t, set())
             have.add(type(msg))
