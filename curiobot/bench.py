@@ -402,9 +402,8 @@ def bench_checkpoint(args: argparse.Namespace) -> dict:
         out: dict[str, float | int] = {"steps": result.tally.steps, "regions": result.summary()["regions"]}
 
         def save_recorder() -> None:  # as its node does: send the batch, wait for the file, then the state
-            recorder.flush()
-            recorder.rec.flush()
-            checkpoint.save(recorder, folder / "recorder.ckpt", Journal(folder / "recorder.bin"), segment=0)
+            length = recorder.sync()
+            checkpoint.save(recorder, folder / "recorder.ckpt", Journal(folder / "recorder.bin"), segment_bytes=length)
 
         out["recorder_ms"] = round(1000 * _median_seconds(save_recorder), 2)
         out["recorder_bytes"] = (folder / "recorder.ckpt").stat().st_size

@@ -295,6 +295,8 @@ class ZenohBus:
                     hook(msg)
 
     def _put(self, item: tuple[str, Any, Any, int]) -> None:
+        """Into the inbox, from a zenoh thread (kind, type, payload, journal record number or 0);
+        a full inbox drops it, counted."""
         try:
             self._inbox.put_nowait(item)
         except queue.Full:
@@ -405,10 +407,7 @@ class ZenohBus:
         self._answers[cls] = answer
 
         def on_query(query: Any, c: type = cls) -> None:
-            try:
-                self._inbox.put_nowait(("query", c, query, 0))
-            except queue.Full:
-                self.stats["dropped_overflow"] += 1
+            self._put(("query", c, query, 0))
 
         self._keep.append(self.session.declare_queryable(self.keys.for_type(cls), on_query))
 
@@ -444,10 +443,7 @@ class ZenohBus:
         def on_token(sample: Any) -> None:
             """Runs on a zenoh thread: hand the event over, nothing else."""
             name = str(sample.key_expr).rsplit("/", 1)[-1]
-            try:
-                self._inbox.put_nowait(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT), 0))
-            except queue.Full:
-                self.stats["dropped_overflow"] += 1
+            self._put(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT), 0))
 
         self._keep.append(self.session.liveliness().declare_subscriber(self.keys.alive_any, on_token, history=True))
 

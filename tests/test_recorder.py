@@ -157,17 +157,13 @@ def test_a_recorder_resumed_from_its_checkpoint_records_each_step_once(tmp_path)
         journal.append(raw)
         bus.publish(raw)
     bus.process()
-    first.flush()
-    first.rec.flush()
-    length = first.path.stat().st_size
+    length = first.sync()
     checkpoint.save(first, tmp_path / "recorder.ckpt", journal, segment=0, segment_bytes=length)
     for raw in raws[100:]:  # recorded after the checkpoint, then killed: no close, no footer
         journal.append(raw)
         bus.publish(raw)
     bus.process()
-    first.flush()
-    first.rec.flush()
-    assert first.path.stat().st_size > length
+    assert first.sync() > length
     journal.close()
 
     again = Journal(tmp_path / "recorder.bin")

@@ -24,7 +24,7 @@ from curiobot.services.action.safety import allowed_translational, safe_translat
 from curiobot.services.action.select import MotorSpace, best_value, select_exact
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
-from curiobot.shared.layout import denormalise_motor
+from curiobot.shared.layout import denormalise_motor, normalise_motor
 from curiobot.shared.messages import Learning, Motor, Percept, RegionTable, Rewards
 
 
@@ -142,7 +142,7 @@ class ActionCore:
         if self.mirror.horizon:  # the SM this step's command makes, as executed
             executed = action.copy()
             if safe != v:
-                executed[0] = (safe / w.max_translational + 1.0) / 2.0
+                executed[0] = normalise_motor(safe, rot, gripper, w.max_translational, w.max_rotational)[0]
             self._executed = np.concatenate([s, executed])
         return Motor(
             t=t,

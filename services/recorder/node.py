@@ -76,7 +76,7 @@ def recorder_node(
     recorder.attach(bus, acks=acks)
     node.every(SEND_EVERY, recorder.send_pending)
     if journal is not None:
-        _checkpoint_every(recorder, part, path, journal, bus, node)
+        _checkpoint_every(recorder, path, journal, bus, node)
     node.on_exit.append(recorder.close)
     return node
 
@@ -133,7 +133,7 @@ def _resume_segments(run_dir: Path, path: Path, journal: Journal | None, bus: Bu
     return None
 
 
-def _checkpoint_every(recorder: Recorder, part: int, path: Path, journal: Journal, bus: Bus, node: Node) -> None:
+def _checkpoint_every(recorder: Recorder, path: Path, journal: Journal, bus: Bus, node: Node) -> None:
     """Checkpoint the recorder every ``CHECKPOINT_EVERY`` seconds when it has handled
     something since, and before it closes."""
     last = [getattr(bus, "handled_upto", 0)]
@@ -142,15 +142,13 @@ def _checkpoint_every(recorder: Recorder, part: int, path: Path, journal: Journa
         upto = getattr(bus, "handled_upto", 0)
         if upto == last[0] or recorder.closed:
             return
-        recorder.flush()
         try:
-            recorder.rec.flush(timeout_sec=10.0)  # the segment on disk holds all of it
+            length = recorder.sync()
         except RuntimeError as exc:  # not written in time (a slow disk): try again next period
             log.warning("recorder: checkpoint put off, the recording was not written in time: %s", exc)
             return
         last[0] = upto
-        length = recorder.path.stat().st_size
-        checkpoint.save(recorder, path, journal, bus, segment=part, segment_bytes=length)
+        checkpoint.save(recorder, path, journal, bus, segment=_number(recorder.path), segment_bytes=length)
 
     node.every(CHECKPOINT_EVERY, save)
     node.on_exit.append(save)

@@ -47,9 +47,9 @@ STEP_MESSAGES = {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
 scripted tutor's verdict is one more)."""
 PATH_CHUNK = 250
 """steps of path a path entity holds at least (``world/path/<k>``; a chunk ends at the first
-send beyond them): each flush re-logs only the
-newest chunk, so the recorder's work and the recording grow with the steps, not with
-their square (re-logging the whole path took a third of its loop after 7,000 steps)."""
+send beyond them): each flush re-logs only the newest chunk, so the recorder's work and the
+recording grow with the steps, not with their square (re-logging the whole path took a
+third of its loop after 7,000 steps)."""
 FLUSH_EVERY = 100
 """steps of per-step data buffered before it is sent as columns (and at least every 0.5 s:
 the node's timer, ``send_pending``). Each send costs a call per entity, so in lock-step 100
@@ -330,6 +330,14 @@ class Recorder:
         self._path.append((x, y))
         if t - self._flushed_at >= FLUSH_EVERY:
             self.flush()
+
+    def sync(self, timeout: float = 10.0) -> int:
+        """Send everything buffered and wait until the segment file holds it (a checkpoint's
+        precondition); returns the segment's length in bytes. RuntimeError if rerun's writer
+        did not get there within ``timeout`` seconds."""
+        self.flush()
+        self.rec.flush(timeout_sec=timeout)
+        return self.path.stat().st_size
 
     def send_pending(self) -> None:
         """``flush`` if anything is buffered (the node calls it on a timer, for live viewers)."""
