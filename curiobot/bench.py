@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import functools
 import json
+import os
 import queue
 import statistics
 import subprocess
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from curiobot import registry
+from curiobot import registry, tracing
 from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
 from curiobot.processes import free_port
@@ -39,8 +40,8 @@ from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
-from curiobot.shared.bus import ZenohBus, open_zenoh_bus, zenoh_config
-from curiobot.shared.config import DEPLOY, ConfigError, load_run_config
+from curiobot.shared.bus import TRACE_ENV, zenoh_config
+from curiobot.shared.config import DEPLOY, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
 
@@ -269,20 +270,22 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     The ring (``relay_ring``) is the same six hops between six processes that do
     nothing but pass the message on: what the transport allows under its own load, so
     ``fraction_of_ring`` is the share the services' work leaves. The rate comes from a run
-    nobody else watches; the stages from a second, half as long, with ``StageClock`` (an
-    observer of every message slows the set by a sixth).
+    with no trace; where a step goes from a second, half as long, traced
+    (``curiobot.tracing``): ``part_ms_*`` is each part summed over the six stages (they add
+    up to ``traced_step_ms``), ``stage_ms_*`` each stage whole.
     """
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     rtt_before = zenoh_round_trip(free_port())
-    rate, _ = _lockstep_set(steps, observe=False)
-    _, stages = _lockstep_set(max(steps // 2, 200), observe=True)
+    rate, _ = _lockstep_set(steps, trace=False)
+    _, traced = _lockstep_set(max(steps // 2, 200), trace=True)
     rtt_after = zenoh_round_trip(free_port())
     ring = relay_ring(hops).laps_per_second
     codec_ring = relay_ring(hops, messages=True).laps_per_second
     peer_ring = relay_ring(hops, peers=True).laps_per_second
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
+    assert traced is not None
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
@@ -296,34 +299,31 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "fraction_of_ring": round(rate / ring, 2),
         "ring_with_codec_steps_per_second": round(codec_ring, 1),
         "ring_of_peers_steps_per_second": round(peer_ring, 1),
-        **{f"stage_ms_{name}": ms for name, ms in stages.items()},
+        "traced_step_ms": traced["step_ms_mean"],
+        **{f"part_ms_{part}": ms for part, ms in traced["parts"].items()},
+        **{f"stage_ms_{name}": round(sum(parts.values()), 3) for name, parts in traced["stages"].items()},
     }
 
 
-def _lockstep_set(steps: int, observe: bool) -> tuple[float, dict[str, float | None]]:
+def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
     """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic): its
-    steady-state steps/s, and the stage medians if ``observe``."""
+    steady-state steps/s, and with ``trace`` where its steps went (``curiobot.tracing``)."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp) / "run"
+        run_dir, traces = Path(tmp) / "run", Path(tmp) / "trace"
         command = ["up", "--mode", "lockstep", "--steps", str(steps), "--port", str(port)]
         command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
+        env = {**os.environ, TRACE_ENV: str(traces)} if trace else None
         proc = subprocess.Popen(
-            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
+            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env
         )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
-        stages = StageClock(f"tcp/127.0.0.1:{port}")
-        try:
-            while proc.poll() is None:
-                if observe:
-                    stages.open()
-                snap = checkpoint.load()
-                if snap is not None:
-                    marks.append((time.perf_counter(), snap["t"]))
-                time.sleep(0.05)
-            proc.wait()
-        finally:
-            stages.close()
+        while proc.poll() is None:
+            snap = checkpoint.load()
+            if snap is not None:
+                marks.append((time.perf_counter(), snap["t"]))
+            time.sleep(0.05)
+        breakdown = tracing.breakdown(tracing.load(traces)) if trace else None
     # steady state: from step 10% to the first sight of the last step (start-up and the
     # shutdown after the last step excluded)
     marks = [mark for mark in marks if mark[1] >= steps // 10]
@@ -331,60 +331,7 @@ def _lockstep_set(steps: int, observe: bool) -> tuple[float, dict[str, float | N
         last = marks[-1][1]
         marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
     rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
-    return rate, stages.medians()
-
-
-class StageClock:
-    """When each of a step's messages passes, seen by one more subscriber of the set: the
-    median time from one message of step t to the next is that stage's cost (its service's
-    work plus one hop; the observer's own leg cancels out)."""
-
-    ORDER = (
-        ("fusion", m.Raw, m.Percept),
-        ("motivation", m.Percept, m.Learning),
-        ("rewards", m.Learning, m.Rewards),
-        ("action", m.Rewards, m.Motor),
-        ("recorder", m.Motor, m.Recorded),
-    )
-
-    def __init__(self, endpoint: str) -> None:
-        self.endpoint = endpoint
-        self.bus: ZenohBus | None = None
-        self.seen: dict[tuple[type, int], float] = {}
-
-    def open(self) -> None:
-        if self.bus is not None:
-            return
-        try:
-            self.bus = open_zenoh_bus("p2dx", connect=[self.endpoint])
-        except ConfigError:
-            return  # the router is not up yet
-        for cls in (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.Recorded):
-            self.bus.on_arrival(cls, self._stamp(cls))
-
-    def _stamp(self, cls: type) -> Callable[[Any], None]:
-        def stamp(msg: Any) -> None:
-            self.seen.setdefault((cls, msg.t), time.perf_counter())
-
-        return stamp
-
-    def medians(self) -> dict[str, float | None]:
-        out: dict[str, float | None] = {}
-        for name, a, b in self.ORDER:
-            gaps = [self.seen[(b, t)] - at for (c, t), at in list(self.seen.items()) if c is a and (b, t) in self.seen]
-            out[name] = round(1e3 * statistics.median(gaps), 3) if gaps else None
-        # the world: from recorded(t) (and motor(t)) to raw(t + 1)
-        gaps = [
-            self.seen[(m.Raw, t + 1)] - max(at, self.seen.get((m.Motor, t), at))
-            for (c, t), at in list(self.seen.items())
-            if c is m.Recorded and (m.Raw, t + 1) in self.seen
-        ]
-        out["world"] = round(1e3 * statistics.median(gaps), 3) if gaps else None
-        return out
-
-    def close(self) -> None:
-        if self.bus is not None:
-            self.bus.close()
+    return rate, breakdown
 
 
 def bench_checkpoint(args: argparse.Namespace) -> dict:

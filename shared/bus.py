@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
 import threading
 import time
@@ -23,12 +24,22 @@ import zenoh
 from . import codec
 from .config import DEPLOY, ConfigError
 from .journal import Journal
-from .keys import Keys
+from .keys import TOPICS, Keys
 from .secure import CREDENTIALS, login_refused, secure_client
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]
 DEFAULT_ZENOH_CONFIG = DEPLOY / "zenoh" / "local.json5"
+
+
+TRACE_ENV = "CURIOBOT_TRACE"
+"""a folder: every ZenohBus of a process with this set traces its messages and writes the
+trace there as ``<service>-<pid>.trace`` when it closes (``curiobot bench zenoh``'s
+breakdown of a step, ``curiobot.tracing``). Times are ``perf_counter_ns``: CLOCK_MONOTONIC,
+one clock for every process of a host. For benchmarks: a trace is held in memory."""
+TRACE_LIMIT = 120_000
+"""events a bus traces at most: ~10,000 steps of the recorder (~12 events a step, each arrival holding its payload until the trace is written)."""
+_TYPES: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}
 
 
 class Bus(Protocol):
@@ -223,6 +234,10 @@ class ZenohBus:
         this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
         self._newest = -1
         self._ahead_run: list[int] = []
+        self.trace: list[tuple[Any, ...]] | None = [] if os.environ.get(TRACE_ENV) else None
+        """when each message arrived (the zenoh callback's start and end), was delivered (the
+        loop's decode, journal and handlers) and each publish (start, encoded, put): ``TRACE_ENV``."""
+        self._name = "observer"
 
     @property
     def handled_upto(self) -> int:
@@ -251,7 +266,15 @@ class ZenohBus:
                 self.keys.for_type(cls), congestion_control=self._zenoh.CongestionControl.BLOCK
             )
             self._publishers[cls] = pub
-        pub.put(codec.encode(msg))
+        trace = self.trace
+        if trace is None:
+            pub.put(codec.encode(msg))
+        else:
+            start = time.perf_counter_ns()
+            payload = codec.encode(msg)
+            encoded = time.perf_counter_ns()
+            pub.put(payload)
+            self._traced(("publish", cls.__name__, getattr(msg, "t", -1), start, encoded, time.perf_counter_ns()))
         self.stats["published"] += 1
 
     def subscribe(self, cls: type, handler: Handler) -> None:
@@ -271,6 +294,7 @@ class ZenohBus:
 
     def _enqueue(self, cls: type, sample: Any) -> None:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
+        arrived = time.perf_counter_ns() if self.trace is not None else 0
         payload = sample.payload.to_bytes()
         if self.journal_arrivals and self.journal is not None and self.write_error is None:
             # journal and inbox in one order (zenoh may call back on several threads), so the
@@ -293,6 +317,8 @@ class ZenohBus:
             else:
                 for hook in hooks:
                     hook(msg)
+        if self.trace is not None:
+            self._traced(("arrive", cls.__name__, payload, arrived, time.perf_counter_ns()))
 
     def _put(self, item: tuple[str, Any, Any, int]) -> None:
         """Into the inbox, from a zenoh thread (kind, type, payload, journal record number or 0);
@@ -319,6 +345,20 @@ class ZenohBus:
                 return n
 
     def _deliver(self, item: tuple[str, Any, Any, int]) -> int:
+        if self.trace is None:
+            return self._deliver_one(item)
+        start = time.perf_counter_ns()
+        n = self._deliver_one(item)
+        if item[0] == "msg":
+            self._traced(("deliver", item[1].__name__, item[2], start, time.perf_counter_ns()))
+        return n
+
+    def _traced(self, event: tuple[Any, ...]) -> None:
+        """One event of the trace (up to ``TRACE_LIMIT``; a list's append is atomic across threads)."""
+        if self.trace is not None and len(self.trace) < TRACE_LIMIT:
+            self.trace.append(event)
+
+    def _deliver_one(self, item: tuple[str, Any, Any, int]) -> int:
         kind, cls, payload, number = item
         if number:
             self._handled_upto = number
@@ -425,6 +465,7 @@ class ZenohBus:
         return out
 
     def declare_alive(self, service: str) -> None:
+        self._name = service
         self._keep.append(self.session.liveliness().declare_token(self.keys.alive(service)))
 
     def alive(self, timeout: float = 1.0) -> list[str]:
@@ -464,6 +505,22 @@ class ZenohBus:
         self.session.close()
         if self.journal is not None:
             self.journal.close()
+        if self.trace:
+            self._write_trace(Path(os.environ[TRACE_ENV]))
+
+    def _write_trace(self, folder: Path) -> None:
+        """The trace as JSON lines [kind, type, step, times...] (each payload's step decoded
+        now, off the loop; -1 for one that does not decode)."""
+        lines = []
+        for kind, name, what, *times in self.trace or ():
+            if kind in ("arrive", "deliver"):
+                try:
+                    what = codec.decode(_TYPES[name], what).t
+                except (codec.DecodeError, AttributeError, KeyError):
+                    what = -1
+            lines.append(json.dumps([kind, name, what, *times]))
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{self._name}-{os.getpid()}.trace").write_text("\n".join(lines) + "\n")
 
     def __enter__(self) -> ZenohBus:
         return self

@@ -14,7 +14,7 @@ from tests.conftest import CURIOBOT, ROOT, free_port
 
 
 class ProcessSet:
-    def __init__(self, tmp: Path, *args: str, run_dir: Path | None = None) -> None:
+    def __init__(self, tmp: Path, *args: str, run_dir: Path | None = None, env: dict[str, str] | None = None) -> None:
         self.port = free_port()
         self.run_dir = run_dir or tmp / "run"
         self.log_path = tmp / "up.out"
@@ -25,6 +25,7 @@ class ProcessSet:
             stdout=self.log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            env={**os.environ, **env} if env else None,
         )
 
     @property

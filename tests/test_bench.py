@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
+from curiobot import tracing
 from curiobot.bench import relay_ring
 
 
@@ -26,8 +29,6 @@ def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_beh
 
 
 def test_the_checkpoint_bench_measures_every_checkpointed_core():
-    import json
-
     from curiobot import registry
     from tests.conftest import run_cli
 
@@ -37,3 +38,49 @@ def test_the_checkpoint_bench_measures_every_checkpointed_core():
     for name in [s.name for s in registry.SPECS if s.checkpoints] + ["motivation"]:
         assert figures[f"{name}_bytes"] > 0 and figures[f"{name}_ms"] >= 0, name
     assert 0 < figures["largest_share_of_period"] < 1
+
+
+def test_the_step_breakdown_splits_each_stage_into_parts_that_add_up(tmp_path: Path):
+    """A synthetic trace: each stage's parts are where its times say, and they add up to the step."""
+    events: dict[str, list[list]] = {name: [] for name in tracing.PRODUCER.values()}
+    clock = 0
+
+    def at(us: int) -> int:  # the clock after ``us`` microseconds more (traces are in ns)
+        nonlocal clock
+        clock += 1000 * us
+        return clock
+
+    for t in range(20):
+        for service, (*_, cin), cout, after in tracing.CHAIN:
+            arrive = [at(300), at(20)]  # 300 µs of transport, a 20 µs callback
+            if service == "recorder":  # it answers from its callback
+                a = arrive[0]
+                events[service].append(["publish", cout, t, a + 5000, a + 7000, a + 10_000])
+                events[service].append(["deliver", cin, t, at(50), at(5)])
+                events[service].append(["arrive", cin, t, *arrive])
+                clock = a + 10_000
+                continue
+            events[service].append(["arrive", cin, t, *arrive])
+            deliver = [at(40), at(100)]  # 40 µs in the queue, handled for 100 µs
+            events[service].append(["deliver", cin, t, *deliver])
+            events[service].append(["publish", cout, t + after, at(0), at(3), at(7)])
+        if t == 0:
+            events["world"].insert(0, ["publish", "Raw", 0, 0, 0, 0])
+        events["world"].append(["arrive", "Motor", t, clock - 500_000, clock - 480_000])  # before recorded(t)
+    for service, rows in events.items():
+        (tmp_path / f"{service}-1.trace").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    out = tracing.breakdown(tracing.load(tmp_path), skip=0.0)
+    assert out["stages"]["fusion"] == {
+        "transport": 0.3,
+        "callback": 0.02,
+        "queue": 0.04,
+        "handle": 0.1,
+        "encode": 0.003,
+        "put": 0.007,
+    }
+    # the recorder answers from its callback, 5 µs in; the world steps on recorded(t), not motor(t)
+    recorder = {"transport": 0.3, "callback": 0.005, "queue": 0.0, "handle": 0.0, "encode": 0.002, "put": 0.003}
+    assert out["stages"]["recorder"] == recorder
+    assert out["stages"]["world"] == out["stages"]["fusion"]
+    assert out["steps"] == 20
+    assert abs(sum(out["parts"].values()) - out["step_ms_mean"]) < 1e-9

@@ -242,3 +242,56 @@ def test_realtime_world_does_not_wait_for_a_missing_peer():
     world.node.tick()
     bus.process()
     assert world.core.t == 1
+
+
+def test_a_world_awaiting_the_recorder_computes_step_t_plus_1_at_once_and_sends_it_on_recorded(tmp_path):
+    bus = LocalBus()
+    world, _, raws = world_on(bus, Lockstep(await_recorded=True), run_dir=tmp_path)
+    bus.declare_alive("recorder")
+    world.start(wait_for=("recorder",))
+    bus.process()
+    checkpoint = world._checkpoint
+    assert checkpoint is not None
+    bus.publish(m.Motor(t=0, translational=0.2, rotational=0.1))
+    bus.process()
+    # computed, not sent, and not checkpointed: a world killed now resumes at step 0
+    assert world.core.t == 1 and [r.t for r in raws] == [0] and checkpoint.load() is None
+    bus.publish(m.Motor(t=0, translational=0.2, rotational=0.1))  # a repeat changes nothing
+    bus.process()
+    assert world.core.t == 1 and [r.t for r in raws] == [0]
+    bus.publish(m.Recorded(0))
+    bus.process()
+    assert [r.t for r in raws] == [0, 1] and checkpoint.load()["t"] == 1
+    # the same step as a world that did not wait: its reading and its checkpoint
+    (tmp_path / "plain").mkdir()
+    plain, _, plain_raws = world_on(LocalBus(), Lockstep(), run_dir=tmp_path / "plain")
+    plain.start()
+    plain.bus.publish(m.Motor(t=0, translational=0.2, rotational=0.1))
+    plain.bus.process()
+    assert plain_raws[-1] == raws[-1]
+    assert plain._checkpoint is not None and plain._checkpoint.load() == checkpoint.load()
+    # recorded(1) before motor(1): raw(2) goes at once
+    bus.publish(m.Recorded(1))
+    bus.publish(m.Motor(t=1, translational=0.2, rotational=0.0))
+    bus.process()
+    assert [r.t for r in raws] == [0, 1, 2]
+    # the recorder gone after motor(2), its recorded(2) coming late: raw(3) waits until it is back
+    bus.publish(m.Motor(t=2, translational=0.2, rotational=0.0))
+    bus.process()
+    bus.vanish("recorder")
+    bus.publish(m.Recorded(2))
+    bus.process()
+    assert [r.t for r in raws] == [0, 1, 2]
+    bus.declare_alive("recorder")
+    bus.process()
+    assert [r.t for r in raws] == [0, 1, 2, 3]
+    # killed after motor(3), before recorded(3): back, it gets raw(3) again, then raw(4) on its recorded(3)
+    bus.publish(m.Motor(t=3, translational=0.2, rotational=0.0))
+    bus.process()
+    bus.vanish("recorder")
+    bus.declare_alive("recorder")
+    bus.process()
+    assert [r.t for r in raws] == [0, 1, 2, 3, 3]
+    bus.publish(m.Recorded(3))
+    bus.process()
+    assert [r.t for r in raws] == [0, 1, 2, 3, 3, 4]

@@ -11,10 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from curiobot import tracing
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
+from curiobot.shared.bus import TRACE_ENV
 from tests.conftest import ROOT, client_bus, free_port, run_cli
 from tests.procset import (
     ProcessSet,
@@ -56,11 +58,20 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
         "--progress-every",
         "0.5",
         *own,
+        env={TRACE_ENV: str(tmp_path / "trace")},  # traced: the breakdown of `bench zenoh`
     )
     try:
         assert ps.wait(120) == 0, ps.output()
     finally:
         ps.kill()
+    # every process of the set traced its messages; the parts of a step add up to it
+    services = {p.name.rsplit("-", 1)[0] for p in (tmp_path / "trace").glob("*.trace")}
+    assert {"world", "fusion", "motivation", "rewards", "action", "recorder", "observer"} <= services
+    traced = tracing.breakdown(tracing.load(tmp_path / "trace"))
+    assert traced["steps"] >= 200
+    assert abs(sum(traced["parts"].values()) - traced["step_ms_mean"]) < 0.01
+    assert all(part >= 0 for stage in traced["stages"].values() for part in stage.values())
+    assert min(stage["transport"] for stage in traced["stages"].values()) > 0
     rrd = ps.run_dir / "recording.rrd"
     assert rerun_verify(rrd).returncode == 0
     report = run_cli("report", str(rrd), "--json")

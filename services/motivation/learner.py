@@ -305,7 +305,9 @@ class Learner:
         }
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
         buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy stubs type **kwds as bool
+        # not compressed: deflating the exemplars took ~80% of a save (60 of 75 ms at 7,800
+        # exemplars) for a file half as large, and a running set's loop waits for each save
+        np.savez(buf, **arrays)  # type: ignore[arg-type]  # numpy stubs type **kwds as bool
         Path(path).write_bytes(buf.getvalue())
 
     @classmethod

@@ -43,23 +43,25 @@ class Checkpoint:
         self._slots = [path.with_suffix(".a"), path.with_suffix(".b")]
         self._files: list[TextIO | None] = [None, None]
         self._next = 0
-        self._last: dict | None = None
+        self._last: str | None = None
 
-    def save(self, snap: dict) -> None:
+    def save(self, snap: dict | str) -> None:
+        """Write the state (a dict, or its JSON already made) into the next slot."""
+        text = snap if isinstance(snap, str) else json.dumps(snap)
         i = self._next
         f = self._files[i]
         if f is None:
             f = self._files[i] = open(self._slots[i], "w")
         try:
             f.seek(0)
-            f.write(json.dumps(snap))
+            f.write(text)
             f.truncate()
             f.flush()
         except OSError as exc:  # a full disk spoils this slot only; the other one holds the step before
             exc.filename = exc.filename or str(self._slots[i])
             raise
         self._next = 1 - i
-        self._last = snap
+        self._last = text
 
     def load(self) -> dict | None:
         best = None
@@ -77,7 +79,7 @@ class Checkpoint:
             if f is not None:
                 f.close()
         if self._last is not None:
-            text = json.dumps(self._last)
+            text = self._last
             replace_atomically(self.path, lambda tmp: tmp.write_text(text))  # a full disk keeps the old one
 
 
@@ -100,14 +102,17 @@ class Lockstep:
     While a peer the world waited for at the start is gone (its liveliness token
     vanished: killed, restarting), the world holds motor(t) and steps on only when the
     peer is back, so a restarted service (the recorder above all) misses no step it
-    could have seen."""
+    could have seen. Waiting for ``recorded(t)`` as well, the world computes step t+1 (and
+    its checkpoint) as soon as motor(t) arrives and only sends it when ``recorded(t)``
+    comes: the recorder's leg, the loop's longest, hides the world's own work."""
 
     def __init__(self, republish: float = 0.5, await_recorded: bool = False) -> None:
         """``await_recorded``: step past t only once the recorder says ``recorded(t)`` too."""
         self.republish = republish
         self.held: m.Motor | None = None
         self.await_recorded = await_recorded
-        self.pending: m.Motor | None = None
+        self.ready: list[tuple[m.Raw, str | None]] = []
+        """step t+1, computed, waiting for recorded(t): each raw with its checkpoint."""
         self.recorded = -1
 
     def attach(self, world: WorldNode) -> None:
@@ -118,8 +123,8 @@ class Lockstep:
     def on_recorded(self, world: WorldNode, msg: m.Recorded) -> None:
         if world.core.t >= msg.t > self.recorded:
             self.recorded = msg.t
-            if self.pending is not None:
-                self.on_motor(world, self.pending)
+            if self.ready and self.ready[0][0].t == msg.t + 1 and not world.missing:
+                self._send(world)
 
     def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
         if msg.t != world.core.t or world.finished():
@@ -127,20 +132,28 @@ class Lockstep:
         if world.missing:
             self.held = msg
             return
-        if self.await_recorded and self.recorded < msg.t:
-            self.pending = msg  # applied when recorded(t) comes
-            return
-        self.held = self.pending = None
-        for raw in world.core.on_motor(msg):
-            world.publish_step(raw)
+        self.held = None
+        self.ready = [world.prepare_step(raw) for raw in world.core.on_motor(msg)]
+        if not self.await_recorded or self.recorded >= msg.t:
+            self._send(world)
+
+    def _send(self, world: WorldNode) -> None:
+        ready, self.ready = self.ready, []
+        for raw, snapshot in ready:
+            world.publish_step(raw, snapshot)
 
     def on_peers(self, world: WorldNode) -> None:
-        if self.held is not None and not world.missing:
-            # raw(t) again rather than the held motor(t): every service repeats its answer for
-            # step t, so a restarted one (the recorder above all) gets what it missed of it
-            log.info("every peer is back: re-publishing raw(%d)", world.core.t)
-            self.held = self.pending = None
+        if world.missing:
+            return
+        if self.held is not None or (self.ready and self.recorded < self.ready[0][0].t - 1):
+            # raw(t) again rather than the held motor(t) (or the step computed from it): every
+            # service repeats its answer for step t, so a restarted one (the recorder above
+            # all) gets what it missed of it
+            log.info("every peer is back: re-publishing raw(%d)", world.last_raw.t)
+            self.held = None
             world.publish(world.last_raw)
+        elif self.ready:
+            self._send(world)  # recorded(t) came while a peer was gone
 
     def _watchdog(self, world: WorldNode) -> None:
         if not world.finished() and world.node.clock() - world.sent_at > self.republish:
@@ -247,27 +260,39 @@ class WorldNode:
         else:
             time.sleep(0.2)  # their subscriptions travel with their tokens; let them land
 
-    def publish(self, raw: m.Raw) -> None:
+    def publish(self, raw: m.Raw, snapshot: str | None = None) -> None:
+        """Send ``raw``, a new one checkpointed first (``snapshot``: the checkpoint made when
+        it was computed; else the core's state now)."""
         fresh = raw is not self.last_raw
         self.last_raw = raw
         if self._checkpoint is not None and fresh:
             # Before the publish: a world killed after publishing raw(t) but before saving it
             # would resume at t-1, while every peer, already at t, ignores raw(t-1) for good.
             # Saved first, a killed world resumes at t and publishes raw(t) again (harmless).
-            self._checkpoint.save({**self.core.snapshot(), "goal_reached": self.goal})
+            self._checkpoint.save(snapshot if snapshot is not None else self._snapshot(self.goal))
         self.sent_at = self.node.clock()
         self.bus.publish(raw)
+
+    def _snapshot(self, goal: bool) -> str:
+        return json.dumps({**self.core.snapshot(), "goal_reached": goal})
+
+    def prepare_step(self, raw: m.Raw) -> tuple[m.Raw, str | None]:
+        """A new step's raw reading with its checkpoint, made now (the core has just
+        computed it), for ``publish_step`` to send later."""
+        if self._checkpoint is None:
+            return raw, None
+        return raw, self._snapshot(self.goal or goal_reached(raw, self.cfg.scenario.goal_event))
 
     def finished(self) -> bool:
         return (self.steps is not None and self.core.t >= self.steps) or (self.goal and self.cfg.scenario.end_at_goal)
 
-    def publish_step(self, raw: m.Raw) -> None:
+    def publish_step(self, raw: m.Raw, snapshot: str | None = None) -> None:
         """Publish a new step's raw reading; the goal is decided here, on the world's own state
         (the rule fusion reports it by), never by a message anyone could publish."""
         if not self.goal and goal_reached(raw, self.cfg.scenario.goal_event):
             log.info("goal reached at step %d", raw.t)
             self.goal = True
-        self.publish(raw)
+        self.publish(raw, snapshot)
 
     def _check_done(self) -> None:
         if self.finished() and not self._done:
