@@ -32,11 +32,13 @@ class RunWatch:
         except ConfigError:
             return  # the router is not up yet: try at the next poll
         t = self.tally
-        self.bus.subscribe(m.Raw, self._on_raw)
-        self.bus.subscribe(m.Percept, t.on_percept)
-        self.bus.subscribe(m.Learning, t.on_learning)
-        self.bus.subscribe(m.Motor, t.on_motor)
-        self.bus.subscribe(m.TutorReward, t.on_tutor)
+        # polled, not called back: four messages a step woke this process four times, which
+        # cost the lock-step set ~8% of its speed on two cores (bench zenoh's trace)
+        self.bus.subscribe_polled(m.Raw, self._on_raw)
+        self.bus.subscribe_polled(m.Percept, t.on_percept)
+        self.bus.subscribe_polled(m.Learning, t.on_learning)
+        self.bus.subscribe_polled(m.Motor, t.on_motor)
+        self.bus.subscribe_polled(m.TutorReward, t.on_tutor)
 
     def _on_raw(self, raw: m.Raw) -> None:
         self.tally.on_raw(raw)

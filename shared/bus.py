@@ -234,6 +234,8 @@ class ZenohBus:
         this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
         self._newest = -1
         self._ahead_run: list[int] = []
+        self._polled: list[tuple[type, Any]] = []
+        """subscriptions whose samples wait in a zenoh channel until ``process`` (``subscribe_polled``)."""
         self.trace: list[tuple[Any, ...]] | None = [] if os.environ.get(TRACE_ENV) else None
         """when each message arrived (the zenoh callback's start and end), was delivered (the
         loop's decode, journal and handlers) and each publish (start, encoded, put): ``TRACE_ENV``."""
@@ -288,6 +290,20 @@ class ZenohBus:
             self._keep.append(sub)
         self._handlers[cls].append(handler)
 
+    def subscribe_polled(self, cls: type, handler: Handler, keep: int = 100_000) -> None:
+        """Like ``subscribe``, for an observer that need not wake for every message (``curiobot
+        up``'s progress line): what arrives waits in a zenoh ring channel, with no Python
+        callback and no thread switch per message, until ``process`` drains it. Messages stay
+        in order within the key, not across keys. A ring keeps the newest ``keep``: an
+        observer that stops polling loses the oldest, and never makes the loop wait (a full
+        channel that blocked would, through the router, stop every publisher)."""
+        handlers = self._handlers.setdefault(cls, [])
+        if not any(c is cls for c, _ in self._polled):
+            sub = self.session.declare_subscriber(self.keys.for_type(cls), zenoh.handlers.RingChannel(keep))
+            self._polled.append((cls, sub))
+            self._keep.append(sub)
+        handlers.append(handler)
+
     def on_arrival(self, cls: type, handler: Handler) -> None:
         self._arrivals.setdefault(cls, []).append(handler)
         self.subscribe(cls, lambda msg: None)  # the key's subscriber (its queue is what handlers see)
@@ -333,10 +349,13 @@ class ZenohBus:
         if self.write_error is not None:
             raise self.write_error
         n = 0
+        for cls, sub in self._polled:
+            while (sample := sub.try_recv()) is not None:
+                n += self._deliver(("msg", cls, sample.payload.to_bytes(), 0))
         try:
-            item = self._inbox.get(timeout=timeout) if timeout else self._inbox.get_nowait()
+            item = self._inbox.get(timeout=timeout) if timeout and not n else self._inbox.get_nowait()
         except queue.Empty:
-            return 0
+            return n
         while True:
             n += self._deliver(item)
             try:

@@ -221,3 +221,25 @@ def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
         assert rx.handled_upto == 0 and rx.journal.handled(rx.handled_upto) == 0
         assert rx.process(0.5) == 5
         assert rx.handled_upto == 5 and rx.journal.handled(rx.handled_upto) == 5
+
+
+@pytest.mark.integration
+def test_a_polled_subscription_waits_in_zenoh_until_process_and_drops_garbage(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with (
+        ZenohBus(Keys("poll"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(Keys("poll"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
+        motors, raws = [], []
+        rx.subscribe_polled(m.Motor, lambda msg: motors.append(msg.t))
+        rx.subscribe_polled(m.Recorded, lambda msg: raws.append(msg.t))
+        time.sleep(0.5)
+        for t in range(50):
+            tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
+            tx.publish(m.Recorded(t))
+        tx.publish_raw(m.Motor, b"\x00garbage")
+        time.sleep(0.5)
+        assert motors == [] and raws == []  # nothing is handed over before process
+        assert rx.process(timeout=0) == 100
+        assert motors == list(range(50)) and raws == list(range(50))  # in order within each key
+        assert rx.stats["dropped_malformed"] == 1 and rx.process(timeout=0) == 0
