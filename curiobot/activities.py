@@ -11,8 +11,9 @@ pieces as on the robot, without the robot.
 ``run`` reports the share of choices of each activity after a warm-up and the test
 error of the learnable map at the end; ``compare`` sets curiosity (a given LP measure)
 against a uniform-random chooser with the same number of samples. ``curiobot bench
-curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP, and for
-the signed and trend LP measured on leave-one-out errors (``[motivation] lp_errors = "loo"``).
+curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP, for
+the signed and trend LP measured on leave-one-out errors (``[motivation] lp_errors = "loo"``),
+with held histories, and with an expert per (leaf, bin) (``[motivation] expert = "cell"``).
 """
 
 from __future__ import annotations
@@ -135,23 +136,27 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
     out: dict = {}
-    # (progress, lp_errors, split_histories): the three measures on arrival errors as they
-    # were chosen (IAC's copied histories), two on leave-one-out errors, and signed and trend
-    # LP with held histories (the default since)
-    for progress, errors, histories in (
-        ("paper", "arrival", "parent"),
-        ("robust", "arrival", "parent"),
-        ("trend", "arrival", "parent"),
-        ("paper", "loo", "parent"),
-        ("trend", "loo", "parent"),
-        ("paper", "arrival", "held"),
-        ("trend", "arrival", "held"),
+    # (progress, lp_errors, split_histories, expert): the three measures on arrival errors as
+    # they were chosen (IAC's copied histories), two on leave-one-out errors, signed and trend
+    # LP with held histories (the default since), and trend and signed LP with an expert per
+    # (leaf, bin) (expert = "cell", chosen on seeds 100-119)
+    for progress, errors, histories, expert in (
+        ("paper", "arrival", "parent", "leaf"),
+        ("robust", "arrival", "parent", "leaf"),
+        ("trend", "arrival", "parent", "leaf"),
+        ("paper", "loo", "parent", "leaf"),
+        ("trend", "loo", "parent", "leaf"),
+        ("paper", "arrival", "held", "leaf"),
+        ("trend", "arrival", "held", "leaf"),
+        ("trend", "arrival", "parent", "cell"),
+        ("paper", "arrival", "held", "cell"),
     ):
-        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors, split_histories=histories)
+        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors, split_histories=histories, expert=expert)
         name = (
             progress
             + ("" if errors == "arrival" else f"_{errors}")
             + ("" if histories == "parent" else f"_{histories}")
+            + ("" if expert == "leaf" else f"_{expert}")
         )
         for key, value in compare(cfg, range(20), steps).items():
             out[f"{name}_{key}"] = value

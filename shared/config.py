@@ -137,6 +137,11 @@ class MotivationConfig:
     passed it) or 'chosen' (as eq. 3 or the random draw asked for it, the filter being part of
     the body: a command clipped at a wall then learns in the cell it was chosen in, so that
     cell's value follows what choosing it does)."""
+    expert: str = "leaf"
+    """what a prediction is made from: 'leaf' (IAC's: the k nearest of the leaf's exemplars)
+    or 'cell' (the k nearest of those of the query's motor bin in the leaf, the whole leaf
+    while the bin holds fewer than k: a leaf whose split did not fall on a bin's edge then
+    predicts each bin from its own outcomes, not its neighbour's). Not with lp_errors 'loo'."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
@@ -155,6 +160,10 @@ class MotivationConfig:
             raise ConfigError(f"[motivation] learn_command must be 'executed' or 'chosen', not {self.learn_command!r}")
         if self.lp_errors not in ("arrival", "loo"):
             raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
+        if self.expert not in ("leaf", "cell"):
+            raise ConfigError(f"[motivation] expert must be 'leaf' or 'cell', not {self.expert!r}")
+        if self.expert == "cell" and self.lp_errors == "loo":
+            raise ConfigError("[motivation] expert 'cell' does not go with lp_errors 'loo' (leave-one-out is per leaf)")
         if self.loo_sample < 2:
             raise ConfigError(f"[motivation] loo_sample must be at least 2, not {self.loo_sample}")
         if self.trend_window < 10:

@@ -48,8 +48,9 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
         MotivationConfig(split_threshold=60, lp_errors="loo", loo_sample=8),
         MotivationConfig(split_threshold=60, split_histories="own"),
         MotivationConfig(split_threshold=60, split_histories="held"),
+        MotivationConfig(split_threshold=60, expert="cell"),
     ],
-    ids=["robust", "trend", "loo", "own", "held"],
+    ids=["robust", "trend", "loo", "own", "held", "cell"],
 )
 def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)
@@ -243,3 +244,18 @@ def test_trend_lp_prefers_the_learnable_over_noise_and_the_mastered():
     trend = [run(dataclasses.replace(BASE, progress="trend"), steps=3000, seed=s) for s in (0, 1, 2)]
     assert np.mean([r.shares[2] for r in trend]) >= 0.6
     assert all(r.shares[0] <= 0.15 for r in trend)
+
+
+def test_an_expert_per_cell_frees_the_learnable_activity_from_a_leaf_that_straddles_its_edge():
+    # README Results, curiosity: the two seeds that made trend LP's mean test error worse than
+    # random's. With one expert per leaf, seed 4's mastered cell keeps its early fall (its first
+    # neighbours came from the other activities) and takes 98% of the choices; in seed 7 a leaf
+    # cut at v = 0.74, not at the activity's edge 2/3, predicts the learnable corner from the
+    # mastered activity's outcomes. An expert per (leaf, bin) predicts each from its own.
+    trend = dataclasses.replace(BASE, progress="trend")
+    cell = dataclasses.replace(trend, expert="cell")
+    for seed in (4, 7):
+        leaf_run, cell_run = run(trend, steps=3000, seed=seed), run(cell, steps=3000, seed=seed)
+        chance = run(cell, steps=3000, seed=seed, chooser="random")
+        assert leaf_run.test_error > 5 * chance.test_error
+        assert cell_run.shares[2] >= 0.6 and cell_run.test_error < 1.5 * chance.test_error

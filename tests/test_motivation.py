@@ -10,7 +10,7 @@ from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.expert import Memory, predict
 from curiobot.services.motivation.progress import ErrorHistory
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import MotivationConfig, WorldConfig
+from curiobot.shared.config import ConfigError, MotivationConfig, WorldConfig
 from curiobot.shared.messages import Motor, Percept
 
 
@@ -317,3 +317,28 @@ def test_a_cut_between_adjacent_float32_values_still_separates_them():
     assert low.memory.n == high.memory.n == 10
     assert learner.region_of([float(a), 0.5]) == split.low
     assert learner.region_of([float(b), 0.5]) == split.high
+
+
+def test_a_cell_expert_predicts_a_bin_from_its_own_exemplars_and_the_leaf_until_it_has_k():
+    bins = MotorBins(translational=3, rotational=1, gripper=False, offset=2)  # SM = [x1, x2, v, w, g]
+    leaf_cfg = MotivationConfig(split_threshold=1000, k=3)
+    cell_cfg = MotivationConfig(split_threshold=1000, k=3, expert="cell")
+    learners = {name: Learner(5, 2, cfg, bins=bins) for name, cfg in (("leaf", leaf_cfg), ("cell", cell_cfg))}
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # bin 1 (v in [1/3, 2/3)) gives 0, just below the edge
+        x = rng.uniform(0, 1, 2)
+        for learner in learners.values():
+            learner.observe([*x, 0.65, 0.5, 0.5], [0.0, 0.0])
+    query = np.array([0.5, 0.5, 0.67, 0.5, 0.5])  # bin 2, just above the edge
+    for learner in learners.values():  # two exemplars of bin 2, fewer than k: the whole leaf
+        for x in ((0.2, 0.2), (0.8, 0.8)):
+            learner.observe([*x, 0.95, 0.5, 0.5], [1.0, 1.0])
+    assert np.allclose(learners["cell"].predict(query), learners["leaf"].predict(query))
+    for learner in learners.values():
+        learner.observe([0.5, 0.8, 0.95, 0.5, 0.5], [1.0, 1.0])
+    assert np.allclose(learners["cell"].predict(query), [1.0, 1.0])  # bin 2's own outcomes
+    assert np.all(learners["leaf"].predict(query) < 0.5)  # the neighbours across the edge win
+    with pytest.raises(ConfigError, match="loo"):
+        MotivationConfig(expert="cell", lp_errors="loo")
+    with pytest.raises(ConfigError, match="expert"):
+        MotivationConfig(expert="region")

@@ -84,17 +84,24 @@ def _squared_norms(rows: np.ndarray) -> np.ndarray:
     return norms
 
 
-def predict(mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndarray) -> np.ndarray:
-    """The kNN estimate of y at q (``default`` when the memory is empty)."""
+def predict(
+    mem: Memory, q: np.ndarray, k: int, weighted: bool, default: np.ndarray, rows: np.ndarray | None = None
+) -> np.ndarray:
+    """The kNN estimate of y at q (``default`` when the memory is empty); ``rows``: from
+    those exemplars only."""
     n = mem.n
     if n == 0:
         return default
-    d2 = mem.norms[:n] - 2.0 * (mem.x[:n] @ q)
-    if n > k:
+    if rows is None:
+        d2 = mem.norms[:n] - 2.0 * (mem.x[:n] @ q)
+    else:
+        d2 = mem.norms[rows] - 2.0 * (mem.x[rows] @ q)
+    m = len(d2)
+    if m > k:
         idx = np.argpartition(d2, k - 1)[:k]
     else:
-        idx = np.arange(n)
-    ys = mem.y[idx]
+        idx = np.arange(m)
+    ys = mem.y[idx] if rows is None else mem.y[rows[idx]]
     if not weighted:
         mean: np.ndarray = ys.mean(axis=0, dtype=np.float64)
         return mean
