@@ -38,7 +38,8 @@ trace there as ``<service>-<pid>.trace`` when it closes (``curiobot bench zenoh`
 breakdown of a step, ``curiobot.tracing``). Times are ``perf_counter_ns``: CLOCK_MONOTONIC,
 one clock for every process of a host. For benchmarks: a trace is held in memory."""
 TRACE_LIMIT = 120_000
-"""events a bus traces at most: ~10,000 steps of the recorder (~12 events a step, each arrival holding its payload until the trace is written)."""
+"""events a bus traces at most: ~10,000 steps of the recorder (~12 events a step, each
+arrival holding its payload until the trace is written)."""
 _TYPES: dict[str, type] = {cls.__name__: cls for cls in TOPICS.values()}
 
 
@@ -280,6 +281,8 @@ class ZenohBus:
         self.stats["published"] += 1
 
     def subscribe(self, cls: type, handler: Handler) -> None:
+        if any(c is cls for c, _ in self._polled):
+            raise ValueError(f"{cls.__name__} is already subscribed polled")
         if cls not in self._handlers:
             self._handlers[cls] = []
 
@@ -296,9 +299,14 @@ class ZenohBus:
         callback and no thread switch per message, until ``process`` drains it. Messages stay
         in order within the key, not across keys. A ring keeps the newest ``keep``: an
         observer that stops polling loses the oldest, and never makes the loop wait (a full
-        channel that blocked would, through the router, stop every publisher)."""
+        channel that blocked would, through the router, stop every publisher). An observer's:
+        what it takes is journalled when handled, never on arrival, and a type is taken
+        either this way or by ``subscribe``, not both (each message would come twice)."""
+        polled = any(c is cls for c, _ in self._polled)
+        if cls in self._handlers and not polled:
+            raise ValueError(f"{cls.__name__} is already subscribed with a callback")
         handlers = self._handlers.setdefault(cls, [])
-        if not any(c is cls for c, _ in self._polled):
+        if not polled:
             sub = self.session.declare_subscriber(self.keys.for_type(cls), zenoh.handlers.RingChannel(keep))
             self._polled.append((cls, sub))
             self._keep.append(sub)

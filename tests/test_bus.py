@@ -243,3 +243,5 @@ def test_a_polled_subscription_waits_in_zenoh_until_process_and_drops_garbage(po
         assert rx.process(timeout=0) == 100
         assert motors == list(range(50)) and raws == list(range(50))  # in order within each key
         assert rx.stats["dropped_malformed"] == 1 and rx.process(timeout=0) == 0
+        with pytest.raises(ValueError, match="polled"):
+            rx.subscribe(m.Motor, motors.append)  # each message would come twice
