@@ -272,7 +272,8 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     ``fraction_of_ring`` is the share the services' work leaves. The rate comes from a run
     with no trace; where a step goes from a second, half as long, traced
     (``curiobot.tracing``): ``part_ms_*`` is each part summed over the six stages (they add
-    up to ``traced_step_ms``), ``stage_ms_*`` each stage whole.
+    up to ``traced_step_ms``), ``stage_ms_*`` each stage whole; ``transport_hop_ms_loaded``
+    the parts a round trip is made of, a hop, against ``transport_hop_ms_idle``.
     """
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
@@ -286,6 +287,8 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     assert traced is not None
+    parts = traced["parts"]
+    transport = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
@@ -301,6 +304,12 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ring_of_peers_steps_per_second": round(peer_ring, 1),
         "traced_step_ms": traced["step_ms_mean"],
         **{f"part_ms_{part}": ms for part, ms in traced["parts"].items()},
+        # what the round trip is made of (legs, puts, callbacks, queues), a hop in the running
+        # set, against half a round trip on the idle machine; and the fraction of the ceiling
+        # a set whose services did no work (no handling, no encoding) would reach
+        "transport_hop_ms_loaded": round(transport / hops, 3),
+        "transport_hop_ms_idle": round(rtt / 2, 3),
+        "fraction_of_ceiling_without_work": round(hops * rtt / 2 / transport, 2) if transport else None,
         **{f"stage_ms_{name}": round(sum(parts.values()), 3) for name, parts in traced["stages"].items()},
     }
 
