@@ -13,7 +13,6 @@ import argparse
 import dataclasses
 import functools
 import json
-import os
 import queue
 import statistics
 import subprocess
@@ -40,7 +39,7 @@ from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
-from curiobot.shared.bus import TRACE_ENV, zenoh_config
+from curiobot.shared.bus import zenoh_config
 from curiobot.shared.config import DEPLOY, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
@@ -319,12 +318,12 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
     steady-state steps/s, and with ``trace`` where its steps went (``curiobot.tracing``)."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
-        run_dir, traces = Path(tmp) / "run", Path(tmp) / "trace"
+        run_dir = Path(tmp) / "run"
         command = ["up", "--mode", "lockstep", "--steps", str(steps), "--port", str(port)]
         command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
-        env = {**os.environ, TRACE_ENV: str(traces)} if trace else None
+        command += ["--trace"] if trace else []
         proc = subprocess.Popen(
-            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env
+            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
         )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
         while proc.poll() is None:
@@ -332,7 +331,7 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
             if snap is not None:
                 marks.append((time.perf_counter(), snap["t"]))
             time.sleep(0.05)
-        breakdown = tracing.breakdown(tracing.load(traces)) if trace else None
+        breakdown = tracing.breakdown(tracing.load(run_dir / "trace")) if trace else None
     # steady state: from step 10% to the first sight of the last step (start-up and the
     # shutdown after the last step excluded)
     marks = [mark for mark in marks if mark[1] >= steps // 10]

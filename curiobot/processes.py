@@ -29,6 +29,7 @@ from typing import Any
 
 from supervisor.xmlrpc import SupervisorTransport
 
+from curiobot import tracing
 from curiobot.flags import (
     ENDPOINT_FILE,
     RUNS,
@@ -47,6 +48,7 @@ from curiobot.secure import secure_init
 from curiobot.service import WRITE_FAILED
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.shared import messages as m
+from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.watch import RunWatch
@@ -82,6 +84,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=False,
         help="a live Rerun view of the run: a native window with a display, else the web viewer on "
         "127.0.0.1 (its URL is printed); the .rrd is written as without it",
+    )
+    p.add_argument(
+        "--trace",
+        action="store_true",
+        help="lockstep: every process traces its messages into RUN_DIR/trace, and at the end `up` "
+        "prints where a step went (transport, callbacks, hand-off, handling, encoding, puts)",
     )
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
@@ -263,6 +271,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     sys.stdout = _OutputThatMayClose(sys.stdout)
     # The default process set is the one a person can tutor: the interactive condition.
     cfg = run_config(args, condition="interactive")
+    if args.trace and args.mode != "lockstep":
+        raise ConfigError("--trace needs --mode lockstep (a real-time step waits for its clock, not for its messages)")
     if not port_free(args.port):
         raise ConfigError(f"port {args.port} on 127.0.0.1 is in use (another process set? `curiobot down`, or --port)")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
@@ -302,6 +312,8 @@ def cmd_up(args: argparse.Namespace) -> int:
             print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
         read_credentials(secure)  # a malformed file fails here, before anything starts
         (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
+    if args.trace:  # every process started from here on inherits it (supervisord and the services)
+        os.environ[TRACE_ENV] = str(run_dir / "trace")
     conf = run_dir / "supervisord.conf"
     live_port = free_port() if args.view else None
     conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port, secure))
@@ -333,11 +345,26 @@ def cmd_up(args: argparse.Namespace) -> int:
         f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every, secure=str(secure) if secure else None
     )
     try:
-        return _watch(sup, run_dir, specs, watch)
+        status = _watch(sup, run_dir, specs, watch)
     finally:
         if viewer is not None and viewer.poll() is None:
             viewer.terminate()
             viewer.wait(timeout=10)
+    if args.trace:
+        _print_breakdown(run_dir / "trace")
+    return status
+
+
+def _print_breakdown(folder: Path) -> None:
+    """Where the run's steps went, from its trace (``curiobot.tracing``), also as breakdown.json."""
+    try:
+        breakdown = tracing.breakdown(tracing.load(folder))
+    except ValueError as exc:
+        print(f"curiobot up: no breakdown of the steps: {exc}", flush=True)
+        return
+    (folder / "breakdown.json").write_text(json.dumps(breakdown, indent=1) + "\n")
+    for line in tracing.describe(breakdown):
+        print(line, flush=True)
 
 
 def _point_current(run_dir: Path) -> None:

@@ -120,3 +120,16 @@ def breakdown(events: dict[str, Events], skip: float = 0.1) -> dict:
         "parts": {p: round(sum(stages[s][p] for s in stages), 3) for p in PARTS},
         "stages": stages,
     }
+
+
+def describe(breakdown: dict) -> list[str]:
+    """The breakdown in a few lines, as ``curiobot up --trace`` prints it."""
+    parts = breakdown["parts"]
+    sums = " + ".join(f"{name} {ms:.2f}" for name, ms in parts.items())
+    stages = "  ".join(f"{name} {sum(p.values()):.2f}" for name, p in breakdown["stages"].items())
+    return [
+        f"curiobot up: where a step went (mean ms over {breakdown['steps']} steps; median step "
+        f"{breakdown['step_ms_median']:.2f}):",
+        f"  step {breakdown['step_ms_mean']:.2f} = {sums}",
+        f"  by stage: {stages}",
+    ]

@@ -16,7 +16,6 @@ from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
-from curiobot.shared.bus import TRACE_ENV
 from tests.conftest import ROOT, client_bus, free_port, run_cli
 from tests.procset import (
     ProcessSet,
@@ -58,16 +57,18 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
         "--progress-every",
         "0.5",
         *own,
-        env={TRACE_ENV: str(tmp_path / "trace")},  # traced: the breakdown of `bench zenoh`
+        "--trace",  # traced: the breakdown of `bench zenoh`
     )
     try:
         assert ps.wait(120) == 0, ps.output()
     finally:
         ps.kill()
     # every process of the set traced its messages; the parts of a step add up to it
-    services = {p.name.rsplit("-", 1)[0] for p in (tmp_path / "trace").glob("*.trace")}
+    services = {p.name.rsplit("-", 1)[0] for p in (ps.run_dir / "trace").glob("*.trace")}
     assert {"world", "fusion", "motivation", "rewards", "action", "recorder", "observer"} <= services
-    traced = tracing.breakdown(tracing.load(tmp_path / "trace"))
+    traced = tracing.breakdown(tracing.load(ps.run_dir / "trace"))
+    assert json.loads((ps.run_dir / "trace" / "breakdown.json").read_text()) == traced
+    assert "curiobot up: where a step went" in ps.output()
     assert traced["steps"] >= 200
     assert abs(sum(traced["parts"].values()) - traced["step_ms_mean"]) < 0.01
     assert all(part >= 0 for stage in traced["stages"].values() for part in stage.values())

@@ -93,6 +93,7 @@ def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
     "args, words",
     [
         (["up", "--port", "70000"], "above 65535"),
+        (["up", "--trace"], "needs --mode lockstep"),
         (["status", "--port", "0"], "must be at least 1"),
         (["tutor", "send", "1", "--timeout", "-1"], "cannot be negative"),
         (["service", "fusion", "--robot", "a/b"], "robot id 'a/b'"),
