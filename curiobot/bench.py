@@ -287,7 +287,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     assert traced is not None
     parts = traced["parts"]
-    transport = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
+    round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
@@ -302,14 +302,14 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ring_with_codec_steps_per_second": round(codec_ring, 1),
         "ring_of_peers_steps_per_second": round(peer_ring, 1),
         "traced_step_ms": traced["step_ms_mean"],
-        **{f"part_ms_{part}": ms for part, ms in traced["parts"].items()},
+        **{f"part_ms_{part}": ms for part, ms in parts.items()},
         # what the round trip is made of (legs, puts, callbacks, queues), a hop in the running
         # set, against half a round trip on the idle machine; and the fraction of the ceiling
         # a set whose services did no work (no handling, no encoding) would reach
-        "transport_hop_ms_loaded": round(transport / hops, 3),
+        "transport_hop_ms_loaded": round(round_trip_parts / hops, 3),
         "transport_hop_ms_idle": round(rtt / 2, 3),
-        "fraction_of_ceiling_without_work": round(hops * rtt / 2 / transport, 2) if transport else None,
-        **{f"stage_ms_{name}": round(sum(parts.values()), 3) for name, parts in traced["stages"].items()},
+        "fraction_of_ceiling_without_work": round(hops * rtt / 2 / round_trip_parts, 2) if round_trip_parts else None,
+        **{f"stage_ms_{name}": round(sum(stage.values()), 3) for name, stage in traced["stages"].items()},
     }
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 
@@ -65,6 +67,17 @@ def _per_key(msgs: list) -> dict[str, list[bytes]]:
     return out
 
 
+@contextmanager
+def two_sessions(port: int, robot: str) -> Iterator[tuple[ZenohBus, ZenohBus]]:
+    """A receiving and a sending bus of robot ``robot``, peers on loopback ``port``."""
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with (
+        ZenohBus(Keys(robot), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(Keys(robot), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
+        yield rx, tx
+
+
 def _collect(bus, expected: int, timeout: float = 10.0) -> None:
     deadline = time.monotonic() + timeout
     while bus.stats["received"] < expected and time.monotonic() < deadline:
@@ -73,12 +86,7 @@ def _collect(bus, expected: int, timeout: float = 10.0) -> None:
 
 @pytest.mark.integration
 def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
-    endpoint = f"tcp/127.0.0.1:{port}"
-    keys = Keys("t1")
-    with (
-        ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
-        ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
-    ):
+    with two_sessions(port, "t1") as (rx, tx):
         got = []
         for cls in {type(e) for e in EXAMPLES}:
             rx.subscribe(cls, got.append)
@@ -91,11 +99,7 @@ def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
 
 @pytest.mark.integration
 def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
-    endpoint = f"tcp/127.0.0.1:{port}"
-    with (
-        ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
-        ZenohBus(Keys("t2"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
-    ):
+    with two_sessions(port, "t2") as (rx, tx):
         got = []
         rx.subscribe(m.Motor, got.append)
         time.sleep(0.5)
@@ -109,11 +113,7 @@ def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
 
 @pytest.mark.integration
 def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_on(port):
-    endpoint = f"tcp/127.0.0.1:{port}"
-    with (
-        ZenohBus(Keys("t3"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
-        ZenohBus(Keys("t3"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
-    ):
+    with two_sessions(port, "t3") as (rx, tx):
         rx.ahead = 2
         got = []
         rx.subscribe(m.Motor, got.append)
@@ -200,12 +200,7 @@ def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
 
     from curiobot.shared.journal import Journal
 
-    endpoint = f"tcp/127.0.0.1:{port}"
-    keys = Keys("arr")
-    with (
-        ZenohBus(keys, zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
-        ZenohBus(keys, zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
-    ):
+    with two_sessions(port, "arr") as (rx, tx):
         rx.journal, rx.journal_arrivals = Journal(tmp_path / "j.bin"), True
         journalled = []
         rx.on_arrival(m.Recorded, lambda msg: journalled.append((msg.t, rx.journal.written)))
@@ -225,23 +220,19 @@ def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
 
 @pytest.mark.integration
 def test_a_polled_subscription_waits_in_zenoh_until_process_and_drops_garbage(port):
-    endpoint = f"tcp/127.0.0.1:{port}"
-    with (
-        ZenohBus(Keys("poll"), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
-        ZenohBus(Keys("poll"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
-    ):
-        motors, raws = [], []
+    with two_sessions(port, "poll") as (rx, tx):
+        motors, recorded = [], []
         rx.subscribe_polled(m.Motor, lambda msg: motors.append(msg.t))
-        rx.subscribe_polled(m.Recorded, lambda msg: raws.append(msg.t))
+        rx.subscribe_polled(m.Recorded, lambda msg: recorded.append(msg.t))
         time.sleep(0.5)
         for t in range(50):
             tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
             tx.publish(m.Recorded(t))
         tx.publish_raw(m.Motor, b"\x00garbage")
         time.sleep(0.5)
-        assert motors == [] and raws == []  # nothing is handed over before process
+        assert motors == [] and recorded == []  # nothing is handed over before process
         assert rx.process(timeout=0) == 100
-        assert motors == list(range(50)) and raws == list(range(50))  # in order within each key
+        assert motors == list(range(50)) and recorded == list(range(50))  # in order within each key
         assert rx.stats["dropped_malformed"] == 1 and rx.process(timeout=0) == 0
         with pytest.raises(ValueError, match="polled"):
             rx.subscribe(m.Motor, motors.append)  # each message would come twice

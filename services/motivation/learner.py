@@ -108,14 +108,14 @@ class Learner:
     def predict(self, sm: Sequence[float] | np.ndarray) -> np.ndarray:
         """The expert's estimate of S for SM, learning nothing (test errors, benchmarks)."""
         q = np.asarray(sm, dtype=np.float32)
-        return self._predict(self.leaf(q).mem, q)
+        return self._predict(self.leaf(q).mem, q, self.bins.of(q) if self.bins.count > 1 else 0)
 
-    def _predict(self, mem: Memory, q: np.ndarray) -> np.ndarray:
-        """The leaf's expert at q: from all its exemplars, or with ``expert = "cell"`` from
-        those of q's motor bin (all while the bin holds fewer than k)."""
+    def _predict(self, mem: Memory, q: np.ndarray, b: int) -> np.ndarray:
+        """The leaf's expert at q (of motor bin b): from all its exemplars, or with ``expert =
+        "cell"`` from those of bin b (all while the bin holds fewer than k)."""
         rows = None
         if self.cfg.expert == "cell" and self.bins.count > 1 and mem.n:
-            mine = np.flatnonzero(self._bins_of(mem) == self.bins.of(q))
+            mine = np.flatnonzero(self._bins_of(mem) == b)
             rows = mine if len(mine) >= self.cfg.k else None
         return predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default, rows)
 
@@ -131,10 +131,10 @@ class Learner:
             raise ValueError(f"expected sm of {self.sm_dim} and s of {self.s_dim} values")
         leaf = self.leaf(q)
         mem = leaf.mem
-        guess = self._predict(mem, q)
+        b = self.bins.of(q) if self.bins.count > 1 else 0
+        guess = self._predict(mem, q, b)
         diff = target - guess
         error = float(diff @ diff)
-        b = self.bins.of(q) if self.bins.count > 1 else 0
         mem.add(q, target, error)
         history = leaf.bins[b]
         if self.cfg.lp_errors == "loo":

@@ -45,9 +45,8 @@ class Checkpoint:
         self._next = 0
         self._last: str | None = None
 
-    def save(self, snap: dict | str) -> None:
-        """Write the state (a dict, or its JSON already made) into the next slot."""
-        text = snap if isinstance(snap, str) else json.dumps(snap)
+    def save(self, text: str) -> None:
+        """Write the state, as JSON, into the next slot."""
         i = self._next
         f = self._files[i]
         if f is None:
