@@ -4,12 +4,17 @@ A client session of the set's router listens to the loop's messages and counts t
 with the in-process runner's ``Tally``, so the summary at the end has the same words
 as ``curiobot run``'s. A line every ``every`` seconds: step, steps/s, regions,
 collisions, grips, goal. If the router cannot be reached yet, the watch tries again at
-the next poll; the run does not depend on it.
+the next poll; the run does not depend on it. A step's message is counted once: a service
+that comes back after a kill publishes its newest step again (the world re-sends raw(t)
+when recorded(t) never came, the others answer it), and a second copy is not a second event.
 """
 
 from __future__ import annotations
 
 import time
+
+from collections.abc import Callable
+from typing import Any
 
 from curiobot.runner import Tally
 from curiobot.shared import messages as m
@@ -24,6 +29,8 @@ class RunWatch:
         self.bus: ZenohBus | None = None
         self.tally = Tally()
         self._marks: list[tuple[float, int]] = []
+        self._newest: dict[type, int] = {}
+        """the newest step counted of each message type."""
         self._next = time.monotonic() + every
 
     def _open(self) -> None:
@@ -34,11 +41,24 @@ class RunWatch:
         t = self.tally
         # polled, not called back: four messages a step woke this process four times, which
         # cost the lock-step set ~8% of its speed on two cores (bench zenoh's trace)
-        self.bus.subscribe_polled(m.Raw, self._on_raw)
-        self.bus.subscribe_polled(m.Percept, t.on_percept)
-        self.bus.subscribe_polled(m.Learning, t.on_learning)
-        self.bus.subscribe_polled(m.Motor, t.on_motor)
+        self.bus.subscribe_polled(m.Raw, self.once(m.Raw, self._on_raw))
+        self.bus.subscribe_polled(m.Percept, self.once(m.Percept, t.on_percept))
+        self.bus.subscribe_polled(m.Learning, self.once(m.Learning, t.on_learning))
+        self.bus.subscribe_polled(m.Motor, self.once(m.Motor, t.on_motor))
+        # a tutor may reward one step twice (a person pressing twice): each reward counts
         self.bus.subscribe_polled(m.TutorReward, t.on_tutor)
+
+    def once(self, kind: type, handler: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``handler`` for the messages of ``kind`` newer than the newest counted (the loop's
+        steps only go forward; a re-published step is dropped)."""
+
+        def counted(msg: Any) -> None:
+            if msg.t <= self._newest.get(kind, -1):
+                return
+            self._newest[kind] = msg.t
+            handler(msg)
+
+        return counted
 
     def _on_raw(self, raw: m.Raw) -> None:
         self.tally.on_raw(raw)

@@ -167,6 +167,12 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
     # and so every event: a lost step would lower these counts, a doubled one raise them
     assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
+    # and so does `up`'s own summary, though the restarted service sent its newest step again
+    printed = dict(
+        line.split(None, 1) for line in ps.output().splitlines() if line.startswith("  ") and len(line.split()) == 2
+    )
+    for key in ("steps", "collisions", "grips", "splits", "stalled_steps", "greedy_fraction", "tutor_rewards"):
+        assert printed[key] == str(inproc[key]), key
     assert leftover_processes(str(ps.run_dir)) == []
 
 
