@@ -12,7 +12,6 @@ when recorded(t) never came, the others answer it), and a second copy is not a s
 from __future__ import annotations
 
 import time
-
 from collections.abc import Callable
 from typing import Any
 
