@@ -236,6 +236,12 @@ class ActionConfig:
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
     unchanged, then chooses again (a command the filter would cut ends the hold)."""
+    persist: bool = False
+    """eq. 3's tie broken toward the command it chose last: true keeps that command while its
+    cell at S(t) is still among the best, the safety filter passes it unchanged and the robot
+    is not blocked (no collision in percept(t)), so a choice changes only when the values
+    say so (persistence as in ethological action selection; services/action/select.py);
+    false (the paper): a uniform command in the best cells every step."""
     horizon: float = 0.0
     """gamma of a value with a horizon: 0 values a cell by eq. 1 alone, the reward expected
     of the next step (the paper); 0 < gamma < 1 adds gamma · C(cell), C the best value

@@ -2,7 +2,9 @@
 
 Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
 condition; otherwise (and always in the random baseline) a uniform allowed action. With
-``[action] hold = k`` a command is kept for up to k steps while the filter passes it as is.
+``[action] hold = k`` a command is kept for up to k steps while the filter passes it as is;
+with ``[action] persist`` eq. 3 keeps its last command while that command's cell is still
+among the best (a tie broken toward it).
 With ``[action] horizon = gamma`` > 0 a cell is also worth gamma · its continuation: each step
 the cell executed last is moved toward eq. 3's best value at the new S(t) (Q-learning's
 target over cells, at ``horizon_rate``), so the valuation looks one choice past the next step.
@@ -81,10 +83,12 @@ class ActionCore:
             return [last] if repeated and last is not None and last.t == t - 1 else []
         for old in [k for k in self._inputs if k <= t]:
             del self._inputs[old]
-        self._last = self.decide(t, got["percept"].s)
+        percept = got["percept"]
+        self._last = self.decide(t, percept.s, blocked=percept.collision)
         return [self._last]
 
-    def decide(self, t: int, s: tuple[float, ...]) -> Motor:
+    def decide(self, t: int, s: tuple[float, ...], blocked: bool = False) -> Motor:
+        """motor(t) at S(t); ``blocked``: the robot collided in the step that led to S(t)."""
         space = greedy_space = self.motor_space
         if self.cfg.safety != "clip" and space.translational:
             v_low, v_high = allowed_translational(s, self.cfg, self.world)
@@ -101,7 +105,8 @@ class ActionCore:
         explore = self.rng.random() < self.cfg.epsilon
         choice = None
         if self.valuation.greedy and not explore:
-            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, greedy_space, self.rng)
+            keep = self._persisting(s, blocked)
+            choice = select_exact(self.mirror, np.asarray(s), t, self.valuation, greedy_space, self.rng, keep)
         if choice is None:
             action = space.sample(self.rng)
             region, b = self.mirror.cell_of(np.concatenate([s, action]))
@@ -110,6 +115,15 @@ class ActionCore:
             action, region, b, expected, greedy = choice.action, choice.region, choice.bin, choice.value, True
         self._held, self._hold_left = (action, greedy), self.cfg.hold - 1
         return self._motor(t, s, action, region, b, expected, greedy)
+
+    def _persisting(self, s: tuple[float, ...], blocked: bool) -> np.ndarray | None:
+        """The command to keep if its cell is still among the best (``[action] persist``): the
+        last one chosen, unless the robot was blocked or the filter would cut its speed."""
+        if not self.cfg.persist or self._held is None or blocked:
+            return None
+        action = self._held[0]
+        v = denormalise_motor(action, self.world.max_translational, self.world.max_rotational)[0]
+        return action if safe_translational(v, s, self.cfg, self.world) == v else None
 
     def _learn_continuation(self, t: int, s: tuple[float, ...], space: MotorSpace) -> None:
         """Move the continuation of the cell executed last toward eq. 3's best value at S(t)."""

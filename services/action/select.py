@@ -44,6 +44,13 @@ class MotorSpace:
             return self
         return dataclasses.replace(self, v_low=0.0, v_high=1.0)
 
+    def allows(self, action: np.ndarray) -> bool:
+        """Whether ``action`` (normalised) is one this space can choose."""
+        for d, free in ((0, self.translational), (1, self.rotational), (2, self.gripper)):
+            if not free and action[d] != 0.5:
+                return False
+        return self.v_low <= action[0] <= self.v_high if self.translational else True
+
     def _range(self, d: int) -> tuple[float, float]:
         return (self.v_low, self.v_high) if d == 0 else (0.0, 1.0)
 
@@ -117,13 +124,27 @@ class Choice:
 
 
 def select_exact(
-    mirror: RegionMirror, s: np.ndarray, t: int, valuation: Valuation, motor: MotorSpace, rng: np.random.Generator
+    mirror: RegionMirror,
+    s: np.ndarray,
+    t: int,
+    valuation: Valuation,
+    motor: MotorSpace,
+    rng: np.random.Generator,
+    keep: np.ndarray | None = None,
 ) -> Choice | None:
     """The exact fast form of eq. 3 over (leaf, motor bin) cells (None if no cell admits an
-    allowed action). A cell is the leaf's motor box cut by the bin's box."""
+    allowed action). A cell is the leaf's motor box cut by the bin's box.
+
+    ``keep`` (``[action] persist``): an allowed action returned as it is, with no draw, when
+    its cell is one of the best: every action of a best cell maximises eq. 3, so this
+    breaks the tie toward it instead of by a uniform draw."""
     best, best_value = _best_cells(mirror, s, t, valuation, motor)
     if not best:
         return None
+    if keep is not None and motor.allows(keep):
+        rid, b = mirror.cell_of(np.concatenate([s, keep]))
+        if any(mirror.ids[i] == rid and kb == b for i, kb, _ in best):
+            return Choice(rid, keep.copy(), float(best_value), b)
     if len(best) == 1:
         i, b, _ = best[0]
     else:  # the first of many uniform samples to land in a tied cell lands in proportion to volume
