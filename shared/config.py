@@ -236,6 +236,10 @@ class ActionConfig:
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
     unchanged, then chooses again (a command the filter would cut ends the hold)."""
+    release_on_collision: bool = False
+    """true: a held command (``hold`` > 1) also ends when the robot collided in the step it
+    drove (a bumper pressed or a stall in percept(t)), so a command that has met something is
+    not pushed on; false: only the filter ends a hold."""
     persist: bool = False
     """eq. 3's tie broken toward the command it chose last: true keeps that command while its
     cell at S(t) is still among the best, the safety filter passes it unchanged and the robot

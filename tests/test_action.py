@@ -481,3 +481,87 @@ def test_no_horizon_by_default_and_none_for_the_random_condition():
     for bad in ({"horizon": 1.0}, {"horizon": -0.1}, {"horizon_rate": 0.0}, {"horizon_rate": 1.5}):
         with pytest.raises(ConfigError, match="horizon"):
             ActionConfig(**bad)
+
+
+def test_keep_breaks_eq_3s_tie_toward_the_kept_action_and_only_among_the_best():
+    mirror = mirror_with_splits(BINS)
+    val = Fixed({(1, b): 1.0 for b in range(12)} | {(6, b): 1.0 for b in range(6, 12)})
+    rng = np.random.default_rng(7)
+    kept = np.array([0.2, 0.8, 0.5])  # in region 1, a best cell
+    state = rng.bit_generator.state
+    choice = select_exact(mirror, S, 0, val, MotorSpace(), rng, keep=kept)
+    assert choice.action.tolist() == kept.tolist() and (choice.region, choice.bin) == mirror.cell_of(
+        np.concatenate([S, kept])
+    )
+    assert choice.value == 1.0 and rng.bit_generator.state == state  # a maximiser, and no draw
+    # an action outside the best cells (region 5: v >= .5, gripper none) is not kept
+    other = np.array([0.7, 0.8, 0.5])
+    assert val.value(mirror, *mirror.cell_of(np.concatenate([S, other])), 0) == 0.0
+    again = select_exact(mirror, S, 0, val, MotorSpace(), np.random.default_rng(7), keep=other)
+    plain = select_exact(mirror, S, 0, val, MotorSpace(), np.random.default_rng(7))
+    assert again.action.tolist() == plain.action.tolist() and again.value == 1.0
+    # nor one the space cannot choose (v outside a restriction, a pinned dimension moved)
+    narrow = MotorSpace(v_low=0.3, v_high=0.7)
+    assert select_exact(mirror, S, 0, val, narrow, np.random.default_rng(7), keep=kept).action.tolist() != kept.tolist()
+    pinned = MotorSpace(rotational=False)
+    assert select_exact(mirror, S, 0, val, pinned, np.random.default_rng(7), keep=kept).action[1] == 0.5
+
+
+def _persist_core(persist: bool, seed: int = 3) -> ActionCore:
+    cfg = load_run_config(condition="intrinsic")
+    action = ActionConfig(epsilon=0.0, persist=persist)
+    return ActionCore(action, cfg.world, cfg.scenario, condition("intrinsic", cfg.rewards), seed, bins=BINS)
+
+
+def test_persist_keeps_the_command_while_its_cell_is_best_unblocked_and_unclipped():
+    open_space = (1.0,) * 25
+    core = _persist_core(True)  # one leaf, every cell worth 0: each step a tie of all of them
+    first = core.decide(0, open_space)
+    kept = [core.decide(t, open_space) for t in range(1, 6)]
+    assert all(
+        (m.translational, m.rotational, m.gripper) == (first.translational, first.rotational, first.gripper)
+        for m in kept
+    )
+    # a collision ends it, and so does a cell that is no longer among the best
+    bumped = core.decide(6, open_space, blocked=True)
+    assert (bumped.translational, bumped.rotational) != (first.translational, first.rotational)
+    core.mirror.lp[(0, bumped.bin)] = -1.0
+    moved = core.decide(7, open_space)
+    assert moved.bin != bumped.bin
+    # without persist (the paper) a tie is drawn anew every step
+    plain = _persist_core(False)
+    commands = {(m.translational, m.rotational) for m in (plain.decide(t, open_space) for t in range(6))}
+    assert len(commands) == 6
+
+
+def test_persist_ends_where_the_safety_filter_would_cut_the_command():
+    from curiobot.shared.layout import REAR_SONARS
+
+    open_space = (1.0,) * 25
+    for seed in range(20):  # a first command fast enough for the filter to cut near a wall
+        core = _persist_core(True, seed)
+        first = core.decide(0, open_space)
+        if abs(first.translational) > 2 * ActionConfig().creep_speed:
+            break
+    assert core.decide(1, open_space).translational == first.translational  # kept in the open
+    near = list(open_space)
+    for i in FRONT if first.translational > 0 else REAR_SONARS:
+        near[i] = 0.01  # 5 cm from a wall in the way
+    cut = core.decide(2, tuple(near))
+    assert (cut.translational, cut.rotational) != (first.translational, first.rotational)
+
+
+@pytest.mark.parametrize("release", [False, True])
+def test_release_on_collision_ends_a_hold_when_the_robot_met_something(release):
+    cfg = load_run_config(condition="random")
+    action = ActionConfig(hold=3, release_on_collision=release)
+    core = ActionCore(action, cfg.world, cfg.scenario, condition("random", cfg.rewards), 4, bins=BINS)
+    open_space = (1.0,) * 25
+    first = core.decide(0, open_space)
+    after = core.decide(1, open_space, blocked=True)
+    same = (after.translational, after.rotational, after.gripper) == (
+        first.translational,
+        first.rotational,
+        first.gripper,
+    )
+    assert same is not release  # released: a new command; not: the hold goes on

@@ -97,7 +97,8 @@ class ActionCore:
                 space = greedy_space
         if self.mirror.horizon:
             self._learn_continuation(t, s, greedy_space)
-        if self._hold_left > 0 and self._held is not None:
+        released = blocked and self.cfg.release_on_collision
+        if self._hold_left > 0 and self._held is not None and not released:
             held = self._keep(t, s, *self._held)
             if held is not None:
                 self._hold_left -= 1
