@@ -232,6 +232,9 @@ class ActionConfig:
     """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
     creep_speed: float = 0.05
     """m/s allowed at any clearance, so the robot can still reach the goal object."""
+    reverse_creep: bool = True
+    """the creep speed allowed backward as well as forward at any clearance (the calibration so
+    far); false: forward only, the backward bound falling to 0 at the rear margin."""
     hold: int = 1
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it

@@ -565,3 +565,20 @@ def test_release_on_collision_ends_a_hold_when_the_robot_met_something(release):
         first.gripper,
     )
     assert same is not release  # released: a new command; not: the hold goes on
+
+
+def test_without_reverse_creep_the_robot_never_backs_into_what_its_rear_sonars_see():
+    from curiobot.services.action.safety import allowed_translational
+    from curiobot.shared.layout import REAR_SONARS
+
+    world = WorldConfig()
+    s = [1.0] * 25
+    for i in REAR_SONARS + tuple(FRONT):
+        s[i] = 0.01  # 5 cm: inside the margin ahead and behind
+    creeping, strict = ActionConfig(), ActionConfig(reverse_creep=False)
+    assert safe_translational(-0.3, tuple(s), creeping, world) == -creeping.creep_speed
+    assert safe_translational(-0.3, tuple(s), strict, world) == 0.0
+    assert safe_translational(0.3, tuple(s), strict, world) == strict.creep_speed  # forward as before
+    assert allowed_translational(tuple(s), strict, world)[0] == 0.5  # v = 0 the slowest allowed
+    far = [1.0] * 25  # in the open the two are the same
+    assert safe_translational(-0.3, tuple(far), strict, world) == safe_translational(-0.3, tuple(far), creeping, world)

@@ -3,7 +3,9 @@
 Driving forward, speed is bounded by the clearance the front sonars (±10°, ±30°)
 report: bound(d) = max(creep, gain · (d - margin)); backward likewise with the rear
 sonars. The creep speed lets the robot still reach the goal object, which a sonar may
-see as an obstacle.
+see as an obstacle; with ``[action] reverse_creep = false`` it applies forward only (the
+gripper is at the front, and a P2-DX has no rear bumper), so the backward bound falls to 0
+at the margin.
 
 ``[action] safety`` says how: "clip" (the paper's filter, the default) chooses a command in
 the whole motor space and clips its speed to the bound; "restrict" chooses only among the
@@ -23,25 +25,34 @@ from curiobot.shared.config import ActionConfig, WorldConfig
 from curiobot.shared.layout import FRONT_SONARS, REAR_SONARS
 
 
-def speed_bound(clearance: float, cfg: ActionConfig) -> float:
-    return max(cfg.creep_speed, cfg.safety_gain * (clearance - cfg.safety_margin))
+def speed_bound(clearance: float, cfg: ActionConfig, creep: bool = True) -> float:
+    slowest = cfg.creep_speed if creep else 0.0
+    return max(slowest, cfg.safety_gain * (clearance - cfg.safety_margin))
 
 
-def bound(s: tuple[float, ...], sonars: tuple[int, ...], cfg: ActionConfig, world: WorldConfig) -> float:
-    """The speed bound (m/s, > 0) towards ``sonars`` at S(t) (sonar / range)."""
-    return speed_bound(min(s[i] for i in sonars) * world.sonar_range, cfg)
+def bound(
+    s: tuple[float, ...], sonars: tuple[int, ...], cfg: ActionConfig, world: WorldConfig, creep: bool = True
+) -> float:
+    """The speed bound (m/s, >= 0) towards ``sonars`` at S(t) (sonar / range), never below the
+    creep speed if ``creep``."""
+    return speed_bound(min(s[i] for i in sonars) * world.sonar_range, cfg, creep)
+
+
+def backward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
+    """The bound towards the rear sonars (the creep speed only with ``[action] reverse_creep``)."""
+    return bound(s, REAR_SONARS, cfg, world, creep=cfg.reverse_creep)
 
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """Clip v (m/s) to the bound of the clearance in its direction; s is S(t) (sonar / range)."""
     if v > 0:
         return min(v, bound(s, FRONT_SONARS, cfg, world))
-    return max(v, -bound(s, REAR_SONARS, cfg, world))
+    return max(v, -backward_bound(s, cfg, world))
 
 
 def allowed_translational(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
     """The normalised translational commands within the bounds at S(t): [v_low, v_high] of
-    [0, 1] (v = (2·a - 1)·max_translational), never empty (the creep speed is > 0)."""
-    backward, forward = bound(s, REAR_SONARS, cfg, world), bound(s, FRONT_SONARS, cfg, world)
+    [0, 1] (v = (2·a - 1)·max_translational), never empty (the forward creep speed is > 0)."""
+    backward, forward = backward_bound(s, cfg, world), bound(s, FRONT_SONARS, cfg, world)
     vmax = world.max_translational
     return (1.0 - min(1.0, backward / vmax)) / 2.0, (1.0 + min(1.0, forward / vmax)) / 2.0
