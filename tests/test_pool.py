@@ -124,8 +124,19 @@ def test_tradeoff_puts_the_cells_of_several_folders_on_one_plot(tmp_path):
     assert (tmp_path / "t.png").stat().st_size > 10_000
 
 
+def test_tradeoff_draws_only_the_cells_with_the_settings_after_an_at(tmp_path):
+    steady = 'docs/results-release/seeds-0-39@action.safety="restrict";action.hold=3;action.reverse_creep=false'
+    done = run_cli("tradeoff", f"steady={steady}", "--out", str(tmp_path / "t.png"), "--json")
+    assert done.returncode == 0, done.stderr
+    pts = json.loads(done.stdout)
+    assert [p["cell"].split()[0] for p in pts] == ["random", "intrinsic"]  # 2 of the sweep's 16 cells
+    assert all("safety=restrict, action.hold=3" in p["cell"] and "reverse_creep=false" in p["cell"] for p in pts)
+    assert pts[1]["goal_room"] == 28 / 40  # README Results: the steady body
+
+
 def test_tradeoff_refuses_what_it_cannot_plot_in_one_line(tmp_path):
     for args, said in (
+        (("docs/results-hold/seeds-0-39@action.hold=7", "--out", str(tmp_path / "t.png")), "no full cell has"),
         (("docs/results-hold/seeds-0-39", "--out", str(tmp_path / "t.svg")), "give a .png file"),
         ((str(tmp_path), "--out", str(tmp_path / "t.png")), "no results.csv"),
         (("docs/results-hold/seeds-0-39", "--conditions", "extrinsic", "--out", str(tmp_path / "t.png")), "no full"),

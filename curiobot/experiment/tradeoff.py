@@ -7,7 +7,10 @@ command puts every (condition, ``--set`` variant) cell of several folders on one
 the share of runs that entered the goal's room against the stalled steps a run, each
 with a bootstrap 95% interval over the runs — and prints the same as a table (or JSON).
 A folder may be named for the legend (``NAME=DIR``); by default its name, or its
-parent's with it when it is a block of seeds (``results-hold/seeds-0-39``).
+parent's with it when it is a block of seeds (``results-hold/seeds-0-39``). ``DIR@SETTINGS``
+draws only the cells whose ``--set`` variant has every ``KEY=VALUE`` of SETTINGS (``;``
+between them, spelt as results.csv spells them), so one cell of a large sweep can stand
+beside the others.
 """
 
 from __future__ import annotations
@@ -21,12 +24,15 @@ from curiobot.experiment import plots
 from curiobot.experiment.pool import PoolError, read_block
 
 
-def _name(spec: str) -> tuple[str, Path]:
+def _name(spec: str) -> tuple[str, Path, set[str]]:
+    """(legend name, folder, the KEY=VALUE settings a drawn cell must have) of a folder's spec."""
+    spec, _, wanted = spec.partition("@")
+    settings = {kv for kv in wanted.split(";") if kv}
     name, sep, folder = spec.partition("=")
     if sep:
-        return name, Path(folder)
+        return name, Path(folder), settings
     path = Path(spec)
-    return (f"{path.parent.name}/{path.name}" if path.name.startswith("seeds") else path.name), path
+    return (f"{path.parent.name}/{path.name}" if path.name.startswith("seeds") else path.name), path, settings
 
 
 def points(specs: list[str], scenario: str = "full", conditions: tuple[str, ...] = ()) -> list[dict]:
@@ -37,8 +43,11 @@ def points(specs: list[str], scenario: str = "full", conditions: tuple[str, ...]
     in that point's ``same_runs`` instead of drawn again."""
     out: list[dict] = []
     for spec in specs:
-        name, folder = _name(spec)
+        name, folder, wanted = _name(spec)
         rows = [r for r in read_block(folder)[0] if r["scenario"] == scenario]
+        rows = [r for r in rows if wanted <= set(str(r["settings"]).split(";"))]
+        if not rows and wanted:
+            raise PoolError(f"{folder}: no {scenario} cell has the settings {';'.join(sorted(wanted))}")
         missing = [k for k in ("goal_room_step", "stalled_steps") if rows and k not in rows[0]]
         if missing:
             raise PoolError(f"{folder}: its results.csv has no {' or '.join(missing)} column (an older experiment)")
@@ -70,9 +79,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="plot exploration against stalls for every cell of several experiments",
         description="Put every (condition, --set variant) cell of several `curiobot experiment` or `curiobot pool` "
         "folders on one plot: the share of runs that entered the goal object's room against the stalled steps "
-        "a run, with bootstrap 95%% intervals; and print them as a table.",
+        "a run, with bootstrap 95% intervals; and print them as a table.",
     )
-    p.add_argument("folders", nargs="+", metavar="[NAME=]DIR", help="an experiment's or pool's --out folder")
+    p.add_argument(
+        "folders",
+        nargs="+",
+        metavar="[NAME=]DIR[@SETTINGS]",
+        help="an experiment's or pool's --out folder; @KEY=VALUE;... draws only the cells with those settings",
+    )
     p.add_argument("--out", required=True, metavar="FILE.png", help="the plot to write")
     p.add_argument("--scenario", default="full", help="the scenario whose runs are plotted (default: full)")
     p.add_argument("--conditions", default="", help="only these conditions, comma-separated (default: all)")
