@@ -3,7 +3,8 @@
 The defaults' rows come from ``docs/results`` (held histories); rows measured before held
 histories became the default come back with ``deploy/overlays/parent-histories.toml`` (here
 from ``docs/results-restrict``, whose command set only the filter); and a row each of the
-settings added since (``hold``, ``restrict_greedy``, and a full row with ``horizon``).
+settings added since (``hold``, ``restrict_greedy``, a full row with ``horizon`` and one of the
+steady body, by its sweep's settings and by its overlay).
 """
 
 from __future__ import annotations
@@ -70,3 +71,23 @@ def test_a_committed_full_row_with_a_horizon_is_written_again():
     assert got == {k: want[k] for k in got} and len(got) >= 15
     plain, _ = run_job(Job("full", "intrinsic", 101, settings=(("action.safety", "clip"), ("action.horizon", 0))))
     assert plain["stalled_steps"] != row["stalled_steps"]
+
+
+STEADY = (
+    ("action.safety", "restrict"),
+    ("action.hold", 3),
+    ("action.release_on_collision", True),
+    ("action.reverse_creep", False),
+)
+
+
+def test_a_committed_full_row_of_the_steady_body_is_written_again_and_by_its_overlay():
+    job = Job("full", "intrinsic", 0, settings=STEADY)
+    row, _ = run_job(job)
+    want = committed("docs/results-release/seeds-0-19/results.csv", "full", "intrinsic", 0, job.variant)
+    got = {k: "" if v is None else str(v) for k, v in row.items() if k in want and k != "settings"}
+    assert got == {k: want[k] for k in got} and len(got) >= 15
+    # deploy/overlays/steady-body.toml is that cell (README Results: the option)
+    overlay, _ = run_job(Job("full", "intrinsic", 0, config=(str(ROOT / "deploy" / "overlays" / "steady-body.toml"),)))
+    decided = [k for k in row if k not in ("settings", "wall_seconds")]
+    assert [overlay[k] for k in decided] == [row[k] for k in decided]
