@@ -6,7 +6,8 @@ as ``curiobot run``'s. A line every ``every`` seconds: step, steps/s, regions,
 collisions, grips, goal. If the router cannot be reached yet, the watch tries again at
 the next poll; the run does not depend on it. A step's message is counted once: a service
 that comes back after a kill publishes its newest step again (the world re-sends raw(t)
-when recorded(t) never came, the others answer it), and a second copy is not a second event.
+when recorded(t) never came, the others answer it, the scripted tutor with the same reward),
+and a second copy is not a second event.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ class RunWatch:
         self._marks: list[tuple[float, int]] = []
         self._newest: dict[type, int] = {}
         """the newest step counted of each message type."""
+        self._rewards: set[tuple[int, str, int]] = set()
+        """the tutor rewards counted, as (t, sender, id)."""
         self._next = time.monotonic() + every
 
     def _open(self) -> None:
@@ -44,8 +47,7 @@ class RunWatch:
         self.bus.subscribe_polled(m.Percept, self.once(m.Percept, t.on_percept))
         self.bus.subscribe_polled(m.Learning, self.once(m.Learning, t.on_learning))
         self.bus.subscribe_polled(m.Motor, self.once(m.Motor, t.on_motor))
-        # a tutor may reward one step twice (a person pressing twice): each reward counts
-        self.bus.subscribe_polled(m.TutorReward, t.on_tutor)
+        self.bus.subscribe_polled(m.TutorReward, self._on_tutor)
 
     def once(self, kind: type, handler: Callable[[Any], None]) -> Callable[[Any], None]:
         """``handler`` for the messages of ``kind`` newer than the newest counted (the loop's
@@ -58,6 +60,14 @@ class RunWatch:
             handler(msg)
 
         return counted
+
+    def _on_tutor(self, msg: m.TutorReward) -> None:
+        """Each reward once, as the recorder counts them: a person may reward one step twice
+        (two ids), while a tutor answering a re-published raw(t) sends the same reward again."""
+        key = (msg.t, msg.sender, msg.id)
+        if key not in self._rewards:
+            self._rewards.add(key)
+            self.tally.on_tutor(msg)
 
     def _on_raw(self, raw: m.Raw) -> None:
         self.tally.on_raw(raw)
