@@ -137,18 +137,25 @@ def recorded_steps(path: Path) -> list[int]:
 VICTIMS = ["world", "fusion", "motivation", "rewards", "action", "tutor", "recorder"]
 
 
-@pytest.mark.parametrize("victim", VICTIMS)
-def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim):
+STEADY = str(Path(__file__).resolve().parents[1] / "deploy" / "overlays" / "steady-body.toml")
+
+
+@pytest.mark.parametrize(
+    "victim, config",
+    [(v, ()) for v in VICTIMS] + [("action", ("--config", STEADY))],
+    ids=[*VICTIMS, "action-steady-body"],
+)
+def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, config):
     """Killed at a seeded random step, every service comes back in the state of a never-killed
     one (the world from its checkpoint, the others by replaying their input journal), so the
     lock-step run ends exactly as the in-process run with the same seed, and the recording
-    holds each step once."""
+    holds each step once. Under the steady body action also holds commands: the hold resumes."""
     import os
 
     import numpy as np
 
     at = int(np.random.default_rng(VICTIMS.index(victim)).integers(100, 500))
-    args = ("--steps", "700", "--seed", "2", "--scenario", "full", "--condition", "interactive")
+    args = ("--steps", "700", "--seed", "2", "--scenario", "full", "--condition", "interactive", *config)
     ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
     try:
         ps.wait_step(at)
