@@ -123,8 +123,12 @@ class ActionCore:
         if not self.cfg.persist or self._held is None or blocked:
             return None
         action = self._held[0]
+        return action if self._passes_filter(action, s) else None
+
+    def _passes_filter(self, action: np.ndarray, s: tuple[float, ...]) -> bool:
+        """Whether the safety filter at S(t) leaves the normalised ``action``'s speed as it is."""
         v = denormalise_motor(action, self.world.max_translational, self.world.max_rotational)[0]
-        return action if safe_translational(v, s, self.cfg, self.world) == v else None
+        return safe_translational(v, s, self.cfg, self.world) == v
 
     def _learn_continuation(self, t: int, s: tuple[float, ...], space: MotorSpace) -> None:
         """Move the continuation of the cell executed last toward eq. 3's best value at S(t)."""
@@ -140,9 +144,7 @@ class ActionCore:
     def _keep(self, t: int, s: tuple[float, ...], action: np.ndarray, greedy: bool) -> Motor | None:
         """The held command again at S(t), valued in the cell it now falls in; None if the
         safety filter would cut its speed (then a new choice is made)."""
-        w = self.world
-        v = denormalise_motor(action, w.max_translational, w.max_rotational)[0]
-        if safe_translational(v, s, self.cfg, w) != v:
+        if not self._passes_filter(action, s):
             return None
         region, b = self.mirror.cell_of(np.concatenate([s, action]))
         return self._motor(t, s, action, region, b, self.valuation.value(self.mirror, region, b, t), greedy)
