@@ -235,6 +235,12 @@ class ActionConfig:
     reverse_creep: bool = True
     """the creep speed allowed backward as well as forward at any clearance (the calibration so
     far); false: forward only, the backward bound falling to 0 at the rear margin."""
+    forward_creep: str = "always"
+    """where the creep speed is allowed forward: "always" (the calibration so far: at any
+    clearance, so the robot can reach the goal object, which the sonars see as an obstacle) or
+    "object" (only while the goal object's fiducial is seen ahead, within the front sonars'
+    cone: elsewhere the forward bound falls to 0 at the margin, so the robot no longer creeps
+    into walls and obstacles)."""
     hold: int = 1
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
@@ -269,6 +275,8 @@ class ActionConfig:
             raise ConfigError(f"[action] epsilon must lie in [0, 1], not {self.epsilon}")
         if self.safety not in ("clip", "restrict", "restrict_greedy"):
             raise ConfigError(f"[action] safety must be 'clip', 'restrict' or 'restrict_greedy', not {self.safety!r}")
+        if self.forward_creep not in ("always", "object"):
+            raise ConfigError(f"[action] forward_creep must be 'always' or 'object', not {self.forward_creep!r}")
         if not self.creep_speed > 0.0:
             raise ConfigError(f"[action] creep_speed must be above 0, not {self.creep_speed}")
         if not 0.0 <= self.horizon < 1.0:

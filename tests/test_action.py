@@ -13,8 +13,9 @@ from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.safety import safe_translational, speed_bound
 from curiobot.services.action.select import MotorSpace, select_exact, select_sampled
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import ActionConfig, WorldConfig, load_run_config
+from curiobot.shared.config import ActionConfig, ConfigError, WorldConfig, load_run_config
 from curiobot.shared.layout import FRONT_SONARS as FRONT
+from curiobot.shared.layout import INDEX
 from curiobot.shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 
@@ -582,3 +583,34 @@ def test_without_reverse_creep_the_robot_never_backs_into_what_its_rear_sonars_s
     assert allowed_translational(tuple(s), strict, world)[0] == 0.5  # v = 0 the slowest allowed
     far = [1.0] * 25  # in the open the two are the same
     assert safe_translational(-0.3, tuple(far), strict, world) == safe_translational(-0.3, tuple(far), creeping, world)
+
+
+def _seen(s: list[float], x: float, y: float, world: WorldConfig) -> list[float]:
+    """S(t) with the goal's fiducial at (x, y) m in the robot frame (fusion's encoding)."""
+    s[INDEX["fiducial_x"]] = x / world.fiducial_range
+    s[INDEX["fiducial_y"]] = (y + world.fiducial_range) / (2 * world.fiducial_range)
+    return s
+
+
+def test_with_forward_creep_on_the_object_the_robot_creeps_only_towards_the_object():
+    from curiobot.services.action.safety import allowed_translational, object_ahead
+
+    world = WorldConfig()
+    wall = [1.0] * 25
+    for i in FRONT:
+        wall[i] = 0.01  # 5 cm ahead: inside the margin
+    always, strict = ActionConfig(), ActionConfig(forward_creep="object")
+    assert safe_translational(0.3, tuple(wall), always, world) == always.creep_speed
+    assert safe_translational(0.3, tuple(wall), strict, world) == 0.0  # a wall: no creep into it
+    assert allowed_translational(tuple(wall), strict, world)[1] == 0.5  # forward, only v = 0 is left
+    ahead = _seen(list(wall), 0.3, 0.05, world)  # the object just ahead: creep as before
+    assert object_ahead(tuple(ahead), world)
+    assert safe_translational(0.3, tuple(ahead), strict, world) == strict.creep_speed
+    aside = _seen(list(wall), 0.3, 0.6, world)  # seen 63° to the left: the wall is what is ahead
+    assert not object_ahead(tuple(aside), world)
+    assert safe_translational(0.3, tuple(aside), strict, world) == 0.0
+    assert safe_translational(-0.3, tuple(wall), strict, world) == -0.3  # backward unchanged
+    far = [1.0] * 25  # in the open the two are the same
+    assert safe_translational(0.3, tuple(far), strict, world) == safe_translational(0.3, tuple(far), always, world)
+    with pytest.raises(ConfigError, match="forward_creep"):
+        ActionConfig(forward_creep="never")

@@ -5,7 +5,10 @@ report: bound(d) = max(creep, gain · (d - margin)); backward likewise with the 
 sonars. The creep speed lets the robot still reach the goal object, which a sonar may
 see as an obstacle; with ``[action] reverse_creep = false`` it applies forward only (the
 gripper is at the front, and a P2-DX has no rear bumper), so the backward bound falls to 0
-at the margin.
+at the margin. With ``[action] forward_creep = "object"`` it applies forward only while the
+goal object's fiducial is seen ahead, within ``OBJECT_CONE_DEG`` of the heading: the object
+is then what the front sonars see, and elsewhere the forward bound falls to 0 at the margin
+too (most stalls left under "restrict" are greedy creeps into a wall or an obstacle).
 
 ``[action] safety`` says how: "clip" (the paper's filter, the default) chooses a command in
 the whole motor space and clips its speed to the bound; "restrict" chooses only among the
@@ -21,8 +24,14 @@ random condition) are drawn in the whole space and clipped, as under "clip".
 
 from __future__ import annotations
 
+import math
+
 from curiobot.shared.config import ActionConfig, WorldConfig
-from curiobot.shared.layout import FRONT_SONARS, REAR_SONARS
+from curiobot.shared.layout import FRONT_SONARS, INDEX, REAR_SONARS
+
+OBJECT_CONE_DEG = 40.0
+"""the goal's fiducial counts as ahead within this bearing: the front sonars' cone (±30°
+headings) and half a sonar beam's width."""
 
 
 def speed_bound(clearance: float, cfg: ActionConfig, creep: bool = True) -> float:
@@ -38,6 +47,23 @@ def bound(
     return speed_bound(min(s[i] for i in sonars) * world.sonar_range, cfg, creep)
 
 
+def object_ahead(s: tuple[float, ...], world: WorldConfig) -> bool:
+    """Whether S(t) sees the goal's fiducial ahead (within ``OBJECT_CONE_DEG`` of the heading)."""
+    fx = s[INDEX["fiducial_x"]]
+    if fx >= 1.0:  # not seen
+        return False
+    x = fx * world.fiducial_range
+    y = s[INDEX["fiducial_y"]] * 2.0 * world.fiducial_range - world.fiducial_range
+    return abs(math.degrees(math.atan2(y, x))) <= OBJECT_CONE_DEG
+
+
+def forward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
+    """The bound towards the front sonars (the creep speed always, or with ``[action]
+    forward_creep = "object"`` only while the goal object is ahead)."""
+    creep = cfg.forward_creep == "always" or object_ahead(s, world)
+    return bound(s, FRONT_SONARS, cfg, world, creep=creep)
+
+
 def backward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """The bound towards the rear sonars (the creep speed only with ``[action] reverse_creep``)."""
     return bound(s, REAR_SONARS, cfg, world, creep=cfg.reverse_creep)
@@ -46,13 +72,14 @@ def backward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """Clip v (m/s) to the bound of the clearance in its direction; s is S(t) (sonar / range)."""
     if v > 0:
-        return min(v, bound(s, FRONT_SONARS, cfg, world))
+        return min(v, forward_bound(s, cfg, world))
     return max(v, -backward_bound(s, cfg, world))
 
 
 def allowed_translational(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> tuple[float, float]:
     """The normalised translational commands within the bounds at S(t): [v_low, v_high] of
-    [0, 1] (v = (2·a - 1)·max_translational), never empty (the forward creep speed is > 0)."""
-    backward, forward = backward_bound(s, cfg, world), bound(s, FRONT_SONARS, cfg, world)
+    [0, 1] (v = (2·a - 1)·max_translational), never empty: it holds v = 0 (stop), and more
+    while a creep speed is allowed."""
+    backward, forward = backward_bound(s, cfg, world), forward_bound(s, cfg, world)
     vmax = world.max_translational
     return (1.0 - min(1.0, backward / vmax)) / 2.0, (1.0 + min(1.0, forward / vmax)) / 2.0
