@@ -160,3 +160,32 @@ def test_every_experiment_and_pool_with_full_runs_draws_the_tradeoff(tmp_path):
     path = plot_tradeoff_of(rows, tmp_path)
     assert path == tmp_path / "tradeoff.png" and path.stat().st_size > 1000
     assert plot_tradeoff_of([{**r, "scenario": "reach_goal"} for r in rows], tmp_path / "none") is None
+
+
+def test_compare_prints_for_cells_of_two_folders_what_a_summary_prints_for_a_pair(blocks):
+    a, b, whole = blocks
+    done = run_cli("compare", f"random:{whole}@motivation.k=3", f"intrinsic:{whole}@motivation.k=3")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.replace(f" ({whole})", "").splitlines()
+    assert lines[0] == "### reach_goal (4 and 4 runs, the same seeds)"
+    summary = (whole / "summary.md").read_text().splitlines()
+    assert lines[1].startswith("- intrinsic [motivation.k=3] vs random [motivation.k=3]: median difference")
+    assert all(line in summary for line in lines[1:])  # the experiment's own verdicts, word for word
+    across = run_cli("compare", f"random:{a}@motivation.k=5", f"intrinsic:{whole}@motivation.k=5")
+    assert across.returncode == 0 and "(2 and 4 runs, other seeds)" in across.stdout, across.stderr
+
+
+def test_compare_refuses_a_side_it_cannot_read_in_one_line(blocks, tmp_path):
+    a, b, whole = blocks
+    for args, why in (
+        ((f"random:{a}", f"intrinsic:{a}@motivation.k=3"), "matches 2 cells"),
+        ((f"walk:{a}", f"intrinsic:{a}@motivation.k=3"), "expected CONDITION:DIR"),
+        ((str(a), f"intrinsic:{a}@motivation.k=3"), "expected CONDITION:DIR"),
+        ((f"random:{a}@motivation.k=9", f"intrinsic:{a}@motivation.k=3"), "no random runs with the settings"),
+        ((f"random:{tmp_path / 'nowhere'}", f"intrinsic:{a}@motivation.k=3"), "no results.csv"),
+    ):
+        done = run_cli("compare", *args)
+        assert done.returncode == 2, (args, done.stdout)
+        assert why in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    scenario = run_cli("compare", f"random:{a}@motivation.k=3", f"intrinsic:{a}@motivation.k=3", "--scenarios", "full")
+    assert scenario.returncode == 2 and "no scenario of full has runs on both sides" in scenario.stderr

@@ -120,21 +120,28 @@ def _answers(rows: list[dict], scenario: str, conditions: list[str], variants: t
     for base, more in pairs:
         a = [r for r in rows if r["scenario"] == scenario and r["condition"] == base]
         b = [r for r in rows if r["scenario"] == scenario and r["condition"] == more]
-        if not a or not b:
-            continue
-        d, lo, hi = median_difference(a, b)
-        if hi < 0:
-            verdict = "yes: fewer steps, and the 95% interval of the difference excludes 0"
-        elif lo > 0:
-            verdict = "no: more steps, beyond the spread"
-        else:
-            verdict = "no difference beyond the spread (the 95% interval includes 0)"
-        out.append(f"- {more} vs {base}: median difference {d:+.0f} steps [{lo:+.0f}, {hi:+.0f}] — {verdict}")
-        sd, slo, shi = success_difference(a, b)
-        beyond = "beyond the spread" if slo > 0 or shi < 0 else "within the spread"
-        out.append(f"  success rate {sd:+.0%} [{slo:+.0%}, {shi:+.0%}] ({beyond})")
-        out.append("  " + _exploration_differences(a, b))
+        if a and b:
+            out += comparison(base, a, more, b)
     return out
+
+
+def comparison(base: str, a: list[dict], more: str, b: list[dict]) -> list[str]:
+    """How the runs ``b`` (named ``more``) differ from ``a`` (``base``): the steps to the goal,
+    the success rate and the exploration columns, each with its bootstrap 95% interval."""
+    d, lo, hi = median_difference(a, b)
+    if hi < 0:
+        verdict = "yes: fewer steps, and the 95% interval of the difference excludes 0"
+    elif lo > 0:
+        verdict = "no: more steps, beyond the spread"
+    else:
+        verdict = "no difference beyond the spread (the 95% interval includes 0)"
+    sd, slo, shi = success_difference(a, b)
+    beyond = "beyond the spread" if slo > 0 or shi < 0 else "within the spread"
+    return [
+        f"- {more} vs {base}: median difference {d:+.0f} steps [{lo:+.0f}, {hi:+.0f}] — {verdict}",
+        f"  success rate {sd:+.0%} [{slo:+.0%}, {shi:+.0%}] ({beyond})",
+        "  " + _exploration_differences(a, b),
+    ]
 
 
 def with_stalls_elsewhere(rows: list[dict]) -> list[dict]:
