@@ -139,7 +139,8 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
     # (progress, lp_errors, split_histories, expert): the three measures on arrival errors as
     # they were chosen (IAC's copied histories), two on leave-one-out errors, signed and trend
     # LP with held histories (the default since), and trend and signed LP with an expert per
-    # (leaf, bin) (expert = "cell", chosen on seeds 100-119)
+    # (leaf, bin) (expert = "cell", chosen on seeds 100-119), and trend LP with held histories
+    # and an expert per cell (deploy/overlays/curious.toml's motivation)
     for progress, errors, histories, expert in (
         ("paper", "arrival", "parent", "leaf"),
         ("robust", "arrival", "parent", "leaf"),
@@ -150,6 +151,7 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
         ("trend", "arrival", "held", "leaf"),
         ("trend", "arrival", "parent", "cell"),
         ("paper", "arrival", "held", "cell"),
+        ("trend", "arrival", "held", "cell"),
     ):
         cfg = dataclasses.replace(base, progress=progress, lp_errors=errors, split_histories=histories, expert=expert)
         name = (

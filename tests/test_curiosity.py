@@ -12,7 +12,7 @@ from curiobot.services.motivation import Learner
 from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import ConfigError, MotivationConfig
+from curiobot.shared.config import ConfigError, MotivationConfig, load_run_config
 
 
 def history(errors) -> ErrorHistory:
@@ -259,3 +259,16 @@ def test_an_expert_per_cell_frees_the_learnable_activity_from_a_leaf_that_stradd
         chance = run(cell, steps=3000, seed=seed, chooser="random")
         assert leaf_run.test_error > 5 * chance.test_error
         assert cell_run.shares[2] >= 0.6 and cell_run.test_error < 1.5 * chance.test_error
+
+
+def test_the_curious_overlay_prefers_the_learnable_and_learns_it_better_than_chance():
+    # deploy/overlays/curious.toml's motivation (trend LP, held histories, an expert per cell),
+    # the configuration README Results reports on the robot too: on the three-activity test
+    # the learnable activity takes most of the choices, noise few, and the learnt map's mean
+    # test error is below a random chooser's with as many samples (seeds 0-9 of the bench's 0-19)
+    cfg = dataclasses.replace(load_run_config(["deploy/overlays/curious.toml"]).motivation, split_threshold=100)
+    curious = [run(cfg, steps=3000, seed=s) for s in range(10)]
+    chance = [run(cfg, steps=3000, seed=s, chooser="random") for s in range(10)]
+    shares = np.mean([r.shares for r in curious], axis=0)
+    assert shares[2] >= 0.6 and shares[0] <= 0.15
+    assert np.mean([r.test_error for r in curious]) < np.mean([r.test_error for r in chance])
