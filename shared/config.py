@@ -241,6 +241,10 @@ class ActionConfig:
     "object" (only while the goal object's fiducial is seen ahead, within the front sonars'
     cone: elsewhere the forward bound falls to 0 at the margin, so the robot no longer creeps
     into walls and obstacles)."""
+    corner_sonars: bool = False
+    """the sonars at the body's corners (±50° ahead, ±130° behind) bound the speed as well,
+    where what they see lies within the body's width (projected on the direction of travel);
+    false (the calibration so far): only the ±10°, ±30° sonars ahead and ±150°, ±170° behind."""
     hold: int = 1
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it

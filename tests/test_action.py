@@ -614,3 +614,21 @@ def test_with_forward_creep_on_the_object_the_robot_creeps_only_towards_the_obje
     assert safe_translational(0.3, tuple(far), strict, world) == safe_translational(0.3, tuple(far), always, world)
     with pytest.raises(ConfigError, match="forward_creep"):
         ActionConfig(forward_creep="never")
+
+
+def test_with_corner_sonars_what_a_corner_sees_in_the_bodys_way_bounds_the_speed():
+    from curiobot.services.action.safety import FRONT_CORNERS, REAR_CORNERS, corner_clearance
+
+    world = WorldConfig()
+    plain, corners = ActionConfig(), ActionConfig(corner_sonars=True)
+    for ahead, sonars, v in ((True, FRONT_CORNERS, 0.3), (False, REAR_CORNERS, -0.3)):
+        for i in sonars:
+            s = [1.0] * 25
+            s[i] = 0.05 / world.sonar_range  # 5 cm off a corner: in the body's way
+            assert corner_clearance(tuple(s), ahead, world) < 0.05
+            assert safe_translational(v, tuple(s), plain, world) == v  # the cones do not see it
+            assert abs(safe_translational(v, tuple(s), corners, world)) == corners.creep_speed
+            assert corner_clearance(tuple(s), not ahead, world) == float("inf")  # the other way is free
+            s[i] = 0.3 / world.sonar_range  # 30 cm along a 50° beam: beside the body, not in its way
+            assert corner_clearance(tuple(s), ahead, world) == float("inf")
+            assert safe_translational(v, tuple(s), corners, world) == v

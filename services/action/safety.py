@@ -9,6 +9,10 @@ at the margin. With ``[action] forward_creep = "object"`` it applies forward onl
 goal object's fiducial is seen ahead, within ``OBJECT_CONE_DEG`` of the heading: the object
 is then what the front sonars see, and elsewhere the forward bound falls to 0 at the margin
 too (most stalls left under "restrict" are greedy creeps into a wall or an obstacle).
+With ``[action] corner_sonars = true`` the sonars at the body's corners (±50° ahead, ±130°
+behind) bound the speed too, where what they see lies within the body's width: the point
+each reports, projected on the direction of travel (the stalls left after that were the
+body's corners meeting what the ±30° and ±150° cones do not see).
 
 ``[action] safety`` says how: "clip" (the paper's filter, the default) chooses a command in
 the whole motor space and clips its speed to the bound; "restrict" chooses only among the
@@ -27,11 +31,17 @@ from __future__ import annotations
 import math
 
 from curiobot.shared.config import ActionConfig, WorldConfig
-from curiobot.shared.layout import FRONT_SONARS, INDEX, REAR_SONARS
+from curiobot.shared.layout import FRONT_SONARS, HALF_W, INDEX, REAR_SONARS, SONAR_ANGLE, SONAR_XY
 
 OBJECT_CONE_DEG = 40.0
 """the goal's fiducial counts as ahead within this bearing: the front sonars' cone (±30°
 headings) and half a sonar beam's width."""
+FRONT_CORNERS, REAR_CORNERS = (1, 6), (9, 14)
+"""the sonars at ±50° and ±130° (``[action] corner_sonars``)."""
+CORNER_PAD = 0.03
+"""m beside the body within which a corner sonar's point counts as in the way."""
+FRONT_LINE, REAR_LINE = float(SONAR_XY[3, 0]), float(SONAR_XY[11, 0])
+"""the x (robot frame) the front and rear sonars' ranges are measured from."""
 
 
 def speed_bound(clearance: float, cfg: ActionConfig, creep: bool = True) -> float:
@@ -43,8 +53,29 @@ def bound(
     s: tuple[float, ...], sonars: tuple[int, ...], cfg: ActionConfig, world: WorldConfig, creep: bool = True
 ) -> float:
     """The speed bound (m/s, >= 0) towards ``sonars`` at S(t) (sonar / range), never below the
-    creep speed if ``creep``."""
-    return speed_bound(min(s[i] for i in sonars) * world.sonar_range, cfg, creep)
+    creep speed if ``creep``; with ``[action] corner_sonars`` the corner sonars on that side
+    count too (``corner_clearance``)."""
+    clearance = min(s[i] for i in sonars) * world.sonar_range
+    if cfg.corner_sonars:
+        ahead = sonars == FRONT_SONARS
+        clearance = min(clearance, corner_clearance(s, ahead, world))
+    return speed_bound(clearance, cfg, creep)
+
+
+def corner_clearance(s: tuple[float, ...], ahead: bool, world: WorldConfig) -> float:
+    """How far the body can go ahead (or back) before it meets what a corner sonar sees within
+    its width (``CORNER_PAD`` beside it), measured from the line the front (rear) sonars'
+    ranges start at; inf if they see nothing in the way."""
+    out = math.inf
+    for i in FRONT_CORNERS if ahead else REAR_CORNERS:
+        d = s[i] * world.sonar_range
+        if d >= world.sonar_range:  # nothing in range
+            continue
+        x = SONAR_XY[i, 0] + d * math.cos(SONAR_ANGLE[i])
+        y = SONAR_XY[i, 1] + d * math.sin(SONAR_ANGLE[i])
+        if abs(y) <= HALF_W + CORNER_PAD:
+            out = min(out, max(0.0, (x - FRONT_LINE) if ahead else (REAR_LINE - x)))
+    return out
 
 
 def object_ahead(s: tuple[float, ...], world: WorldConfig) -> bool:
