@@ -4,7 +4,7 @@ The defaults' rows come from ``docs/results`` (held histories); rows measured be
 histories became the default come back with ``deploy/overlays/parent-histories.toml`` (here
 from ``docs/results-restrict``, whose command set only the filter); and a row each of the
 settings added since (``hold``, ``restrict_greedy``, a full row with ``horizon`` and one of the
-steady body, by its sweep's settings and by its overlay).
+steady body, by its sweep's settings and by its overlay, and one of the curious overlay).
 """
 
 from __future__ import annotations
@@ -91,3 +91,12 @@ def test_a_committed_full_row_of_the_steady_body_is_written_again_and_by_its_ove
     overlay, _ = run_job(Job("full", "intrinsic", 0, config=(str(ROOT / "deploy" / "overlays" / "steady-body.toml"),)))
     decided = [k for k in row if k not in ("settings", "wall_seconds")]
     assert [overlay[k] for k in decided] == [row[k] for k in decided]
+
+
+def test_a_committed_full_row_of_the_curious_overlay_is_written_again():
+    # deploy/overlays/curious.toml, README Results: the one configuration measured on both tests
+    curious = str(ROOT / "deploy" / "overlays" / "curious.toml")
+    row, _ = run_job(Job("full", "intrinsic", 1, config=(curious,)))
+    want = committed("docs/results-curious/final-0-19/results.csv", "full", "intrinsic", 1)
+    got = {k: "" if v is None else str(v) for k, v in row.items() if k in want and k != "settings"}
+    assert got == {k: want[k] for k in got} and len(got) >= 15
