@@ -16,7 +16,7 @@ import numpy as np
 from curiobot.services.motivation.expert import predict
 from curiobot.services.motivation.learner import Learner
 from curiobot.shared.bins import motor_bins
-from curiobot.shared.config import MotivationConfig
+from curiobot.shared.config import MotivationConfig, deploy_file, load_run_config
 
 
 def synthetic(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -34,10 +34,23 @@ def step_cost(learner: Learner, x: np.ndarray, y: np.ndarray) -> float:
 
 
 def bench_learner(args) -> dict:
+    """The figures with the default motivation, then the step cost and memory again with
+    deploy/overlays/curious.toml's (trend LP keeps up to trend_window errors a cell, an expert
+    per cell), its keys prefixed ``curious_``."""
     rng = np.random.default_rng(0)
+    out = _costs(MotivationConfig(), rng, args.steps or 2_000)
+    out.update(_knn_search_choice(rng))
+    curious = load_run_config([deploy_file("curious", "overlays")]).motivation
+    for key, value in _costs(curious, np.random.default_rng(0), args.steps or 2_000).items():
+        if not key.startswith("regions_at"):
+            out[f"curious_{key}"] = value
+    return out
+
+
+def _costs(cfg: MotivationConfig, rng: np.random.Generator, probe: int) -> dict:
+    """The step cost at 1k, 10k and 100k exemplars and the bytes an exemplar under ``cfg``."""
     sizes = (1_000, 10_000, 100_000)
-    probe = args.steps or 2_000
-    learner = Learner(28, 25, MotivationConfig(), seed=0, bins=motor_bins(MotivationConfig()))
+    learner = Learner(28, 25, cfg, seed=0, bins=motor_bins(cfg))
     out: dict = {}
     filled = 0
     for size in sizes:
@@ -51,16 +64,15 @@ def bench_learner(args) -> dict:
         out[f"regions_at_{size}"] = learner.region_count
     out["cost_ratio_100k_vs_1k"] = round(out["us_per_step_at_100000"] / out["us_per_step_at_1000"], 2)
     out["array_bytes_per_exemplar"] = round(learner.memory_bytes() / learner.exemplar_count, 1)
-    out["traced_bytes_per_exemplar"] = round(_traced_bytes_per_exemplar(rng), 1)
-    out.update(_knn_search_choice(rng))
+    out["traced_bytes_per_exemplar"] = round(_traced_bytes_per_exemplar(rng, cfg), 1)
     return out
 
 
-def _traced_bytes_per_exemplar(rng: np.random.Generator, n: int = 20_000) -> float:
+def _traced_bytes_per_exemplar(rng: np.random.Generator, cfg: MotivationConfig, n: int = 20_000) -> float:
     """Everything the learner allocates (arrays, tree nodes, histories) per exemplar."""
     x, y = synthetic(rng, n)
     tracemalloc.start()
-    learner = Learner(28, 25, MotivationConfig(), seed=1, bins=motor_bins(MotivationConfig()))
+    learner = Learner(28, 25, cfg, seed=1, bins=motor_bins(cfg))
     base = tracemalloc.get_traced_memory()[0]
     for xi, yi in zip(x, y):
         learner.observe(xi, yi)
