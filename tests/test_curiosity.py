@@ -49,8 +49,9 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
         MotivationConfig(split_threshold=60, split_histories="own"),
         MotivationConfig(split_threshold=60, split_histories="held"),
         MotivationConfig(split_threshold=60, expert="cell"),
+        MotivationConfig(split_threshold=60, progress="trend", trend_window=120, expert="cell"),
     ],
-    ids=["robust", "trend", "loo", "own", "held", "cell"],
+    ids=["robust", "trend", "loo", "own", "held", "cell", "trend-cell"],
 )
 def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     rng = np.random.default_rng(2)

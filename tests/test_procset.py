@@ -138,18 +138,20 @@ VICTIMS = ["world", "fusion", "motivation", "rewards", "action", "tutor", "recor
 
 
 STEADY = str(Path(__file__).resolve().parents[1] / "deploy" / "overlays" / "steady-body.toml")
+CURIOUS = str(Path(__file__).resolve().parents[1] / "deploy" / "overlays" / "curious.toml")
 
 
 @pytest.mark.parametrize(
     "victim, config",
-    [(v, ()) for v in VICTIMS] + [("action", ("--config", STEADY))],
-    ids=[*VICTIMS, "action-steady-body"],
+    [(v, ()) for v in VICTIMS] + [("action", ("--config", STEADY)), ("motivation", ("--config", CURIOUS))],
+    ids=[*VICTIMS, "action-steady-body", "motivation-curious"],
 )
 def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, config):
     """Killed at a seeded random step, every service comes back in the state of a never-killed
     one (the world from its checkpoint, the others by replaying their input journal), so the
     lock-step run ends exactly as the in-process run with the same seed, and the recording
-    holds each step once. Under the steady body action also holds commands: the hold resumes."""
+    holds each step once. Under the steady body action also holds commands: the hold resumes;
+    under the curious overlay motivation keeps trend LP's longer histories and a cell's expert."""
     import os
 
     import numpy as np
