@@ -49,15 +49,12 @@ def speed_bound(clearance: float, cfg: ActionConfig, creep: bool = True) -> floa
     return max(slowest, cfg.safety_gain * (clearance - cfg.safety_margin))
 
 
-def bound(
-    s: tuple[float, ...], sonars: tuple[int, ...], cfg: ActionConfig, world: WorldConfig, creep: bool = True
-) -> float:
-    """The speed bound (m/s, >= 0) towards ``sonars`` at S(t) (sonar / range), never below the
-    creep speed if ``creep``; with ``[action] corner_sonars`` the corner sonars on that side
-    count too (``corner_clearance``)."""
-    clearance = min(s[i] for i in sonars) * world.sonar_range
+def bound(s: tuple[float, ...], ahead: bool, cfg: ActionConfig, world: WorldConfig, creep: bool = True) -> float:
+    """The speed bound (m/s, >= 0) ahead (or back) at S(t) (sonar / range), by the front (rear)
+    sonars, never below the creep speed if ``creep``; with ``[action] corner_sonars`` the corner
+    sonars on that side count too (``corner_clearance``)."""
+    clearance = min(s[i] for i in (FRONT_SONARS if ahead else REAR_SONARS)) * world.sonar_range
     if cfg.corner_sonars:
-        ahead = sonars == FRONT_SONARS
         clearance = min(clearance, corner_clearance(s, ahead, world))
     return speed_bound(clearance, cfg, creep)
 
@@ -92,12 +89,12 @@ def forward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -
     """The bound towards the front sonars (the creep speed always, or with ``[action]
     forward_creep = "object"`` only while the goal object is ahead)."""
     creep = cfg.forward_creep == "always" or object_ahead(s, world)
-    return bound(s, FRONT_SONARS, cfg, world, creep=creep)
+    return bound(s, True, cfg, world, creep=creep)
 
 
 def backward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
     """The bound towards the rear sonars (the creep speed only with ``[action] reverse_creep``)."""
-    return bound(s, REAR_SONARS, cfg, world, creep=cfg.reverse_creep)
+    return bound(s, False, cfg, world, creep=cfg.reverse_creep)
 
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
