@@ -342,3 +342,37 @@ def test_a_cell_expert_predicts_a_bin_from_its_own_exemplars_and_the_leaf_until_
         MotivationConfig(expert="cell", lp_errors="loo")
     with pytest.raises(ConfigError, match="expert"):
         MotivationConfig(expert="region")
+
+
+def test_a_version_2_learner_file_with_its_histories_in_the_header_loads_and_continues_exactly(tmp_path):
+    # version 3 keeps the error histories in one array; a version 2 file (a run directory of an
+    # earlier curiobot) had them in the JSON header, node by node, and still resumes
+    import json
+
+    rng = np.random.default_rng(4)
+    data = [(x, x[:1] * 0.5 + 0.2 * (x[1] > 0.5)) for x in rng.uniform(0, 1, (500, 4))]
+    cfg = MotivationConfig(split_threshold=40)
+    straight = Learner(4, 1, cfg, seed=1, bins=MotorBins(offset=1))
+    expected = [straight.observe(x, y) for x, y in data]
+    first = Learner(4, 1, cfg, seed=1, bins=MotorBins(offset=1))
+    for x, y in data[:300]:
+        first.observe(x, y)
+    first.save(tmp_path / "v3.npz")
+    arrays = dict(np.load(tmp_path / "v3.npz"))
+    header = json.loads(bytes(arrays["header"]).decode())
+    assert header["version"] == 3 and len(header["nodes"]) > 1
+    flat, ends = arrays.pop("errors"), np.cumsum(arrays.pop("error_counts"))
+    cuts = [flat[a:b].tolist() for a, b in zip([0, *ends[:-1]], ends)]
+    per_node = 1 + len(header["nodes"][0]["bin_seen"])
+    for i, node in enumerate(header["nodes"]):
+        node["errors"], node["bin_errors"] = cuts[i * per_node], cuts[i * per_node + 1 : (i + 1) * per_node]
+    header["version"] = 2
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "v2.npz", **arrays)
+    resumed = Learner.load(tmp_path / "v2.npz")
+    assert [resumed.observe(x, y) for x, y in data[300:]] == expected[300:]
+    arrays = dict(np.load(tmp_path / "v3.npz"))
+    arrays["error_counts"] = arrays["error_counts"][:-1]  # a history short: refused, not misread
+    np.savez(tmp_path / "torn.npz", **arrays)
+    with pytest.raises(LearnerFileError, match="do not match the tree"):
+        Learner.load(tmp_path / "torn.npz")

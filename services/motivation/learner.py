@@ -29,7 +29,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -44,8 +44,11 @@ from curiobot.shared.config import MotivationConfig
 from curiobot.shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
-VERSION = 2
-"""2: error histories per motor bin (version 1 had one per region)."""
+VERSION = 3
+"""3: the error histories in one array beside the exemplars (version 2 had them in the JSON
+header, which cost a checkpoint ~40% of its time; it is still read); 2: error histories per
+motor bin (version 1 had one per region)."""
+READS = (2, 3)
 
 
 class LearnerFileError(ValueError):
@@ -276,16 +279,18 @@ class Learner:
         """Write the whole state (tree, exemplars, histories, config) to one .npz file;
         ``meta`` (JSON) rides along for its owner (``read_meta``)."""
         nodes, arrays = [], {}
+        errors, counts = bytearray(), []  # every history's kept errors, node by node, bins after
         stack = [self.root]
         while stack:
             r = stack.pop()
+            for h in (r.history, *r.bins):
+                errors += h.errors.tobytes()
+                counts.append(len(h.errors))
             node = {
                 "id": r.id,
                 "dim": r.dim,
                 "value": r.value,
-                "errors": list(r.history.errors),
                 "seen": r.history.seen,
-                "bin_errors": [list(h.errors) for h in r.bins],
                 "bin_seen": [h.seen for h in r.bins],
                 "bin_held": [h.held for h in r.bins],
                 "uncuttable_at": r.uncuttable_at,
@@ -313,6 +318,8 @@ class Learner:
             "meta": meta or {},
         }
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+        arrays["errors"] = np.frombuffer(bytes(errors), dtype=np.float64)
+        arrays["error_counts"] = np.array(counts, dtype=np.int64)
         buf = io.BytesIO()
         # not compressed: deflating the exemplars took ~80% of a save (60 of 75 ms at 7,800
         # exemplars) for a file half as large, and a running set's loop waits for each save
@@ -328,10 +335,11 @@ class Learner:
                 header = json.loads(bytes(data["header"]).decode())
                 if header.get("format") != FORMAT:
                     raise LearnerFileError(f"{path}: not a curiobot learner file")
-                if header.get("version") != VERSION:
+                if header.get("version") not in READS:
                     why = "; version 1 had no motor bins" if header.get("version") == 1 else ""
                     raise LearnerFileError(
-                        f"{path}: learner file version {header.get('version')} (this curiobot reads {VERSION}{why})"
+                        f"{path}: learner file version {header.get('version')} (this curiobot reads"
+                        f" {' and '.join(map(str, READS))}{why})"
                     )
                 return cls._from_state(header, {k: data[k] for k in data.files})
         except LearnerFileError:
@@ -355,16 +363,18 @@ class Learner:
         self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"], bins)
         self.steps, self._next_id = header["steps"], header["next_id"]
         regions: dict[int, Region] = {}
+        kept = _kept_errors(header, arrays)
         for node in header["nodes"]:
             rid = node["id"]
+            errors, bin_errors = next(kept)
             r = Region(
                 rid,
                 arrays[f"lower_{rid}"].copy(),
                 arrays[f"upper_{rid}"].copy(),
-                ErrorHistory(self.cfg.theta, self.cfg.tau, node["errors"], node["seen"], kept_errors(self.cfg)),
+                ErrorHistory(self.cfg.theta, self.cfg.tau, errors, node["seen"], kept_errors(self.cfg)),
                 [
                     ErrorHistory(self.cfg.theta, self.cfg.tau, e, n, kept_errors(self.cfg))
-                    for e, n in zip(node["bin_errors"], node["bin_seen"])
+                    for e, n in zip(bin_errors, node["bin_seen"])
                 ],
                 dim=node["dim"],
                 value=node["value"],
@@ -384,3 +394,25 @@ class Learner:
                 regions[node["id"]].low, regions[node["id"]].high = regions[node["low"]], regions[node["high"]]
         self.root, self._by_id = regions[0], regions
         return self
+
+
+def _kept_errors(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Iterator[tuple[Any, list[Any]]]:
+    """Each node's (errors, [errors of each bin]) in the header's order: from the JSON of a
+    version 2 file, or cut from the one array of version 3 (as bytes, which ErrorHistory's
+    array of doubles takes as they are)."""
+    if header["version"] == 2:
+        for node in header["nodes"]:
+            yield node["errors"], node["bin_errors"]
+        return
+    flat, counts = arrays["errors"], arrays["error_counts"]
+    ends = np.cumsum(counts)
+    histories = sum(1 + len(node["bin_seen"]) for node in header["nodes"])
+    if len(counts) != histories or counts.min(initial=0) < 0 or int(ends[-1]) != len(flat):
+        raise ValueError("the error histories do not match the tree")
+    at, start = 0, 0
+    for node in header["nodes"]:
+        cut = []
+        for _ in range(1 + len(node["bin_seen"])):
+            cut.append(flat[start : ends[at]].tobytes())
+            start, at = int(ends[at]), at + 1
+        yield cut[0], cut[1:]
