@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -236,3 +237,14 @@ def test_a_polled_subscription_waits_in_zenoh_until_process_and_drops_garbage(po
         assert rx.stats["dropped_malformed"] == 1 and rx.process(timeout=0) == 0
         with pytest.raises(ValueError, match="polled"):
             rx.subscribe(m.Motor, motors.append)  # each message would come twice
+
+
+def test_zenoh_runs_in_one_thread_unless_the_environment_names_a_runtime(monkeypatch):
+    from curiobot.shared.bus import ZENOH_RUNTIME, zenoh_config
+
+    monkeypatch.delenv("ZENOH_RUNTIME", raising=False)
+    zenoh_config()
+    assert os.environ["ZENOH_RUNTIME"] == ZENOH_RUNTIME and "worker_threads: 1" in ZENOH_RUNTIME
+    monkeypatch.setenv("ZENOH_RUNTIME", "()")  # zenoh's defaults, as the README says
+    zenoh_config()
+    assert os.environ["ZENOH_RUNTIME"] == "()"
