@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from curiobot.experiment import tables
-from curiobot.experiment.pool import PoolError, read_block
+from curiobot.experiment.pool import PoolError, read_block, split_settings, with_settings
 from curiobot.shared.config import CONDITIONS
 
 
@@ -27,10 +27,9 @@ def side(spec: str) -> tuple[str, list[dict], str]:
     condition, sep, rest = spec.partition(":")
     if not sep or condition not in CONDITIONS:
         raise PoolError(f"{spec}: expected CONDITION:DIR[@SETTINGS], CONDITION one of {', '.join(CONDITIONS)}")
-    folder, _, wanted = rest.partition("@")
-    settings = {kv for kv in wanted.split(";") if kv}
-    rows = [r for r in read_block(Path(folder))[0] if r["condition"] == condition]
-    rows = [r for r in rows if settings <= set(str(r["settings"]).split(";"))]
+    folder, settings = split_settings(rest)
+    wanted = ";".join(sorted(settings))
+    rows = with_settings([r for r in read_block(Path(folder))[0] if r["condition"] == condition], settings)
     if not rows:
         have = f" with the settings {wanted}" if settings else ""
         raise PoolError(f"{folder}: no {condition} runs{have}")

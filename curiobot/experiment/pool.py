@@ -76,6 +76,19 @@ def read_block(folder: Path) -> tuple[list[dict], dict]:
     return rows, meta
 
 
+def split_settings(spec: str) -> tuple[str, set[str]]:
+    """``DIR@KEY=VALUE;...`` (``tradeoff``, ``compare``): the part before the ``@`` and the
+    settings a cell must have (none without an ``@``)."""
+    before, _, wanted = spec.partition("@")
+    return before, {kv for kv in wanted.split(";") if kv}
+
+
+def with_settings(rows: list[dict], wanted: set[str]) -> list[dict]:
+    """The rows whose ``--set`` variant has every ``KEY=VALUE`` of ``wanted`` (spelt as
+    results.csv spells them)."""
+    return [r for r in rows if wanted <= set(str(r["settings"]).split(";"))]
+
+
 def _in_order(values: list[str]) -> list[str]:
     return list(dict.fromkeys(values))
 

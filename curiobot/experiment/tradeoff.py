@@ -21,13 +21,12 @@ import sys
 from pathlib import Path
 
 from curiobot.experiment import plots
-from curiobot.experiment.pool import PoolError, read_block
+from curiobot.experiment.pool import PoolError, read_block, split_settings, with_settings
 
 
 def _name(spec: str) -> tuple[str, Path, set[str]]:
     """(legend name, folder, the KEY=VALUE settings a drawn cell must have) of a folder's spec."""
-    spec, _, wanted = spec.partition("@")
-    settings = {kv for kv in wanted.split(";") if kv}
+    spec, settings = split_settings(spec)
     name, sep, folder = spec.partition("=")
     if sep:
         return name, Path(folder), settings
@@ -45,7 +44,7 @@ def points(specs: list[str], scenario: str = "full", conditions: tuple[str, ...]
     for spec in specs:
         name, folder, wanted = _name(spec)
         rows = [r for r in read_block(folder)[0] if r["scenario"] == scenario]
-        rows = [r for r in rows if wanted <= set(str(r["settings"]).split(";"))]
+        rows = with_settings(rows, wanted)
         if not rows and wanted:
             raise PoolError(f"{folder}: no {scenario} cell has the settings {';'.join(sorted(wanted))}")
         missing = [k for k in ("goal_room_step", "stalled_steps") if rows and k not in rows[0]]
