@@ -409,10 +409,7 @@ def _kept_errors(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Itera
     histories = sum(1 + len(node["bin_seen"]) for node in header["nodes"])
     if len(counts) != histories or counts.min(initial=0) < 0 or int(ends[-1]) != len(flat):
         raise ValueError("the error histories do not match the tree")
-    at, start = 0, 0
+    pieces = iter(np.split(flat, ends[:-1]))
     for node in header["nodes"]:
-        cut = []
-        for _ in range(1 + len(node["bin_seen"])):
-            cut.append(flat[start : ends[at]].tobytes())
-            start, at = int(ends[at]), at + 1
+        cut = [next(pieces).tobytes() for _ in range(1 + len(node["bin_seen"]))]
         yield cut[0], cut[1:]
