@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import functools
 import json
+import os
 import queue
 import statistics
 import subprocess
@@ -109,7 +110,9 @@ def bench_loop(args: argparse.Namespace) -> dict:
 
 def zenoh_round_trip(port: int, pings: int = 2000) -> float:
     """Median ms of a message there and back between two client sessions via a router
-    (each side a Python callback and a queue, as the services receive)."""
+    (each side a Python callback and a queue, as the services receive), all three in this
+    one process: no process is woken on the way (``relay_ring(2)`` is the same between
+    processes)."""
     router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5", listen=[f"tcp/127.0.0.1:{port}"]))
     a = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
     b = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
@@ -273,20 +276,30 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     (``curiobot.tracing``): ``part_ms_*`` is each part summed over the six stages (they add
     up to ``traced_step_ms``), ``stage_ms_*`` each stage whole; ``transport_hop_ms_loaded``
     the parts a round trip is made of, a hop, against ``transport_hop_ms_idle``.
+    ``cpu_ms_*`` is what a step costs each process in CPU (the untraced run);
+    ``cpu_bound_steps_per_second`` the rate that CPU would allow spread over every core
+    with no wait at all: no change in how the processes wait for each other can pass it,
+    only less work.
+    ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
+    through a router process (a ring of two), the mean of 3,000.
     """
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     rtt_before = zenoh_round_trip(free_port())
-    rate, _ = _lockstep_set(steps, trace=False)
-    _, traced = _lockstep_set(max(steps // 2, 200), trace=True)
+    rate, _, cpu = _lockstep_set(steps, trace=False)
+    _, traced, _ = _lockstep_set(max(steps // 2, 200), trace=True)
     rtt_after = zenoh_round_trip(free_port())
     ring = relay_ring(hops).laps_per_second
+    rtt_processes = 1e3 / relay_ring(2).laps_per_second  # a round trip between client processes
     codec_ring = relay_ring(hops, messages=True).laps_per_second
     peer_ring = relay_ring(hops, peers=True).laps_per_second
     rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
     ceiling = 1e3 / (hops * rtt / 2) if rtt else None
     assert traced is not None
     parts = traced["parts"]
+    total_cpu = sum(cpu.values())
+    cores = len(os.sched_getaffinity(0))
+    cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
     round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
     return {
         "steps": steps,
@@ -296,6 +309,8 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ceiling_steps_per_second": round(ceiling, 1) if ceiling else None,
         "fraction_of_ceiling": round(rate / ceiling, 2) if ceiling else None,
         "hops_per_step": hops,
+        "zenoh_rtt_ms_between_processes": round(rtt_processes, 3),
+        "fraction_of_ceiling_between_processes": round(rate * hops * rtt_processes / 2e3, 2),
         "ring_steps_per_second": round(ring, 1),
         "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
         "fraction_of_ring": round(rate / ring, 2),
@@ -310,12 +325,20 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "transport_hop_ms_idle": round(rtt / 2, 3),
         "fraction_of_ceiling_without_work": round(hops * rtt / 2 / round_trip_parts, 2) if round_trip_parts else None,
         **{f"stage_ms_{name}": round(sum(stage.values()), 3) for name, stage in traced["stages"].items()},
+        # the CPU a step costs, by process, in the untraced run; spread perfectly over every
+        # core with no wait at all, it would allow cpu_bound_steps_per_second
+        **{f"cpu_ms_{name}": round(ms, 3) for name, ms in sorted(cpu.items())},
+        "cpu_ms_per_step": round(total_cpu, 3),
+        "cores": cores,
+        "cpu_bound_steps_per_second": round(cpu_bound, 1) if cpu_bound else None,
+        "cpu_bound_fraction_of_ceiling": round(cpu_bound / ceiling, 2) if cpu_bound and ceiling else None,
     }
 
 
-def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
+def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None, dict[str, float]]:
     """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic): its
-    steady-state steps/s, and with ``trace`` where its steps went (``curiobot.tracing``)."""
+    steady-state steps/s, with ``trace`` where its steps went (``curiobot.tracing``), and
+    the CPU milliseconds a step each of its processes spent meanwhile (``cpu_by_process``)."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
@@ -329,7 +352,7 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
         while proc.poll() is None:
             snap = checkpoint.load()
             if snap is not None:
-                marks.append((time.perf_counter(), snap["t"]))
+                marks.append((time.perf_counter(), snap["t"], cpu_by_process(proc.pid)))
             time.sleep(0.05)
         breakdown = tracing.breakdown(tracing.load(run_dir / "trace")) if trace else None
     # steady state: from step 10% to the first sight of the last step (start-up and the
@@ -338,8 +361,42 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None]:
     if marks:
         last = marks[-1][1]
         marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
-    rate = (marks[-1][1] - marks[0][1]) / (marks[-1][0] - marks[0][0]) if len(marks) > 1 else 0.0
-    return rate, breakdown
+    if len(marks) < 2:
+        return 0.0, breakdown, {}
+    (start, first, cpu_first), (end, final, cpu_final) = marks[0], marks[-1]
+    cpu = {name: 1e3 * (cpu_final[name] - cpu_first[name]) / (final - first) for name in cpu_final if name in cpu_first}
+    return (final - first) / (end - start), breakdown, cpu
+
+
+def cpu_by_process(root: int) -> dict[str, float]:
+    """CPU seconds (user + system, all threads) of ``root`` and every process below it, by
+    name: a service by its name (the router too), supervisord, ``up`` for the rest (the
+    progress line's watcher). From /proc, so Linux only; {} elsewhere."""
+    tick = os.sysconf("SC_CLK_TCK")
+    parents, names, used = {}, {}, {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            argv = (entry / "cmdline").read_bytes().decode(errors="replace").split("\0")
+        except OSError:  # gone meanwhile
+            continue
+        pid = int(entry.name)
+        parents[pid] = int(stat[1])
+        used[pid] = (int(stat[11]) + int(stat[12])) / tick
+        if "service" in argv and argv.index("service") + 1 < len(argv):
+            names[pid] = argv[argv.index("service") + 1]
+        else:
+            names[pid] = "supervisord" if any("supervisord" in arg for arg in argv) else "up"
+    out: dict[str, float] = {}
+    for pid in used:
+        at = pid
+        while at not in (root, 0, 1) and at in parents:
+            at = parents[at]
+        if at == root:
+            out[names[pid]] = out.get(names[pid], 0.0) + used[pid]
+    return out
 
 
 def bench_checkpoint(args: argparse.Namespace) -> dict:
