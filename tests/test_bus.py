@@ -113,6 +113,28 @@ def test_zenoh_bus_drops_and_counts_garbage_and_keeps_running(port):
 
 
 @pytest.mark.integration
+def test_a_full_inbox_drops_and_counts_what_arrives_and_delivers_what_it_holds_in_order(port):
+    endpoint = f"tcp/127.0.0.1:{port}"
+    with (
+        ZenohBus(Keys("t9"), zenoh_config(mode="peer", listen=[endpoint], connect=[]), inbox=3) as rx,
+        ZenohBus(Keys("t9"), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
+    ):
+        got = []
+        rx.subscribe(m.Motor, got.append)
+        time.sleep(0.5)
+        for t in range(10):  # nobody processes meanwhile: the inbox holds three
+            tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
+        deadline = time.monotonic() + 10
+        while rx.stats["dropped_overflow"] < 7 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert rx.process() == 3
+        assert [g.t for g in got] == [0, 1, 2] and rx.stats["dropped_overflow"] == 7
+        tx.publish(m.Motor(t=10, translational=0.1, rotational=0.0))  # room again
+        _collect(rx, 4)
+        assert [g.t for g in got] == [0, 1, 2, 10]
+
+
+@pytest.mark.integration
 def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_on(port):
     with two_sessions(port, "t3") as (rx, tx):
         rx.ahead = 2
