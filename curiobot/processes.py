@@ -204,6 +204,10 @@ def supervisor_conf(
             cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
         if spec.serves_live and live_port is not None:
             cmd += f" --live-port {live_port}"
+        if spec.nice:
+            # Off the loop's critical path; on 2 cores it must not steal the loop's CPU. It
+            # catches up from its inbox and drains it before it stops.
+            cmd = f"nice -n 10 {cmd}"
         lines += [
             f"[program:{spec.name}]",
             f"command={cmd}",

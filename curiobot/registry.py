@@ -85,8 +85,7 @@ class ServiceSpec:
     waits_for_peers: bool = False
     """in a process set, starts the loop only once every other service is alive."""
     nice: bool = False
-    """off the loop's critical path: behind every other process for the CPU in a process set
-    (``service.yield_to_the_loop``); it catches up from its inbox and drains it before it stops."""
+    """off the loop's critical path: runs at a lower CPU priority in a process set."""
     holds_token: bool = True
     """declares the liveliness token alive/<name> (``curiobot status``)."""
     when: Callable[[RunConfig], bool] | None = None

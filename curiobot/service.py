@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import sys
 from pathlib import Path
 
@@ -54,28 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_service)
 
 
-def yield_to_the_loop() -> str:
-    """Put this process behind every other for the CPU, before it starts a thread (threads
-    inherit it): SCHED_IDLE, so a service the loop waits for takes a core the moment it
-    wakes instead of waiting out this one's slice, as it may under ``nice`` (a lock-step set
-    6-7% faster with the recorder so, three pairs alternating). An idle process still runs
-    whenever a core is free, as it is whenever the loop waits for it. ``nice 10`` where there
-    is no SCHED_IDLE. Says which."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        return "SCHED_IDLE"
-    except (AttributeError, OSError):  # not Linux, or a kernel or sandbox that refuses it
-        os.nice(10)
-        return "nice 10"
-
-
 def cmd_service(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=logging.INFO, format=f"%(asctime)s {args.name} %(levelname)s %(message)s", stream=sys.stdout
     )
     spec = registry.spec(args.name)
-    if spec.nice:
-        log.info("%s: off the loop's critical path (%s)", spec.name, yield_to_the_loop())
     cfg = run_config(args)
     bus = open_bus(args, args.robot or cfg.robot, wait=20.0, user=spec.name) if spec.needs_bus else None
     if bus is not None:

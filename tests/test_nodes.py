@@ -295,25 +295,3 @@ def test_a_world_awaiting_the_recorder_computes_step_t_plus_1_at_once_and_sends_
     bus.publish(m.Recorded(3))
     bus.process()
     assert [r.t for r in raws] == [0, 1, 2, 3, 3, 4]
-
-
-def test_a_service_off_the_critical_path_yields_the_cpu_to_every_other_and_its_threads_too():
-    """The recorder's process (``nice`` in the registry) runs SCHED_IDLE, and so does a thread
-    it starts afterwards, as zenoh's and rerun's are (checked in a process of its own)."""
-    import os
-    import subprocess
-    import sys
-
-    from curiobot import registry
-
-    assert [s.name for s in registry.SPECS if s.nice] == ["recorder"]
-    code = (
-        "import os, threading; from curiobot.service import yield_to_the_loop\n"
-        "print(yield_to_the_loop())\n"
-        "seen = []; t = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0))); t.start(); t.join()\n"
-        "print(os.sched_getscheduler(0) == os.SCHED_IDLE, seen == [os.SCHED_IDLE])"
-    )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split("\n")[:2] == ["SCHED_IDLE", "True True"]
-    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the test's own process is untouched

@@ -82,7 +82,6 @@ def test_lockstep_run_records_and_matches_the_in_process_run(tmp_path):
     assert all((ps.run_dir / "report" / f).exists() for f in ("learning_progress.png", "rewards.png", "path.png"))
     for name in ("world", "fusion", "motivation", "rewards", "action", "recorder", "router"):
         assert (ps.run_dir / "logs" / f"{name}.log").exists()
-    assert "recorder: off the loop's critical path (SCHED_IDLE)" in (ps.run_dir / "logs" / "recorder.log").read_text()
     # the same seed in one process: the same trajectory, step for step at the end
     inproc = json.loads(
         run_cli(
