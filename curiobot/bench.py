@@ -298,7 +298,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     assert traced is not None
     parts = traced["parts"]
     total_cpu = sum(cpu.values())
-    cores = len(os.sched_getaffinity(0))
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
     round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
     return {
@@ -372,9 +372,12 @@ def cpu_by_process(root: int) -> dict[str, float]:
     """CPU seconds (user + system, all threads) of ``root`` and every process below it, by
     name: a service by its name (the router too), supervisord, ``up`` for the rest (the
     progress line's watcher). From /proc, so Linux only; {} elsewhere."""
+    proc = Path("/proc")
+    if not (proc / "self" / "stat").exists():
+        return {}
     tick = os.sysconf("SC_CLK_TCK")
     parents, names, used = {}, {}, {}
-    for entry in Path("/proc").iterdir():
+    for entry in proc.iterdir():
         if not entry.name.isdigit():
             continue
         try:
