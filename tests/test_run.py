@@ -51,6 +51,20 @@ def test_bad_flags_get_one_line_and_a_nonzero_exit(args, words):
     assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    "args,prog",
+    [
+        (["run", "--bogus"], "curiobot run"),
+        (["secure", "show", "secure"], "curiobot secure show"),
+        (["topic", "list", "--zz"], "curiobot topic list"),
+    ],
+)
+def test_an_argument_nobody_takes_is_the_sub_commands_one_line_error(args, prog):
+    out = run_cli(*args)
+    assert out.returncode == 2
+    assert out.stderr.strip() == f"{prog}: error: unrecognized arguments: {args[-1]}"
+
+
 def test_a_missing_config_file_is_a_one_line_error(tmp_path):
     out = run_cli("run", "--config", str(tmp_path / "nope.toml"), "--steps", "5")
     assert out.returncode == 2 and "nope.toml" in out.stderr and len(out.stderr.strip().splitlines()) == 1
