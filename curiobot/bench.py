@@ -281,7 +281,8 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     with no wait at all: no change in how the processes wait for each other can pass it,
     only less work.
     ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
-    through a router process (a ring of two), the mean of 3,000.
+    through a router process (a ring of two, the mean of 3,000 laps; its second relay also
+    takes both keys, as every ring's last relay does, which may lengthen it a little).
     """
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
