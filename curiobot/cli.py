@@ -44,22 +44,9 @@ def build_parser() -> Parser:
     return parser
 
 
-def innermost(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
-    """The sub-command's own parser that ``args`` came through (``curiobot secure show``'s for
-    ``secure show``), so that what it did not take is its error, named after it."""
-    while True:
-        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-        name = getattr(args, subs[0].dest, None) if subs else None
-        if name is None or name not in subs[0].choices:
-            return parser
-        parser = subs[0].choices[name]
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
-    if extra:
-        innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
+    args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except ConfigError as exc:
