@@ -350,15 +350,16 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None, dict[str
             [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
         )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
+        tree: dict[int, str] = {}  # the set's processes, found once it is in its steady state
         while proc.poll() is None:
             snap = checkpoint.load()
-            if snap is not None:
-                marks.append((time.perf_counter(), snap["t"], cpu_by_process(proc.pid)))
+            if snap is not None and snap["t"] >= steps // 10:
+                tree = tree or process_tree(proc.pid)
+                marks.append((time.perf_counter(), snap["t"], cpu_by_process(tree)))
             time.sleep(0.05)
         breakdown = tracing.breakdown(tracing.load(run_dir / "trace")) if trace else None
     # steady state: from step 10% to the first sight of the last step (start-up and the
     # shutdown after the last step excluded)
-    marks = [mark for mark in marks if mark[1] >= steps // 10]
     if marks:
         last = marks[-1][1]
         marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
@@ -369,15 +370,14 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None, dict[str
     return (final - first) / (end - start), breakdown, cpu
 
 
-def cpu_by_process(root: int) -> dict[str, float]:
-    """CPU seconds (user + system, all threads) of ``root`` and every process below it, by
-    name: a service by its name (the router too), supervisord, ``up`` for the rest (the
-    progress line's watcher). From /proc, so Linux only; {} elsewhere."""
+def process_tree(root: int) -> dict[int, str]:
+    """``root`` and every process below it, by pid, named: a service by its name (the
+    router too), supervisord, ``up`` for the rest (the progress line's watcher). From
+    /proc, so Linux only; {} elsewhere."""
     proc = Path("/proc")
     if not (proc / "self" / "stat").exists():
         return {}
-    tick = os.sysconf("SC_CLK_TCK")
-    parents, names, used = {}, {}, {}
+    parents, names = {}, {}
     for entry in proc.iterdir():
         if not entry.name.isdigit():
             continue
@@ -388,18 +388,32 @@ def cpu_by_process(root: int) -> dict[str, float]:
             continue
         pid = int(entry.name)
         parents[pid] = int(stat[1])
-        used[pid] = (int(stat[11]) + int(stat[12])) / tick
         if "service" in argv and argv.index("service") + 1 < len(argv):
             names[pid] = argv[argv.index("service") + 1]
         else:
             names[pid] = "supervisord" if any("supervisord" in arg for arg in argv) else "up"
-    out: dict[str, float] = {}
-    for pid in used:
+    tree = {}
+    for pid in names:
         at = pid
         while at not in (root, 0, 1) and at in parents:
             at = parents[at]
         if at == root:
-            out[names[pid]] = out.get(names[pid], 0.0) + used[pid]
+            tree[pid] = names[pid]
+    return tree
+
+
+def cpu_by_process(tree: dict[int, str]) -> dict[str, float]:
+    """CPU seconds (user + system, all threads) of the processes of a ``process_tree``, by
+    name; one that has gone counts no more. Only their own /proc files are read, so
+    sampling a running set costs it little."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = {}
+    for pid, name in tree.items():
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        out[name] = out.get(name, 0.0) + (int(stat[11]) + int(stat[12])) / tick
     return out
 
 

@@ -88,12 +88,12 @@ def test_the_step_breakdown_splits_each_stage_into_parts_that_add_up(tmp_path: P
 
 def test_cpu_by_process_counts_a_process_tree_by_service_name():
     """A child named as a service is counted under its name, its parent under ``up``, and a
-    process outside the tree not at all; once the tree is gone, nothing is."""
+    process outside the tree not at all; once the tree is gone, it is not found."""
     import os
     import signal
     import sys
 
-    from curiobot.bench import cpu_by_process
+    from curiobot.bench import cpu_by_process, process_tree
 
     burn = "import time\nend = time.process_time() + 0.3\nwhile time.process_time() < end: pass\n"
     burn += "print('burnt', flush=True); time.sleep(60)"
@@ -102,12 +102,13 @@ def test_cpu_by_process_counts_a_process_tree_by_service_name():
     root = subprocess.Popen([sys.executable, "-c", parent], stdout=subprocess.PIPE, text=True, start_new_session=True)
     try:
         assert root.stdout is not None and root.stdout.readline() == "burnt\n"
-        used = cpu_by_process(root.pid)
-        assert set(used) == {"up", "fusion"}
+        tree = process_tree(root.pid)
+        assert sorted(tree.values()) == ["fusion", "up"] and root.pid in tree
+        used = cpu_by_process(tree)
         assert 0.29 <= used["fusion"] < 5 and used["up"] < used["fusion"]
     finally:
         os.killpg(root.pid, signal.SIGKILL)
         root.wait()
         outsider.kill()
         outsider.wait()
-    assert cpu_by_process(root.pid) == {}
+    assert process_tree(root.pid) == {}
