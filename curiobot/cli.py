@@ -47,6 +47,7 @@ def build_parser() -> Parser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # as given (`up --detach` runs it again)
     try:
         return int(args.func(args) or 0)
     except ConfigError as exc:

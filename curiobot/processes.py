@@ -11,10 +11,12 @@ router last) and shuts supervisord down.
 from __future__ import annotations
 
 import argparse
-import hashlib
+import ctypes
 import importlib.util
 import json
+import logging
 import os
+import select
 import shlex
 import signal
 import socket
@@ -22,12 +24,10 @@ import subprocess
 import sys
 import time
 import urllib.parse
-import xmlrpc.client
+from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
-
-from supervisor.xmlrpc import SupervisorTransport
 
 from curiobot import tracing
 from curiobot.flags import (
@@ -51,7 +51,12 @@ from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
+from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
 from curiobot.watch import RunWatch
+
+log = logging.getLogger("curiobot.up")
+SUMMARY_FILE = "summary.json"
+"""the end-of-run summary that ``up`` prints, also kept in the run directory."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -91,6 +96,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lockstep: every process traces its messages into RUN_DIR/trace, and at the end `up` "
         "prints where a step went (transport, callbacks, hand-off, handling, encoding, puts)",
     )
+    p.add_argument(
+        "--detach",
+        action="store_true",
+        help="leave the set running in the background once it has started (its progress in "
+        "RUN_DIR/logs/up.out); `curiobot down` stops it",
+    )
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("status", help="which services are alive, the current step and steps/s")
     add_zenoh_flags(p)
@@ -102,12 +113,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("down", help="stop a running process set")
     p.add_argument("--run-dir", default=None, help="the run to stop (default: runs/current)")
     p.set_defaults(func=cmd_down)
-
-
-def _socket_for(run_dir: Path) -> str:
-    # unix socket paths are limited to ~100 bytes: keep it short, unique per run dir
-    digest = hashlib.sha1(str(run_dir.resolve()).encode()).hexdigest()[:12]
-    return f"/tmp/curiobot-{digest}.sock"
 
 
 def free_port() -> int:
@@ -140,7 +145,17 @@ def start_viewer(grpc_url: str, run_dir: Path) -> tuple[subprocess.Popen, str]:
         cmd = [rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), grpc_url]
         where = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(grpc_url, safe='')}"
     (run_dir / "view.json").write_text(json.dumps({"grpc": grpc_url, "viewer": where}) + "\n")
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), where  # in up's group: killed with it
+    # in up's group (a terminal's ^C reaches it) and ended by the kernel when up dies
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), where
+
+
+def _die_with_parent() -> None:
+    """In a child before it runs: SIGTERM it when its parent dies (Linux's PR_SET_PDEATHSIG;
+    elsewhere nothing), so a viewer does not outlive an ``up`` that was killed."""
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def port_free(port: int) -> bool:
@@ -168,12 +183,11 @@ def supervisor_conf(
     live_port: int | None = None,
     secure: Path | None = None,
 ) -> str:
-    sock = _socket_for(run_dir)
     endpoint = f"tcp/127.0.0.1:{port}"
     py = sys.executable
     lines = [
         "[unix_http_server]",
-        f"file={sock}",
+        f"file={socket_for(run_dir)}",
         "",
         "[supervisord]",
         f"logfile={run_dir / 'logs' / 'supervisord.log'}",
@@ -186,7 +200,7 @@ def supervisor_conf(
         "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface",
         "",
         "[supervisorctl]",
-        f"serverurl=unix://{sock}",
+        f"serverurl=unix://{socket_for(run_dir)}",
         "",
     ]
     for spec in specs:
@@ -230,11 +244,6 @@ def supervisor_conf(
     return "\n".join(lines)
 
 
-def rpc(run_dir: Path) -> xmlrpc.client.ServerProxy:
-    transport = SupervisorTransport(None, None, f"unix://{_socket_for(run_dir)}")
-    return xmlrpc.client.ServerProxy("http://127.0.0.1", transport=transport)
-
-
 class _OutputThatMayClose:
     """stdout that outlives its reader: with `make up | tee log`, Ctrl-C kills tee too, and
     the next progress line would raise BrokenPipeError before the services were stopped and
@@ -269,6 +278,7 @@ class _OutputThatMayClose:
 
 def cmd_up(args: argparse.Namespace) -> int:
     sys.stdout = _OutputThatMayClose(sys.stdout)
+    stop = StopRequest()
     # The default process set is the one a person can tutor: the interactive condition.
     cfg = run_config(args, condition="interactive")
     if args.trace and args.mode != "lockstep":
@@ -281,6 +291,77 @@ def cmd_up(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
     run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir(parents=True, exist_ok=True)
+    if args.detach:
+        return _detach(args, run_dir, stop)
+    handler = logging.FileHandler(run_dir / "logs" / "up.log")
+    handler.setFormatter(logging.Formatter("%(asctime)s up %(levelname)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    secure = _secure(args, run_dir)
+    if args.trace:  # every process started from here on inherits it (supervisord and the services)
+        os.environ[TRACE_ENV] = str(run_dir / "trace")
+    live_port = free_port() if args.view else None
+    conf = run_dir / "supervisord.conf"
+    conf.write_text(
+        supervisor_conf(run_dir, specs, _service_args(args, cfg, tutor, run_dir), args.port, live_port, secure)
+    )
+    (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
+    _banner(args, cfg, tutor, run_dir)
+    viewer = None
+    if live_port is not None:
+        viewer, where = start_viewer(f"rerun+http://127.0.0.1:{live_port}/proxy", run_dir)
+        print(f"  live view      {where}")
+    print("  stop           Ctrl-C or `make down`", flush=True)
+    try:
+        if stop.asked:  # stopped while it started: nothing runs yet
+            print(f"curiobot up: stopped before the set started ({stop.asked})", flush=True)
+            return 130
+        status = _run_set(args, cfg, run_dir, specs, secure, conf, stop)
+    finally:
+        if viewer is not None:
+            viewer.terminate()  # its own ^C may have ended it already: then this does nothing
+            _reap(viewer)
+    if args.trace:
+        _print_breakdown(run_dir / "trace")
+    return status
+
+
+def _run_set(
+    args: argparse.Namespace,
+    cfg: RunConfig,
+    run_dir: Path,
+    specs: list[ServiceSpec],
+    secure: Path | None,
+    conf: Path,
+    stop: StopRequest,
+) -> int:
+    """Start supervisord and the dead-man beside it, watch the set, stop it."""
+    # supervisord in a session of its own: a terminal's Ctrl-C reaches `up` (and make, tee),
+    # and `up` stops the services itself, in parallel phases (supervisord's own shutdown
+    # stops one program a tick, ~1 s each)
+    sup = subprocess.Popen(
+        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=Path.cwd(), start_new_session=True
+    )
+    (run_dir / UP_PID_FILE).write_text(f"{os.getpid()} {_start_time(os.getpid())}\n")
+    with open(run_dir / "logs" / "deadman.log", "ab") as deadman_log:
+        deadman = subprocess.Popen(
+            [sys.executable, "-m", "curiobot.supervisor", "deadman", str(os.getpid()), str(sup.pid), str(run_dir)],
+            stdin=subprocess.DEVNULL,
+            stdout=deadman_log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # neither the terminal's ^C nor up's own end reaches it
+        )
+    watch = RunWatch(
+        f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every, secure=str(secure) if secure else None
+    )
+    try:
+        return _watch(sup, run_dir, specs, watch, stop)
+    finally:
+        _reap(deadman)  # it sees supervisord gone and exits
+
+
+def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path) -> list[str]:
+    """The flags every service of the set is started with: the run's configuration, whole."""
     service_args = [
         "--mode",
         args.mode,
@@ -304,21 +385,23 @@ def cmd_up(args: argparse.Namespace) -> int:
         person = run_dir / "person-tutor.toml"
         person.write_text("# written by `curiobot up --tutor person`\n[tutor]\nscripted = false\n")
         service_args += ["--config", str(person)]
-    secure = None
-    if args.secure is not None:
-        secure = Path(args.secure).resolve()
-        if not (secure / CREDENTIALS).exists():
-            made = secure_init(secure, ["127.0.0.1", "localhost"])
-            print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
-        read_credentials(secure)  # a malformed file fails here, before anything starts
-        (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
-    if args.trace:  # every process started from here on inherits it (supervisord and the services)
-        os.environ[TRACE_ENV] = str(run_dir / "trace")
-    conf = run_dir / "supervisord.conf"
-    live_port = free_port() if args.view else None
-    conf.write_text(supervisor_conf(run_dir, specs, service_args, args.port, live_port, secure))
-    (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
-    _point_current(run_dir)
+    return service_args
+
+
+def _secure(args: argparse.Namespace, run_dir: Path) -> Path | None:
+    """The credentials of a secured set (made on first use), or None."""
+    if args.secure is None:
+        return None
+    secure = Path(args.secure).resolve()
+    if not (secure / CREDENTIALS).exists():
+        made = secure_init(secure, ["127.0.0.1", "localhost"])
+        print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
+    read_credentials(secure)  # a malformed file fails here, before anything starts
+    (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
+    return secure
+
+
+def _banner(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path) -> None:
     print(
         f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
         + (f", {args.steps} steps" if args.steps else "")
@@ -330,29 +413,36 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(
             f"  tutor          .venv/bin/curiobot tutor   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
         )
-    viewer = None
-    if live_port is not None:
-        viewer, where = start_viewer(f"rerun+http://127.0.0.1:{live_port}/proxy", run_dir)
-        print(f"  live view      {where}")
-    print("  stop           Ctrl-C or `make down`", flush=True)
-    # supervisord in a session of its own: a terminal's Ctrl-C reaches `up` (and make, tee),
-    # and `up` stops the services itself, in parallel phases (supervisord's own shutdown
-    # stops one program a tick, ~1 s each)
-    sup = subprocess.Popen(
-        [sys.executable, "-m", "supervisor.supervisord", "-c", str(conf)], cwd=Path.cwd(), start_new_session=True
-    )
-    watch = RunWatch(
-        f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every, secure=str(secure) if secure else None
-    )
-    try:
-        status = _watch(sup, run_dir, specs, watch)
-    finally:
-        if viewer is not None and viewer.poll() is None:
-            viewer.terminate()
-            viewer.wait(timeout=10)
-    if args.trace:
-        _print_breakdown(run_dir / "trace")
-    return status
+
+
+def _detach(args: argparse.Namespace, run_dir: Path, stop: StopRequest) -> int:
+    """``up --detach``: the same ``up`` in a session of its own (its output in
+    ``logs/up.out``), left running once its set has started; ``curiobot down`` stops it."""
+    argv = [a for a in args.argv if a != "--detach"]
+    out = run_dir / "logs" / "up.out"
+    with open(out, "wb") as sink:
+        child = subprocess.Popen(
+            [sys.executable, "-m", "curiobot", *argv, "--run-dir", str(run_dir)],
+            stdin=subprocess.DEVNULL,
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    link, deadline = Supervisor(run_dir), time.monotonic() + 60
+    while child.poll() is None and link.processes() is None and not stop.asked:
+        if time.monotonic() > deadline:
+            print(f"curiobot up: the detached set has not started in 60 s; see {out}", flush=True)
+            return 1
+        time.sleep(0.2)
+    if stop.asked:
+        child.terminate()
+        _reap(child, timeout=30)
+        return 130
+    print(out.read_text(errors="replace"), end="", flush=True)
+    if child.poll() is not None:
+        return int(child.returncode or 1)
+    print(f"curiobot up: detached (pid {child.pid}); progress in {out}; `curiobot down` stops it", flush=True)
+    return 0
 
 
 def _print_breakdown(folder: Path) -> None:
@@ -368,11 +458,12 @@ def _print_breakdown(folder: Path) -> None:
 
 
 def _point_current(run_dir: Path) -> None:
-    link = RUNS / "current"
+    """``runs/current`` -> this run, replaced in one rename (a reader never finds it missing)."""
     RUNS.mkdir(exist_ok=True)
-    if link.is_symlink() or link.exists():
-        link.unlink()
-    link.symlink_to(run_dir)
+    new = RUNS / f".current-{os.getpid()}"
+    new.unlink(missing_ok=True)
+    new.symlink_to(run_dir)
+    new.replace(RUNS / "current")
 
 
 def _write_failure(run_dir: Path, name: str) -> str:
@@ -385,70 +476,109 @@ def _write_failure(run_dir: Path, name: str) -> str:
     return said[0] if said else f"{name} could not write its run directory {run_dir}"
 
 
-def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch) -> int:
-    stopping = {"asked": False}
-    status = 0
+class StopRequest:
+    """Ctrl-C and SIGTERM, taken from the start of ``up``: a stop while the set starts ends
+    the start (no traceback, nothing left running), a stop while it runs ends the run, and a
+    second one while it stops changes nothing (the stop is already on its way)."""
 
-    def ask_stop(*_: object) -> None:
-        stopping["asked"] = True
+    def __init__(self) -> None:
+        self.asked: str | None = None
+        self._wake, wakeup = os.pipe()
+        os.set_blocking(wakeup, False)
+        signal.set_wakeup_fd(wakeup)  # a signal ends `wait` at once, not at its timeout
+        signal.signal(signal.SIGINT, self._ask)
+        signal.signal(signal.SIGTERM, self._ask)
 
-    signal.signal(signal.SIGINT, ask_stop)
-    signal.signal(signal.SIGTERM, ask_stop)
-    server = rpc(run_dir)
+    def _ask(self, signum: int, _frame: object) -> None:
+        self.asked = self.asked or signal.Signals(signum).name
+
+    def wait(self, seconds: float) -> None:
+        """Sleep ``seconds``, or less when a signal comes."""
+        if select.select([self._wake], [], [], seconds)[0]:
+            os.read(self._wake, 512)
+
+
+def stop_phases(names: Iterable[str]) -> list[list[str]]:
+    """The programs of a set in the order they stop (``stop_phase``; registry order within)."""
+    wanted = set(names)
+    specs = [s for s in SPECS if s.name in wanted]
+    return [[s.name for s in specs if stop_phase(s) == p] for p in sorted({stop_phase(s) for s in specs})]
+
+
+def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch, stop: StopRequest) -> int:
+    link = Supervisor(run_dir)
+    status, ended, started, deaf = 0, "stopped", False, False
     try:
-        while sup.poll() is None and not stopping["asked"]:
-            time.sleep(0.3)
+        while sup.poll() is None and not stop.asked:
+            stop.wait(0.3)
             watch.poll()
-            info = _processes(server)
-            if not info:
+            info = link.processes()
+            if info is None:
+                if started and link.failures >= 10 and not deaf:  # ~3 s: say so, once (logs/up.log has each)
+                    print(f"curiobot up: supervisord does not answer; see {run_dir / 'logs' / 'up.log'}", flush=True)
+                    deaf = True
                 continue
+            if not started:
+                _point_current(run_dir)  # only a set that has started is the current one
+                started = True
             failed = [n for n, p in info.items() if p["statename"] == "EXITED" and p["exitstatus"] == WRITE_FAILED]
             if failed:
                 print(
                     f"curiobot up: error: {_write_failure(run_dir, failed[0])}; the set stops (what was written is kept)",
                     flush=True,
                 )
-                status = 1
+                status, ended = 1, "write failed"
                 break
             clock = next((info[s.name] for s in specs if s.drives_loop and s.name in info), None)
             if clock and clock["statename"] == "EXITED" and clock["exitstatus"] == 0:
-                _wait_exited(server, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
+                _wait_exited(link, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
                 print("curiobot up: run complete", flush=True)
+                ended = "complete"
                 break
+        else:
+            if sup.poll() is not None:
+                print(f"curiobot up: error: supervisord exited ({sup.returncode}); the set stops", flush=True)
+                status, ended = 1, "supervisord exited"
     finally:
-        print("curiobot up: stopping services", flush=True)
+        print("curiobot up: stopping services" + (f" ({stop.asked})" if stop.asked else ""), flush=True)
+        watch.poll()
+        end(sup.pid, link, stop_phases(s.name for s in specs))
+        _reap(sup)
+        watch.close()  # an open zenoh session would keep the interpreter from exiting
         try:
-            watch.poll()
-            _shutdown(sup, server)
-        finally:
-            watch.close()  # an open zenoh session would keep the interpreter from exiting
-            try:
-                recording = finalise(run_dir)
-            except MergeFailed as exc:
-                print(f"curiobot up: error: {exc}", flush=True)
-                recording, status = None, 1
+            recording = finalise(run_dir)
+        except MergeFailed as exc:
+            print(f"curiobot up: error: {exc}", flush=True)
+            recording, status = None, 1
         summary = watch.summary()
+        record = {"ended": ended, "status": status, **summary, "recording": str(recording) if recording else None}
+        (run_dir / SUMMARY_FILE).write_text(json.dumps(record, indent=1) + "\n")
         width = max(map(len, summary))
         for key, value in summary.items():
             print(f"  {key:<{width}}  {value}", flush=True)
         if recording is not None:
             print(f"curiobot up: recording {recording}", flush=True)
+        print(f"curiobot up: summary {run_dir / SUMMARY_FILE}", flush=True)
     return status
 
 
-def _processes(server: xmlrpc.client.ServerProxy) -> dict[str, Any]:
-    try:
-        info: list[dict[str, Any]] = server.supervisor.getAllProcessInfo()  # type: ignore[assignment]
-        return {p["name"]: p for p in info}
-    except Exception:  # supervisord not up yet or already gone (socket, HTTP or RPC errors)
-        return {}
+def _reap(proc: subprocess.Popen, timeout: float = 5.0) -> None:
+    """Wait for a child that was asked to stop; terminate, then kill, one that does not."""
+    for finish in (None, proc.terminate, proc.kill):
+        if finish is not None:
+            finish()
+        try:
+            proc.wait(timeout=timeout)
+            return
+        except subprocess.TimeoutExpired:
+            log.warning("pid %d did not exit in %.0f s", proc.pid, timeout)
 
 
-def _wait_exited(server: xmlrpc.client.ServerProxy, names: list[str], timeout: float) -> None:
+def _wait_exited(link: Supervisor, names: list[str], timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        info = _processes(server)
-        if all(info.get(n, {}).get("statename") in ("EXITED", "STOPPED", "FATAL") for n in names):
+        info = link.processes() or {}
+        if all(info.get(n, {}).get("statename") in GONE for n in names):
             return
         time.sleep(0.2)
 
@@ -464,68 +594,54 @@ def stop_phase(spec: ServiceSpec) -> int:
     return 2 if spec.needs_bus else 3
 
 
-def _shutdown(sup: subprocess.Popen, server: xmlrpc.client.ServerProxy) -> None:
+def _owner(run_dir: Path) -> int | None:
+    """The pid of the ``up`` that runs this set, if it still runs (its pid and start time, so
+    a reused pid is not taken for it)."""
     try:
-        stop_all(server)
-    except Exception:  # supervisord already gone (e.g. `curiobot down`) or not up yet
-        pass
+        pid, started = (int(v) for v in (run_dir / UP_PID_FILE).read_text().split())
+    except (OSError, ValueError):
+        return None
+    return pid if alive(pid) and _start_time(pid) == started else None
+
+
+def _start_time(pid: int) -> int | None:
     try:
-        sup.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        sup.terminate()
-        sup.wait(timeout=5)
-
-
-def stop_all(server: xmlrpc.client.ServerProxy) -> None:
-    """Stop every service of a set in phases (``stop_phase``; a phase in parallel, asking
-    supervisord not to wait), then supervisord; ~1-2 s where supervisord's own ordered stop
-    takes a tick (~1 s) a program. A service that outlives ``stopwaitsecs`` is killed."""
-    specs = [s for s in SPECS if s.name in _processes(server)]
-    for phase in sorted({stop_phase(s) for s in specs}):
-        info = _processes(server)
-        names = [s.name for s in specs if stop_phase(s) == phase and s.name in info]
-        pids = [info[n]["pid"] for n in names if info[n]["statename"] in ("RUNNING", "STARTING", "BACKOFF")]
-        for name in names:
-            try:
-                server.supervisor.stopProcess(name, False)
-            except xmlrpc.client.Fault:  # not running (exited, or never started)
-                pass
-        _wait_gone([p for p in pids if p], timeout=6.0)
-    server.supervisor.shutdown()
-
-
-def _wait_gone(pids: list[int], timeout: float) -> None:
-    """Wait until these processes have exited (a zombie not yet reaped counts as gone)."""
-    deadline = time.monotonic() + timeout
-    while pids and time.monotonic() < deadline:
-        pids = [p for p in pids if _alive(p)]
-        time.sleep(0.02)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return False
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19])
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def cmd_down(args: argparse.Namespace) -> int:
+    """Stop a set: ask its ``up`` (it stops the set and merges the recording as on Ctrl-C);
+    with no ``up`` (killed, or the dead-man's call), stop it here and merge the recording."""
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / "current"
     if not run_dir.exists():
         print(f"curiobot down: error: no run at {run_dir}", file=sys.stderr)
         return 2
-    pid_file = run_dir.resolve() / "supervisord.pid"
-    try:
-        stop_all(rpc(run_dir.resolve()))
-    except Exception:  # nothing listening on the socket
-        if pid_file.exists():
-            try:
-                os.kill(int(pid_file.read_text()), signal.SIGTERM)
-            except (ProcessLookupError, ValueError):
-                pass
-        print(f"curiobot down: nothing running for {run_dir.resolve()}")
+    run_dir = run_dir.resolve()
+    up = _owner(run_dir)
+    if up is not None:
+        os.kill(up, signal.SIGTERM)
+        if wait_gone([up], timeout=60):
+            print(f"curiobot down: error: up (pid {up}) is still stopping {run_dir}", file=sys.stderr)
+            return 1
+        print(f"curiobot down: stopped {run_dir}")
         return 0
-    print(f"curiobot down: stopped {run_dir.resolve()}")
+    try:
+        sup_pid = int((run_dir / "supervisord.pid").read_text())
+    except (OSError, ValueError):
+        sup_pid = None
+    if sup_pid is None or not alive(sup_pid):
+        print(f"curiobot down: nothing running for {run_dir}")
+        return 0
+    link = Supervisor(run_dir)
+    end(sup_pid, link, stop_phases(link.processes() or [s.name for s in SPECS]))
+    try:
+        recording = finalise(run_dir)
+    except MergeFailed as exc:
+        print(f"curiobot down: error: {exc}", file=sys.stderr)
+        return 1
+    print(f"curiobot down: stopped {run_dir}" + (f"; recording {recording}" if recording else ""))
     return 0
 
 

@@ -19,8 +19,9 @@ steps on the later of motor(t) and recorded(t)). Each stage splits into consecut
   codec's checks, the journal, the core's work);
 - ``encode`` and ``put``: the answer's codec and zenoh's put.
 
-The parts follow each other, so per step they add up to the step exactly; their means
-over the steps add up to the mean step.
+The parts follow each other along the step's critical path (a stage beside it, such as the
+recorder's when motor(t) reaches the world after recorded(t), counts zero for that step), so
+per step they add up to the step exactly; their means over the steps add up to the mean step.
 """
 
 from __future__ import annotations
@@ -61,8 +62,9 @@ def load(folder: Path) -> dict[str, Events]:
 
 def _stage(
     events: dict[str, Events], service: str, inputs: tuple[str, ...], cout: str, after: int, t: int
-) -> dict[str, int] | None:
-    """The parts of one stage of step t in ns, or None if a message of it is not traced."""
+) -> tuple[dict[str, int], str] | None:
+    """The parts of one stage of step t in ns and the input that released it, or None if a
+    message of it is not traced."""
     mine = events.get(service, {})
     arrivals = [(mine[("arrive", c, t)], c) for c in inputs if ("arrive", c, t) in mine]
     if not arrivals:
@@ -76,7 +78,7 @@ def _stage(
     start = answer[0]
     callback_end = min(arrive[1], start)  # the recorder answers from its callback
     queue_end = max(callback_end, min(deliver[0], start))
-    return {
+    parts = {
         "transport": arrive[0] - sent[2],
         "callback": callback_end - arrive[0],
         "queue": queue_end - callback_end,
@@ -84,6 +86,21 @@ def _stage(
         "encode": answer[1] - answer[0],
         "put": answer[2] - answer[1],
     }
+    return parts, cin
+
+
+def _critical(found: list[tuple[dict[str, int], str]]) -> list[dict[str, int]]:
+    """The stages of one step on its critical path, the others as zeros: walking back from
+    the world, a stage is on it when its answer is what released the next stage on it (when
+    motor(t) reaches the world after recorded(t), the recorder's stage ran beside the path,
+    not on it, and counting it would add up to more than the step)."""
+    out: list[dict[str, int]] = []
+    need = None
+    for (_, _, cout, _), (parts, cin) in zip(reversed(CHAIN), reversed(found), strict=True):
+        on_path = need is None or cout == need
+        out.append(parts if on_path else dict.fromkeys(parts, 0))
+        need = cin if on_path else need
+    return out[::-1]
 
 
 def breakdown(events: dict[str, Events], skip: float = 0.1) -> dict:
@@ -102,8 +119,8 @@ def breakdown(events: dict[str, Events], skip: float = 0.1) -> dict:
         found = [_stage(events, service, inputs, cout, after, t) for service, inputs, cout, after in CHAIN]
         if any(s is None for s in found) or ("publish", "Raw", t + 1) not in world:
             continue
-        for (service, *_), parts in zip(CHAIN, found, strict=True):
-            for p, ns in (parts or {}).items():
+        for (service, *_), parts in zip(CHAIN, _critical(found), strict=True):  # type: ignore[arg-type]
+            for p, ns in parts.items():
                 rows[service][p].append(ns)
         steps.append(world[("publish", "Raw", t + 1)][2] - world[("publish", "Raw", t)][2])
     if not steps:

@@ -8,7 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from curiobot.processes import rpc
+from curiobot.supervisor import Supervisor
 from curiobot.services.world.node import Checkpoint
 from tests.conftest import CURIOBOT, ROOT, free_port
 
@@ -44,7 +44,7 @@ class ProcessSet:
             time.sleep(0.1)
 
     def pid_of(self, name: str) -> int:
-        return rpc(self.run_dir)._ServerProxy__request("supervisor.getProcessInfo", (name,))["pid"]
+        return Supervisor(self.run_dir).call("getProcessInfo", name)["pid"]
 
     def wait(self, timeout: float = 120) -> int:
         try:

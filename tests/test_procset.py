@@ -241,7 +241,7 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
         journal.close()
 
 
-def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
+def test_ctrl_c_stops_everything_within_3_seconds(tmp_path):
     ps = ProcessSet(tmp_path, "--mode", "realtime")
     try:
         ps.wait_step(20)
@@ -255,14 +255,15 @@ def test_ctrl_c_stops_everything_within_5_seconds(tmp_path):
     while leftover_processes(str(ps.run_dir)) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert leftover_processes(str(ps.run_dir)) == []
-    assert elapsed < 5.0
+    assert elapsed < 3.0
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
 
 
 def test_ctrl_c_to_the_whole_group_of_make_up_piped_to_tee(tmp_path):
     """A terminal's Ctrl-C reaches every process of the foreground group: make, up and tee.
     tee dies first, so up's next line meets a closed pipe; up must still stop every service
-    within 5 s and leave a merged, verified recording holding every step."""
+    within 3 s, leave a merged, verified recording holding every step, and write the summary
+    it can no longer print into the run directory."""
     run_dir, port = tmp_path / "run", free_port()
     up = f"--scenario gripping --no-view --run-dir {run_dir} --port {port} --progress-every 0.5"
     shell = subprocess.Popen(
@@ -290,7 +291,8 @@ def test_ctrl_c_to_the_whole_group_of_make_up_piped_to_tee(tmp_path):
         for pid in pids_mentioning(str(run_dir)):
             os.kill(pid, signal.SIGKILL)
     assert leftover_processes(str(run_dir)) == []
-    assert elapsed < 5.0
+    assert elapsed < 3.0
+    assert json.loads((run_dir / "summary.json").read_text())["steps"] >= 8
     recording = run_dir / "recording.rrd"
     assert rerun_verify(recording).returncode == 0
     last = Checkpoint(run_dir / "world.json").load()["t"]
