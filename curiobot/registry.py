@@ -151,7 +151,7 @@ def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
         m.TutorReward: core.on_tutor,
         m.TutorSeen: core.on_tutor_seen,
     }
-    return Service("rewards", core, inputs)
+    return Service("rewards", core, inputs, counts=lambda: {f"tutor_{k}": v for k, v in core.tutor_counts.items()})
 
 
 def _action(cfg: RunConfig, seeds: Seeds) -> Service:

@@ -39,6 +39,9 @@ class Service:
     core: Any
     inputs: dict[type, Callable[[Any], list[Any]]]
     answers: dict[type, Callable[[], object]] = field(default_factory=dict)
+    counts: Callable[[], dict[str, int]] | None = None
+    """what the core counted, logged with the bus's counts when the node stops (the hub's tutor
+    rewards heard, credited and refused)."""
 
 
 def bind(bus: Bus, service: Service, skip: tuple[type, ...] = ()) -> None:
@@ -104,6 +107,8 @@ class Node:
             except Exception:  # one failing hook must not keep the others from running
                 log.exception("%s: exit hook failed", self.name)
         stats = dict(self.bus.stats)
+        if self.service is not None and self.service.counts is not None:
+            stats |= self.service.counts()
         self.bus.close()
         log.info("%s: stopped (%s)", self.name, stats)
 

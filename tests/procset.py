@@ -8,8 +8,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from curiobot.supervisor import Supervisor
 from curiobot.services.world.node import Checkpoint
+from curiobot.supervisor import Supervisor
 from tests.conftest import CURIOBOT, ROOT, free_port
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -126,7 +128,21 @@ def test_lockstep_with_the_scripted_tutor_is_the_in_process_run(tmp_path):
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
     assert summary["collisions"] == inproc["collisions"]
-    assert summary["tutor_rewards_received"] == inproc["tutor_rewards"]
+    assert summary["tutor_rewards_sent"] == inproc["tutor_rewards"]
+    # received and credited as the hub counted them (its acks), not the events of one path
+    hub = hub_counts(ps.run_dir)
+    assert summary["tutor_rewards_received"] == hub["tutor_received"] == inproc["tutor_rewards"]
+    assert summary["tutor_rewards_credited"] == hub["tutor_credited"] > 20
+    assert summary["tutor_rewards_refused"] == hub["tutor_refused"]
+
+
+def hub_counts(run_dir: Path) -> dict:
+    """The reward hub's own counts, from the line its node logs when it stops."""
+    lines = [
+        line for line in (run_dir / "logs" / "rewards.log").read_text().splitlines() if "rewards: stopped (" in line
+    ]
+    assert lines, "the hub did not log its stop"
+    return ast.literal_eval(lines[-1].split("rewards: stopped (", 1)[1].rsplit(")", 1)[0])
 
 
 def recorded_steps(path: Path) -> list[int]:
@@ -175,7 +191,7 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, co
     assert recorded_steps(ps.run_dir / "recording.rrd") == list(range(inproc["steps"] + 1))  # each step once
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
     # and so every event: a lost step would lower these counts, a doubled one raise them
-    assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
+    assert (summary["collisions"], summary["tutor_rewards_sent"]) == (inproc["collisions"], inproc["tutor_rewards"])
     # and so does `up`'s own summary, though the restarted service sent its newest step again
     printed = dict(
         line.split(None, 1) for line in ps.output().splitlines() if line.startswith("  ") and len(line.split()) == 2
@@ -234,7 +250,7 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
     assert recorded_steps(ps.run_dir / "recording.rrd") == list(range(inproc["steps"] + 1))  # each step once
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
-    assert (summary["collisions"], summary["tutor_rewards_received"]) == (inproc["collisions"], inproc["tutor_rewards"])
+    assert (summary["collisions"], summary["tutor_rewards_sent"]) == (inproc["collisions"], inproc["tutor_rewards"])
     for name in ("fusion", "motivation", "rewards", "action", "tutor", "recorder"):  # every journal compacted
         journal = Journal(ps.run_dir / "journal" / f"{name}.bin")
         assert journal.generation >= 1 and journal.count < 2500, name
@@ -308,22 +324,33 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
         ps.wait_step(50)
         with client_bus(ps.endpoint) as bus:
             tutor_events = []
-            bus.subscribe(m.Rewards, lambda r: tutor_events.extend(e.value for e in r.events if e.kind == "tutor"))
+            bus.subscribe(
+                m.Rewards,
+                lambda r: tutor_events.extend((r.t, r.region, r.bin, e.value) for e in r.events if e.kind == "tutor"),
+            )
             time.sleep(0.5)
             sent = run_cli("tutor", "send", "3.25", "--note", "test", "--connect", ps.endpoint)
             assert sent.returncode == 0, sent.stderr
             assert "received by the hub" in sent.stdout
             deadline = time.monotonic() + 10
-            while 3.25 not in tutor_events and time.monotonic() < deadline:
+            while not tutor_events and time.monotonic() < deadline:
                 bus.process(timeout=0.1)
             refused = run_cli("tutor", "send", "nan", "--connect", ps.endpoint)
             assert refused.returncode == 2 and "nothing sent" in refused.stderr
-        assert tutor_events == [3.25]
+        # the ack names the step, region and bin that the hub's own reward event names
+        said = re.search(r"credited to step (\d+), region (-?\d+), bin (\d+)", sent.stdout)
+        assert said is not None, sent.stdout
+        assert tutor_events == [(*map(int, said.groups()), 3.25)]
         down = run_cli("down", "--run-dir", str(ps.run_dir))
         assert down.returncode == 0
         assert ps.wait(30) == 0
     finally:
         ps.kill()
+    # what `report` counts is what the hub counted
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    hub = hub_counts(ps.run_dir)
+    assert (summary["tutor_rewards_received"], summary["tutor_rewards_credited"]) == (1, 1)
+    assert (hub["tutor_received"], hub["tutor_credited"]) == (1, 1)
 
 
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):

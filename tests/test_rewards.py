@@ -82,12 +82,31 @@ def test_splits_hand_histories_to_both_children():
 
 def test_tutor_rewards_are_stamped_with_the_step_they_arrive_in():
     core = RewardsCore(RewardsConfig())
-    step(core, 10, region=2)
-    [ack] = core.on_tutor(TutorReward(t=-1, value=3.0, note="nice", sender="ana", id=1))
-    assert ack.accepted and ack.sender == "ana" and ack.id == 1
-    out = step(core, 11, region=5)
+    step(core, 10, region=2, b=1)
+    assert core.on_tutor(TutorReward(t=-1, value=3.0, note="nice", sender="ana", id=1)) == []
+    out = step(core, 11, region=5, b=3)
     assert [(e.kind, e.value) for e in out.events] == [("tutor", 3.0)]
-    assert core.term(5, "tutor", 11) == 3.0 and core.term(2, "tutor", 11) == 0.0
+    assert core.term(5, "tutor", 11, b=3) == 3.0 and core.term(2, "tutor", 11, b=1) == 0.0
+    # the ack names where the credit went: the step it was joined into, its region and bin
+    [ack] = core.acks
+    assert ack.accepted and ack.sender == "ana" and ack.id == 1
+    assert (ack.about, ack.region, ack.bin) == (11, 5, 3)
+    assert core.tutor_counts == {"received": 1, "credited": 1, "refused": 0}
+
+
+def test_the_hub_counts_what_its_acks_say():
+    core = RewardsCore(RewardsConfig(tutor_bound=10.0))
+    steps_with_motor(core, 5, region=4, b=2)
+    acks = [
+        *core.on_tutor(TutorReward(t=5, value=1.0, sender="ana", id=1, about=4)),
+        *core.on_tutor(TutorReward(t=5, value=1.0, sender="ana", id=1, about=4)),  # a repeat: taken once
+        *core.on_tutor(TutorReward(t=5, value=99.0, sender="ana", id=2, about=4)),  # refused
+        *core.on_tutor(TutorReward(t=5, value=-1.0, sender="bob", id=1)),  # acked at the next step
+    ]
+    step(core, 6, region=4, b=2)
+    acks += core.acks
+    assert [a.accepted for a in acks] == [True, False, True]
+    assert core.tutor_counts == {"received": 3, "credited": 2, "refused": 1}
 
 
 @pytest.mark.parametrize(

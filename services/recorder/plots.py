@@ -79,9 +79,18 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
             cum.append(total)
         ax.step(t, cum, where="post", label=entity.rsplit("/", 1)[1])
     ax.set_xlim(left=0, right=max(rec_steps(rec), 1))
-    ax.set(xlabel="step", ylabel="cumulative reward", title="Rewards earned, by kind")
-    if ax.lines:
-        ax.legend(fontsize=8)
+    ax.set(xlabel="step", ylabel="cumulative reward", title="Rewards earned, by kind; tutor rewards")
+    handles = list(ax.lines)
+    tutor = [(E.TUTOR, "v", "tutor reward sent"), (E.TUTOR_CREDITED, "D", "tutor reward credited (its step)")]
+    if any(rec.scalars.get(entity) for entity, *_ in tutor):
+        each = ax.twinx()  # one point a reward, at its own scale beside the cumulative sums
+        each.set_ylabel("tutor reward")
+        for (entity, marker, label), colour in zip(tutor, ("tab:orange", "goldenrod"), strict=True):
+            t, v = rec.series(entity)
+            if len(t):
+                handles.append(each.scatter(t, v, marker=marker, s=22, color=colour, label=label, zorder=3))
+    if handles:
+        ax.legend(handles=handles, fontsize=8, loc="upper left")
     return save_figure(fig, out / "rewards.png")
 
 

@@ -89,8 +89,9 @@ def summarise(rec: Recording) -> dict:
             rewards[kind] = {"events": len(rows), "total": round(sum(v[0] for _, v in rows), 6)}
     cells = {tuple(e[len(E.LP) + 1 :].split("/")) for e in rec.scalars if e.startswith(E.LP + "/")}
     regions_logged = {c[0] for c in cells}
-    tutor = [text for _, text in rec.texts if text.startswith("tutor ")]
-    credited = rewards.get("tutor", {}).get("events", 0)
+    sent = [text for _, text in rec.texts if text.startswith("tutor ")]
+    credited = len(rec.scalars.get(E.TUTOR_CREDITED, []))
+    refused = sum(text.startswith(E.REFUSED_PREFIX) for _, text in rec.texts)
     return {
         "recording": str(rec.path),
         "steps": steps,
@@ -103,7 +104,9 @@ def summarise(rec: Recording) -> dict:
         "regions_with_history": len(regions_logged),
         "cells_with_history": len(cells),
         "rewards": rewards,
-        "tutor_rewards_received": len(tutor),
+        "tutor_rewards_sent": len(sent),
+        "tutor_rewards_received": credited + refused,
         "tutor_rewards_credited": credited,
+        "tutor_rewards_refused": refused,
         "entities": len(rec.entities),
     }

@@ -117,7 +117,9 @@ def blueprint() -> rerun.blueprint.Blueprint:
                     name="Learning progress per (region, bin); splits at 0",
                 ),
                 rr.blueprint.TimeSeriesView(
-                    origin="/", contents=["rewards/**", f"{E.TUTOR}/**"], name="Rewards (events) and tutor rewards"
+                    origin="/",
+                    contents=["rewards/**", f"{E.TUTOR}/**", f"{E.TUTOR_CREDITED}/**"],
+                    name="Rewards (events) and tutor rewards (sent, credited)",
                 ),
                 rr.blueprint.TimeSeriesView(origin=E.COMMAND, name="Actions: v, w, gripper"),
                 rr.blueprint.TimeSeriesView(origin=E.CHOSEN, name="Chosen region"),
@@ -197,6 +199,13 @@ class Recorder:
             static=True,
         )
         self.rec.log(
+            E.TUTOR_CREDITED,
+            rr.SeriesPoints(
+                names=["tutor reward (credited)"], colors=[[250, 190, 60]], markers=["diamond"], marker_sizes=[5.0]
+            ),
+            static=True,
+        )
+        self.rec.log(
             E.COLLISION, rr.SeriesPoints(names=["collision"], colors=[[200, 40, 40]], marker_sizes=[3.0]), static=True
         )
         self.rec.log(
@@ -219,6 +228,7 @@ class Recorder:
             (m.Rewards, self.on_rewards),
             (m.Motor, self.on_motor),
             (m.TutorReward, self.on_tutor),
+            (m.TutorAck, self.on_ack),
         ):
             bus.subscribe(cls, self._once(fn))
         if acks:
@@ -251,7 +261,7 @@ class Recorder:
         self._floor.setdefault(name, -(2**63))  # nothing pruned yet (a tutor's reward may carry step -1)
 
         def handle(msg) -> None:  # noqa: ANN001
-            key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward) else (msg.t,)
+            key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward | m.TutorAck) else (msg.t,)
             seen = self._seen[name]  # looked up each time: a checkpoint's restore replaces it
             if key in seen or msg.t <= self._floor[name]:
                 return
@@ -418,6 +428,15 @@ class Recorder:
         note = f" ({msg.note})" if msg.note else ""
         self._at(t)
         self.rec.log(E.LOG, rr.TextLog(f"tutor {msg.sender}: {msg.value:+g}{note}", level="INFO"))
+
+    def on_ack(self, ack: m.TutorAck) -> None:
+        """The hub's word on a tutor reward: credited (a point at the step its credit went to)
+        or refused (a log line with the reason). ``curiobot report`` counts these."""
+        if ack.accepted:
+            self._add(E.TUTOR_CREDITED, "scalars", max(ack.about, 0), (ack.value,))
+            return
+        self._at(max(ack.t, 0))
+        self.rec.log(E.LOG, rr.TextLog(f"{E.REFUSED_PREFIX} {ack.sender} #{ack.id}: {ack.reason}", level="WARN"))
 
     @property
     def closed(self) -> bool:

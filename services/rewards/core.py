@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -60,7 +61,10 @@ class RewardsCore:
         self.histories: dict[Key, RewardHistory] = {}
         self._percepts: dict[int, Percept] = {}
         self._learning: dict[int, Learning] = {}
-        self._tutor: list[float] = []
+        self._tutor: list[TutorReward] = []
+        """tutor rewards with no step named: credited to the next step joined, acknowledged then."""
+        self.tutor_counts = {"received": 0, "credited": 0, "refused": 0}
+        """the tutor rewards the hub heard (each id once), credited and refused: what its acks say."""
         self._waiting: list[TutorReward] = []
         """tutor rewards about a step the hub has not reached yet."""
         self._credited: list[tuple[int, int, int, float]] = []
@@ -111,6 +115,7 @@ class RewardsCore:
             if msg.id in heard:
                 return []
             heard.append(msg.id)
+        self.tutor_counts["received"] += 1
         acks: list[Rewards | TutorAck] = list(self._check_tutor(msg))
         return [*acks, *self._join_pending()] if self.judged else acks
 
@@ -119,8 +124,8 @@ class RewardsCore:
         if reason is not None:
             return [self._ack(msg, reason)]
         if msg.about < 0:
-            self._tutor.append(msg.value)
-            return [self._ack(msg, None, self.region, self.t, self.bin)]
+            self._tutor.append(msg)  # acknowledged with the step it is credited to, once joined
+            return []
         if msg.about > self.t:
             self._waiting.append(msg)
             return []
@@ -145,6 +150,7 @@ class RewardsCore:
         return None
 
     def _ack(self, msg: TutorReward, reason: str | None, region: int = -1, about: int = -1, b: int = -1) -> TutorAck:
+        self.tutor_counts["refused" if reason else "credited"] += 1
         return TutorAck(
             t=self.t,
             sender=msg.sender,
@@ -195,11 +201,19 @@ class RewardsCore:
         for store in (self._percepts, self._learning):
             for old in [k for k in store if k < t]:
                 del store[old]
-        out = self.step(percept, learning)
+        arrived, self._tutor = self._tutor, []
+        out = self.step(percept, learning, [r.value for r in arrived])
         self._last = out
-        acks = [self._credit(w) for w in self._waiting if w.about <= t]
+        acks = [self._credited_on_arrival(r, out) for r in arrived]
+        acks += [self._credit(w) for w in self._waiting if w.about <= t]
         self._waiting = [w for w in self._waiting if w.about > t]
         return [out, *acks]
+
+    def _credited_on_arrival(self, msg: TutorReward, out: Rewards) -> TutorAck:
+        """The ack of a reward that named no step: it went to the step just joined, its cell."""
+        if out.region < 0:
+            return self._ack(msg, f"step {out.t} taught the robot nothing (no region to credit)")
+        return self._ack(msg, None, out.region, out.t, out.bin)
 
     def _join_pending(self) -> list[Rewards | TutorAck]:
         """Join the oldest step whose percept and learning are both in (the verdict may have
@@ -222,7 +236,9 @@ class RewardsCore:
             return RewardEvent("fiducial", (abs(px) - abs(x)) + (abs(py) - abs(y)))
         return RewardEvent("fiducial", math.hypot(px, py) - math.hypot(x, y))
 
-    def step(self, percept: Percept, learning: Learning) -> Rewards:
+    def step(self, percept: Percept, learning: Learning, tutor: Sequence[float] = ()) -> Rewards:
+        """Step t's rewards: its events (``tutor``: the values of tutor rewards that named no
+        step, credited here), credited to the region of SM(t-1), and the terms that changed."""
         t, region, b = percept.t, learning.region, learning.bin
         cfg = self.cfg
         self._remember(t, region, b)
@@ -235,8 +251,7 @@ class RewardsCore:
             fiducial = self._fiducial(percept.fiducial_x, percept.fiducial_y)
             if fiducial is not None:
                 events.append(fiducial)
-        events.extend(RewardEvent("tutor", v) for v in self._tutor)
-        self._tutor.clear()
+        events.extend(RewardEvent("tutor", v) for v in tutor)
         changed: set[tuple[int, int, str]] = set()
         if region >= 0:
             for ev in events:
