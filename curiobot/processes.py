@@ -91,6 +91,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "127.0.0.1 (its URL is printed); the .rrd is written as without it",
     )
     p.add_argument(
+        "--web-port",
+        type=port_number,
+        default=None,
+        help="--view without a display: the web viewer's port on 127.0.0.1 (default: a free one)",
+    )
+    p.add_argument(
+        "--grpc-port",
+        type=port_number,
+        default=None,
+        help="--view: the port on 127.0.0.1 the recorder serves the live stream on (default: a free one)",
+    )
+    p.add_argument(
         "--trace",
         action="store_true",
         help="lockstep: every process traces its messages into RUN_DIR/trace, and at the end `up` "
@@ -132,21 +144,30 @@ def rerun_binary() -> str:
     return str(Path(sys.executable).parent / "rerun")
 
 
-def start_viewer(grpc_url: str, run_dir: Path) -> tuple[subprocess.Popen, str]:
-    """A Rerun viewer on the live stream: the native one when there is a display, else the
-    web viewer served on 127.0.0.1. Where to look is also written to ``run_dir/view.json``."""
+def start_viewer(grpc_port: int, run_dir: Path, web_port: int | None = None) -> tuple[subprocess.Popen, list[str]]:
+    """A Rerun viewer on the live stream the recorder serves on 127.0.0.1:``grpc_port``: the
+    native one when there is a display, else the web viewer served on 127.0.0.1:``web_port``
+    (a free port if None). Returns it and the lines that say where to look (also written to
+    ``run_dir/view.json``)."""
     rerun = rerun_binary()
+    grpc_url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
     log = open(run_dir / "logs" / "viewer.log", "w")  # noqa: SIM115 (the viewer outlives this call)
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         cmd = [rerun, "--bind", "127.0.0.1", "--port", "auto", grpc_url]
         where = f"a Rerun window (or: {rerun} {grpc_url})"
+        lines = [f"  live view      {where}"]
     else:
-        web = free_port()
+        web = web_port or free_port()
         cmd = [rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), grpc_url]
         where = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(grpc_url, safe='')}"
+        lines = [
+            f"  live view      {where}",
+            f"  from afar      ssh -L {web}:127.0.0.1:{web} -L {grpc_port}:127.0.0.1:{grpc_port} THIS-HOST, "
+            "then open the URL above where ssh runs",
+        ]
     (run_dir / "view.json").write_text(json.dumps({"grpc": grpc_url, "viewer": where}) + "\n")
     # in up's group (a terminal's ^C reaches it) and ended by the kernel when up dies
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), where
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), lines
 
 
 def _die_with_parent() -> None:
@@ -285,6 +306,11 @@ def cmd_up(args: argparse.Namespace) -> int:
         raise ConfigError("--trace needs --mode lockstep (a real-time step waits for its clock, not for its messages)")
     if not port_free(args.port):
         raise ConfigError(f"port {args.port} on 127.0.0.1 is in use (another process set? `curiobot down`, or --port)")
+    for flag, port in (("--web-port", args.web_port), ("--grpc-port", args.grpc_port)):
+        if port is not None and not args.view:
+            raise ConfigError(f"{flag} is a port of the live view: it needs --view")
+        if port is not None and (port == args.port or not port_free(port)):
+            raise ConfigError(f"{flag} {port}: the port on 127.0.0.1 is in use")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
     specs = process_set(cfg, person_tutors=tutor == "person")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -300,7 +326,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     secure = _secure(args, run_dir)
     if args.trace:  # every process started from here on inherits it (supervisord and the services)
         os.environ[TRACE_ENV] = str(run_dir / "trace")
-    live_port = free_port() if args.view else None
+    live_port = (args.grpc_port or free_port()) if args.view else None
     conf = run_dir / "supervisord.conf"
     conf.write_text(
         supervisor_conf(run_dir, specs, _service_args(args, cfg, tutor, run_dir), args.port, live_port, secure)
@@ -309,8 +335,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     _banner(args, cfg, tutor, run_dir)
     viewer = None
     if live_port is not None:
-        viewer, where = start_viewer(f"rerun+http://127.0.0.1:{live_port}/proxy", run_dir)
-        print(f"  live view      {where}")
+        viewer, lines = start_viewer(live_port, run_dir, args.web_port)
+        print("\n".join(lines))
     print("  stop           Ctrl-C or `make down`", flush=True)
     try:
         if stop.asked:  # stopped while it started: nothing runs yet

@@ -358,12 +358,15 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
     from curiobot.processes import rerun_binary
     from tests.conftest import free_port
 
-    ps = fast_realtime_set(tmp_path, "--view")
+    web, grpc = free_port(), free_port()
+    ps = fast_realtime_set(tmp_path, "--view", "--web-port", str(web), "--grpc-port", str(grpc))
     client = None
     try:
         ps.wait_step(5)
         view = json.loads((ps.run_dir / "view.json").read_text())
-        assert view["viewer"].startswith("http://127.0.0.1:")  # no display here: the web viewer, on loopback
+        # no display here: the web viewer, on loopback, on the ports asked for, and how to reach them
+        assert view["viewer"].startswith(f"http://127.0.0.1:{web}/") and f":{grpc}/proxy" in view["grpc"]
+        assert f"ssh -L {web}:127.0.0.1:{web} -L {grpc}:127.0.0.1:{grpc}" in ps.output()
         live = tmp_path / "live.rrd"
         rerun = rerun_binary()
         client = subprocess.Popen(
@@ -391,6 +394,28 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
     summary = json.loads(run_cli("report", str(rrd), "--json").stdout)
     assert summary["steps"] == ps.step()  # every step, up to the run's end
     assert leftover_processes(str(ps.run_dir)) == []
+    # real time sends a flush a step (a row a chunk); the recording is compacted at the end
+    assert chunks(rrd) < 150
+
+
+def chunks(rrd: Path) -> int:
+    """How many chunks a recording holds (``rerun rrd stats``)."""
+    from curiobot.processes import rerun_binary
+
+    stats = subprocess.run([rerun_binary(), "rrd", "stats", str(rrd)], capture_output=True, text=True)
+    return int(re.search(r"num_chunks = ([\d ]+)", stats.stdout).group(1).replace(" ", ""))
+
+
+def test_a_1000_step_lockstep_recording_is_compact_and_whole(tmp_path):
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", "--steps", "1000", "--scenario", "gripping")
+    try:
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    rrd = ps.run_dir / "recording.rrd"
+    assert rerun_verify(rrd).returncode == 0
+    assert chunks(rrd) <= 300
+    assert recorded_steps(rrd) == list(range(1001))  # every step once (the start's raw(0) too)
 
 
 def test_topic_list_echo_and_hz_look_into_a_running_set(tmp_path):

@@ -159,8 +159,10 @@ class MergeFailed(Exception):
 
 
 def finalise(run_dir: Path) -> Path | None:
-    """Merge the segments into ``recording.rrd`` with the rerun CLI (also repairs a killed
-    recorder's segment, which lacks its footer). Returns the recording, or None."""
+    """Merge the segments into ``recording.rrd`` with the rerun CLI, compacted (``rerun rrd
+    optimize``: what the recorder sent a flush at a time, often a row a chunk in real time,
+    becomes a few chunks per entity, so a viewer loads the whole run at once); it also repairs
+    a killed recorder's segment, which lacks its footer. Returns the recording, or None."""
     parts = segments(run_dir)
     if not parts:
         return None
@@ -168,13 +170,13 @@ def finalise(run_dir: Path) -> Path | None:
     rerun = Path(sys.executable).parent / "rerun"
     tmp = run_dir / "recording.merging.rrd"
     done = subprocess.run(
-        [str(rerun), "rrd", "merge", *map(str, parts), "-o", str(tmp)], capture_output=True, text=True
+        [str(rerun), "rrd", "optimize", *map(str, parts), "-o", str(tmp)], capture_output=True, text=True
     )
     if done.returncode != 0:
         tmp.unlink(missing_ok=True)
         said = [line for line in done.stderr.strip().splitlines() if line.startswith("Error")] or ["(no reason given)"]
         kept = ", ".join(p.name for p in parts)
-        raise MergeFailed(f"rerun rrd merge: {said[-1]}; the recording's segments are kept ({kept})")
+        raise MergeFailed(f"rerun rrd optimize: {said[-1]}; the recording's segments are kept ({kept})")
     tmp.replace(out)
     for p in parts:
         p.unlink()
