@@ -2,7 +2,7 @@
 
 One table, ``BENCHES``: the world with fusion, the learner, action selection, the whole
 loop in one process, the process set over zenoh, the three-activity curiosity test and
-what the services' checkpoints cost. Each returns a flat dict of
+what the services' checkpoints cost, and how far the live web viewer lags the robot. Each returns a flat dict of
 figures; ``print_report`` shows it as a table. On a noisy machine compare ratios
 measured in one run, not absolute numbers across runs.
 """
@@ -15,6 +15,7 @@ import functools
 import json
 import os
 import queue
+import shutil
 import statistics
 import subprocess
 import sys
@@ -38,6 +39,7 @@ from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.node import Checkpoint
+from curiobot.session_bench import bench_demo, bench_liveview
 from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import zenoh_config
@@ -472,6 +474,8 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "zenoh": bench_zenoh,
     "curiosity": bench_curiosity,
     "checkpoint": bench_checkpoint,
+    "liveview": bench_liveview,
+    "demo": bench_demo,
 }
 
 
@@ -492,6 +496,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     names = list(BENCHES) if args.name == "all" else [args.name]
+    if args.name == "all" and shutil.which("chromium") is None:
+        names.remove("liveview")  # the one that needs a browser: `bench all` runs on a bare machine
+        print("bench liveview: left out (no chromium on PATH; Debian: apt-get install chromium)", file=sys.stderr)
     results = {}
     for name in names:
         results[name] = BENCHES[name](args)

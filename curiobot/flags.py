@@ -7,6 +7,7 @@ exit status 2.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,8 @@ RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")
 ENDPOINT_FILE = "endpoint"
 """in a run directory: the router endpoint of the running set (written by ``up``)."""
 SECURE_FILE = "secure"
+RUN_FILE = "run.json"
+"""what a set runs (scenario, condition, seed, mode), for the tools that join it."""
 """in a run directory of ``up --secure``: the path of the secure directory the set uses."""
 
 CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
@@ -235,24 +238,35 @@ def add_run_dir_flag(p: argparse.ArgumentParser) -> None:
     )
 
 
-def running_set_endpoint(run_dir: str | Path | None) -> list[str] | None:
-    """The router endpoint a running set wrote into its run directory, if there is one."""
+def _run_file(run_dir: str | Path | None, name: str) -> str | None:
+    """A file a running set wrote into its run directory (default: runs/current), if there."""
     path = Path(run_dir) if run_dir else RUNS / "current"
     try:
-        text = (path / ENDPOINT_FILE).read_text().strip()
+        text = (path / name).read_text().strip()
     except OSError:
         return None
+    return text or None
+
+
+def running_set_endpoint(run_dir: str | Path | None) -> list[str] | None:
+    """The router endpoint a running set wrote into its run directory, if there is one."""
+    text = _run_file(run_dir, ENDPOINT_FILE)
     return [text] if text else None
 
 
 def running_set_secure(run_dir: str | Path | None) -> str | None:
     """The secure directory of a running set started with ``up --secure``, if it is one."""
-    path = Path(run_dir) if run_dir else RUNS / "current"
+    return _run_file(run_dir, SECURE_FILE)
+
+
+def running_set_run(run_dir: str | Path | None) -> dict[str, Any]:
+    """What a running set runs (``up`` writes it: scenario, condition, seed, mode), or {}."""
+    text = _run_file(run_dir, RUN_FILE)
     try:
-        text = (path / SECURE_FILE).read_text().strip()
-    except OSError:
-        return None
-    return text or None
+        found = json.loads(text) if text else {}
+    except ValueError:
+        return {}
+    return found if isinstance(found, dict) else {}
 
 
 def open_bus(

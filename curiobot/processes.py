@@ -32,6 +32,7 @@ from typing import Any
 from curiobot import tracing
 from curiobot.flags import (
     ENDPOINT_FILE,
+    RUN_FILE,
     RUNS,
     SECURE_FILE,
     add_run_dir_flag,
@@ -49,7 +50,7 @@ from curiobot.service import WRITE_FAILED
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
-from curiobot.shared.config import ConfigError, RunConfig, toml_value
+from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
 from curiobot.watch import RunWatch
@@ -65,6 +66,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
     p.add_argument("--mode", choices=tuple(CLOCKS), default="realtime", help="world clock")
     p.add_argument("--port", type=port_number, default=7447, help="router port on 127.0.0.1")
+    p.add_argument(
+        "--stand-in",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="with a person tutor: the scripted tutor (deploy/overlays/stand-in-tutor.toml) rewards "
+        "the robot until the person's first reward, then falls silent (default: on)",
+    )
     p.add_argument(
         "--tutor",
         choices=("person", "auto"),
@@ -192,7 +200,8 @@ def port_free(port: int) -> bool:
 
 def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
     """The services of a set in start order (by priority; registry order among equals)."""
-    chosen = [s for s in SPECS if s.wanted(cfg) and not (person_tutors and s.person_may_replace)]
+    replaced = person_tutors and not cfg.tutor.stand_in
+    chosen = [s for s in SPECS if s.wanted(cfg) and not (replaced and s.person_may_replace)]
     return sorted(chosen, key=lambda s: s.priority)
 
 
@@ -312,6 +321,11 @@ def cmd_up(args: argparse.Namespace) -> int:
         if port is not None and (port == args.port or not port_free(port)):
             raise ConfigError(f"{flag} {port}: the port on 127.0.0.1 is in use")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
+    if cfg.condition == "interactive" and tutor == "person" and args.stand_in:
+        # the scripted tutor stands in until the person's first key press (its settings first,
+        # so the person's own overlays win)
+        args.config = [str(DEPLOY / "overlays" / "stand-in-tutor.toml"), *(args.config or ())]
+        cfg = run_config(args, condition="interactive")
     specs = process_set(cfg, person_tutors=tutor == "person")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
@@ -332,6 +346,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         supervisor_conf(run_dir, specs, _service_args(args, cfg, tutor, run_dir), args.port, live_port, secure)
     )
     (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
+    run = {"scenario": cfg.scenario.source or cfg.scenario.name, "condition": cfg.condition, "seed": cfg.seed}
+    (run_dir / RUN_FILE).write_text(json.dumps({**run, "mode": args.mode, "steps": args.steps}) + "\n")
     _banner(args, cfg, tutor, run_dir)
     viewer = None
     if live_port is not None:

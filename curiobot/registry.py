@@ -91,7 +91,8 @@ class ServiceSpec:
     when: Callable[[RunConfig], bool] | None = None
     """part of a run only when this holds (None: always)."""
     person_may_replace: bool = False
-    """``up --tutor person`` leaves it out: a person at ``curiobot tutor`` takes its place."""
+    """``up --tutor person`` leaves it out: a person at ``curiobot tutor`` takes its place
+    (unless it stands in for the person until their first reward, ``[tutor] stand_in``)."""
     needs_bus: bool = True
     """opens a client session of the router (the router itself does not)."""
     serves_live: bool = False
@@ -174,7 +175,10 @@ def _action(cfg: RunConfig, seeds: Seeds) -> Service:
 
 def _tutor(cfg: RunConfig, seeds: Seeds) -> Service:
     core = ScriptedTutor(cfg.tutor, seeds["tutor"])
-    return Service("tutor", core, {m.Raw: core.on_raw})
+    inputs: dict[type, Callable[[Any], list[Any]]] = {m.Raw: core.on_raw}
+    if cfg.tutor.stand_in:  # it listens for the person who takes over
+        inputs[m.TutorReward] = core.on_tutor
+    return Service("tutor", core, inputs)
 
 
 CLOCKS: dict[str, Callable[[RunConfig], WorldClock]] = {

@@ -8,7 +8,7 @@ import sys
 import time
 
 from curiobot import registry
-from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, seconds
+from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, running_set_run, seconds
 from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
 from curiobot.services.tutor.screen import TutorScreen
 from curiobot.shared.bins import motor_bins
@@ -46,7 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_tutor(args: argparse.Namespace) -> int:
-    cfg = load_run_config(args.config, seed=getattr(args, "seed", None))
+    # the running set's own scenario (which motor dimensions it allows) when it is found here
+    joined = running_set_run(args.run_dir) if not (args.connect or args.zenoh) else {}
+    cfg = load_run_config(args.config, scenario=joined.get("scenario"), seed=getattr(args, "seed", None))
     bound = cfg.rewards.tutor_bound
     if args.action == "send":
         try:
@@ -66,10 +68,13 @@ def cmd_tutor(args: argparse.Namespace) -> int:
             spec = registry.spec("tutor")
             return spec.node(registry.build("tutor", cfg), registry.NodeContext(cfg, bus)).run()
         period = cfg.world.dt * cfg.world.ticks_per_step
-        client = TutorClient(bus, args.sender, reaction_steps=round(cfg.tutor.reaction_time / period))
+        clock = next(s.name for s in registry.SPECS if s.drives_loop)  # its liveliness: the world runs
+        client = TutorClient(bus, args.sender, reaction_steps=round(cfg.tutor.reaction_time / period), world=clock)
         if args.action == "send":
             return _send(client, entry, args.timeout)
-        TutorScreen(client, bound, motor_bins(cfg.motivation, offset=0), args.ack_timeout).run()
+        sc = cfg.scenario
+        allowed = (sc.translational, sc.rotational, sc.gripper)
+        TutorScreen(client, bound, motor_bins(cfg.motivation, offset=0), args.ack_timeout, allowed).run()
     return 0
 
 

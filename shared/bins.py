@@ -95,16 +95,18 @@ class MotorBins:
             hi[d] = e[i + 1] if i + 1 < len(e) else np.inf
         return lo, hi
 
-    def name(self, b: int) -> str:
-        """A person's name for a bin, e.g. 'v+ w- close' (v-/v+ and w-/w+ with two bins each)."""
+    def name(self, b: int, allowed: tuple[bool, bool, bool] = (True, True, True)) -> str:
+        """A person's name for a bin, e.g. 'v+ w- close' (v-/v+ and w-/w+ with two bins each).
+        ``allowed``: which of v, w and the gripper the scenario lets the robot use; a pinned
+        one is left out of the name (in gripping, where v is 0, a bin is 'w+ close')."""
         nv, nw, ng = self.shape
         iv, iw, ig = b // (nw * ng), (b // ng) % nw, b % ng
         parts = []
-        if nv > 1:
+        if nv > 1 and allowed[0]:
             parts.append(("v-", "v+")[iv] if nv == 2 else f"v{iv}")
-        if nw > 1:
+        if nw > 1 and allowed[1]:
             parts.append(("w-", "w+")[iw] if nw == 2 else f"w{iw}")
-        if ng > 1:
+        if ng > 1 and allowed[2]:
             parts.append(("open", "none", "close")[ig])
         return " ".join(parts) or "all"
 

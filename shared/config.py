@@ -316,6 +316,10 @@ class TutorConfig:
     rich: bool = False
     """the rich tutor: also rewards grips, closing on the object and turning toward it
     (services/tutor/scripted.py); false: approach/retreat only."""
+    stand_in: bool = False
+    """with a person at ``curiobot tutor`` (``scripted = false``): the scripted tutor still
+    runs and rewards until the first reward from anyone else, then falls silent for the rest
+    of the run (``up``'s real-time demo: a grip within minutes with no one at the keyboard)."""
     turn_reward: float = 0.25
     """rich tutor: value for turning toward the object (its negative for away)."""
     min_turn_deg: float = 2.0

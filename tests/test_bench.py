@@ -112,3 +112,17 @@ def test_cpu_by_process_counts_a_process_tree_by_service_name():
         outsider.kill()
         outsider.wait()
     assert process_tree(root.pid) == {}
+
+
+def test_a_stage_beside_the_critical_path_counts_zero():
+    """When motor(t) reaches the world after recorded(t), the world's stage starts from the
+    action's put: the recorder's stage ran beside the path and must not be added to the step."""
+    parts = dict.fromkeys(tracing.PARTS, 1)
+    found = [(dict(parts), cin) for _, (*_, cin), _, _ in tracing.CHAIN]
+    found[-1] = (dict(parts), "Motor")  # the world released by motor(t), not recorded(t)
+    on_path = tracing._critical(found)
+    by_stage = {service: sum(p.values()) for (service, *_), p in zip(tracing.CHAIN, on_path, strict=True)}
+    assert by_stage["recorder"] == 0
+    assert all(v == len(tracing.PARTS) for s, v in by_stage.items() if s != "recorder")
+    found[-1] = (dict(parts), "Recorded")  # released by recorded(t): every stage is on the path
+    assert all(sum(p.values()) == len(tracing.PARTS) for p in tracing._critical(found))

@@ -95,3 +95,32 @@ def test_the_tutor_gives_a_verdict_on_every_step_after_its_reward_and_judges_a_s
     assert tutor.on_raw(raw(4, x=0.3)) == out[4]  # re-published: the same answer, reward and verdict
     assert tutor.on_raw(raw(3, x=0.3)) == []  # an old step
     assert tutor.rng.bit_generator.state == draws  # judged once: no second draw
+
+
+def test_a_stand_in_tutor_falls_silent_at_another_tutors_first_reward():
+    tutor = ScriptedTutor(TutorConfig(attention=1.0, delay=0, stand_in=True), sender="scripted")
+    out = [tutor.on_raw(raw(t, x=0.1 * t)) for t in range(4)]
+    assert any(isinstance(o, TutorReward) for step in out for o in step)  # it teaches meanwhile
+    assert tutor.on_tutor(TutorReward(t=3, value=-1.0, sender="scripted", id=9)) == []  # its own: nothing
+    assert tutor.stood_aside_at is None
+    tutor.on_tutor(TutorReward(t=3, value=1.0, sender="pat@42", id=1))
+    assert tutor.stood_aside_at == 3
+    assert [tutor.on_raw(raw(t, x=0.1 * t)) for t in range(4, 8)] == [[]] * 4  # silent from then on
+
+
+def test_a_tutor_that_does_not_stand_in_ignores_other_tutors():
+    tutor = ScriptedTutor(TutorConfig(attention=1.0, delay=0), sender="scripted")
+    tutor.on_tutor(TutorReward(t=0, value=1.0, sender="pat@42", id=1))
+    assert tutor.stood_aside_at is None and tutor.on_raw(raw(0))
+
+
+def test_the_demo_grips_within_five_minutes_in_at_least_9_of_10_seeds():
+    """`curiobot bench demo`: the `make up` demo's configuration (the stand-in tutor, no person)."""
+    import argparse
+
+    from curiobot.session_bench import bench_demo
+
+    figures = bench_demo(argparse.Namespace(steps=None))
+    assert figures["steps"] == 600  # 5 minutes at 2 steps/s
+    firsts = [figures[f"first_grip_seed_{s}"] for s in range(10)]
+    assert sum(1 for f in firsts if f is not None and f <= 600) >= 9

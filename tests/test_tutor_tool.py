@@ -170,10 +170,16 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
             )
             term.wait_for("connected", pump=pump)
             term.wait_for("heading", pump=pump)
-            term.wait_for("object at distance", timeout=30, pump=pump)
+            term.wait_for("object seen at distance", timeout=30, pump=pump)
             term.read()
             screen = term.shown()
-            assert "pose x" in screen and "heading" in screen and "bumpers" in screen and "last command v" in screen
+            assert "pose x" in screen and "heading" in screen and "bumpers" in screen
+            # the cell and the command on screen are of one step, and say which
+            learnt = re.search(r"learning at step (\d+): region \d+, bin \d+ \(([^)]*)\)", screen)
+            commanded = re.search(r"last command \(step (\d+)\) v ", screen)
+            assert learnt and commanded and learnt.group(1) == commanded.group(1), screen
+            assert learnt.group(2) in ("v-", "v+")  # reach_goal: bins named by v alone (w and the gripper pinned)
+            assert re.search(r"object seen at distance [\d.]+ m, bearing [+-]\d+° \(ahead", screen), screen
             time.sleep(0.5)
             term.read()
             shown = _step_on_screen(term.shown())
@@ -185,6 +191,8 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
             assert shown - reaction - 3 <= credited <= shown - reaction + 1
             assert rewards[-1].about == acks[-1].about == credited
             assert any(x.region == acks[-1].region and x.bin == acks[-1].bin for _, x in terms)
+            # the person's own reward is in the recent list, with where it was credited
+            term.wait_for(f"step {credited}: your +1 -> region {acks[-1].region}, bin {acks[-1].bin}", pump=pump)
             term.wait_for("the run has ended", timeout=40, pump=pump)
             assert "grips" in term.shown() and "collisions" in term.shown()
             term.type("q")

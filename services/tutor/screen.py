@@ -24,7 +24,7 @@ from prompt_toolkit.key_binding import KeyBindings
 from prompt_toolkit.layout import HSplit, Layout, Window
 from prompt_toolkit.layout.controls import BufferControl, FormattedTextControl
 
-from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
+from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry, side
 from curiobot.shared.bins import MotorBins
 
 GOOD, BAD = 1.0, -1.0
@@ -32,10 +32,18 @@ GOOD, BAD = 1.0, -1.0
 
 class TutorScreen:
     def __init__(
-        self, client: TutorClient, bound: float, bins: MotorBins | None = None, ack_timeout: float = 3.0
+        self,
+        client: TutorClient,
+        bound: float,
+        bins: MotorBins | None = None,
+        ack_timeout: float = 3.0,
+        allowed: tuple[bool, bool, bool] = (True, True, True),
     ) -> None:
+        """``allowed``: which of v, w and the gripper the run's scenario lets the robot use
+        (bins are named by those only)."""
         self.client, self.bound = client, bound
         self.bins = bins or MotorBins(offset=0)
+        self.allowed = allowed
         self.ack_timeout = ack_timeout
         self.log: list[str] = []
         self.pending: dict[int, tuple[Entry, float]] = {}
@@ -59,7 +67,7 @@ class TutorScreen:
 
         body = HSplit(
             [
-                Window(FormattedTextControl(self._status), height=13),
+                Window(FormattedTextControl(self._status), height=15),
                 Window(height=1, char="─"),
                 Window(FormattedTextControl(self._log_text)),
                 Window(height=1, char="─"),
@@ -71,38 +79,79 @@ class TutorScreen:
             layout=Layout(body, focused_element=self.input), key_bindings=keys, full_screen=True
         )
 
+    def bin_name(self, b: int) -> str:
+        return self.bins.name(b, self.allowed)
+
     def _status(self) -> str:
         c = self.client
-        if c.ended is not None:
+        if c.has_ended and c.ended is not None:
             state = f"the run has ended at step {c.ended.steps}"
         else:
             state = "connected" if c.connected else "waiting for the robot..."
         rate = c.steps_per_second
         x, y, h = c.pose
         bumpers = ", ".join(n for n, on in zip(("left", "right", "front"), c.bumpers) if on) or "none"
-        gripper = "holding the object" if c.holding else f"closure {c.closure:.2f}"
-        if c.object is None:
-            seen = "object not seen"
-        else:
-            seen = f"object at distance {c.object[0]:.2f} m, bearing {math.degrees(c.object[1]):+.0f}°"
-        cmd = c.command
-        command = (
-            "-" if cmd is None else f"v {cmd.translational:+.2f} m/s  w {cmd.rotational:+.3f} rad/s  {cmd.gripper}"
-        )
         terms = "  ".join(f"{k} {v:+.3f}" for k, v in sorted(c.terms.items())) or "none"
-        recent = "\n".join("  " + r for r in c.recent[-3:]) or "  (none yet)"
+        recent = "\n".join("  " + r for r in self._recent()) or "  (none yet)"
         return (
             f" curiobot tutor — {state}\n"
             f" step {c.step}   {f'{rate:.1f} steps/s' if rate is not None else '- steps/s'}   regions {c.region_count}\n"
             f" pose x {x:+.2f} m  y {y:+.2f} m  heading {math.degrees(h):+.0f}°\n"
-            f" {seen}\n"
-            f" last command {command}\n"
-            f" bumpers {bumpers}   gripper {gripper}\n"
-            f" region {c.region}, bin {c.bin} ({self.bins.name(c.bin)})   learning progress {c.lp:+.5f}\n"
+            f" {self._object()}\n"
+            f" bumpers {bumpers}   gripper {self._gripper()}\n"
+            f"{self._step_lines()}"
             f" reward terms {terms}\n"
             f" recent rewards:\n{recent}\n"
             f" keys: g good (+1)  b bad (-1)  or type a number [note] + Enter   q quit"
         )
+
+    def _object(self) -> str:
+        """Where the object is: as the robot's fiducial finder sees it, and as the world has it
+        when the robot does not (the person watches the world)."""
+        c = self.client
+        if c.object is not None:
+            d, b = c.object
+            return f"object seen at distance {d:.2f} m, bearing {math.degrees(b):+.0f}° ({side(b)})"
+        if c.truth is None:
+            return "object: not known yet"
+        d, b = c.truth
+        return f"object {d:.1f} m {side(b)} (the robot does not see it)"
+
+    def _gripper(self) -> str:
+        c = self.client
+        if c.holding:
+            return "holding the object"
+        inner, outer = (*c.beams, False, False)[:2]
+        where = (
+            "object between the paddles"
+            if inner
+            else "object at the paddles' tips"
+            if outer
+            else "nothing between the paddles"
+        )
+        return f"closure {c.closure:.2f}, {where}"
+
+    def _step_lines(self) -> str:
+        """The cell and the command of one step, with that step's number."""
+        view = self.client.newest_step
+        if view is None:
+            return " learning at step -: no cell and command yet\n last command -\n"
+        cmd = view.command
+        return (
+            f" learning at step {view.t}: region {view.region}, bin {view.bin} ({self.bin_name(view.bin)})"
+            f"   learning progress {view.lp:+.5f}\n"
+            f" last command (step {view.t}) v {cmd.translational:+.2f} m/s  w {cmd.rotational:+.3f} rad/s  {cmd.gripper}\n"
+        )
+
+    def _recent(self) -> list[str]:
+        """The hub's reward events and this person's own rewards, where each was credited."""
+        own = [
+            f"step {a.about}: your {a.value:+g} -> region {a.region}, bin {a.bin} ({self.bin_name(a.bin)})"
+            if a.accepted
+            else f"your {a.value:+g} refused: {a.reason}"
+            for a in self.client.own
+        ]
+        return [*self.client.recent[-2:], *own[-2:]]
 
     def _log_text(self) -> str:
         return "\n".join(self.log[-12:])
@@ -139,14 +188,14 @@ class TutorScreen:
             del self.pending[rid]
             if ack.accepted:
                 where = (
-                    f"region {ack.region}, bin {ack.bin} ({self.bins.name(ack.bin)})"
+                    f"region {ack.region}, bin {ack.bin} ({self.bin_name(ack.bin)})"
                     if ack.bin >= 0
                     else f"region {ack.region}"
                 )
                 self.log.append(f"reward {entry.value:+g} credited to step {ack.about}, {where}")
             else:
                 self.log.append(f"reward {entry.value:+g} refused by the hub: {ack.reason}")
-        if c.ended is not None and not self._ended_shown:
+        if c.has_ended and c.ended is not None and not self._ended_shown:
             self._ended_shown = True
             e = c.ended
             goal = f"goal reached at step {e.goal_step}" if e.goal_step is not None else "goal not reached"

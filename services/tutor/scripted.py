@@ -65,18 +65,28 @@ class ScriptedTutor:
         self._seen: deque[Seen] = deque(maxlen=cfg.delay + 2)
         self._last_t = -1
         self._last_out: list[TutorReward | TutorSeen] = []
+        self.stood_aside_at: int | None = None
+        """stand-in: the step at which someone else's first reward came (silent from then on)."""
 
     def on_raw(self, raw: Raw) -> list[TutorReward | TutorSeen]:
         """This step's reward (if the tutor is watching and something happened), then the
         verdict ``TutorSeen(t)``. A re-published raw(t) is not judged twice: the same answer is
         repeated (a restarted hub may be waiting for it; the hub takes a reward id once). A
         reward's id is its step + 1, so a restarted tutor sends no id twice for two rewards."""
+        if self.stood_aside_at is not None:
+            return []
         if raw.t <= self._last_t:
             return list(self._last_out) if raw.t == self._last_t else []
         self._last_t = raw.t
         rewards = self._judge_step(raw)
         self._last_out = [*rewards, TutorSeen(raw.t, self.sender, rewards[0].id if rewards else 0)]
         return list(self._last_out)
+
+    def on_tutor(self, msg: TutorReward) -> list[TutorReward | TutorSeen]:
+        """Stand-in: another tutor's first reward (a person's key press) silences this one."""
+        if self.cfg.stand_in and msg.sender != self.sender and self.stood_aside_at is None:
+            self.stood_aside_at = max(self._last_t, 0)
+        return []
 
     def _judge_step(self, raw: Raw) -> list[TutorReward]:
         self._seen.append(seen(raw))
