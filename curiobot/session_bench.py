@@ -81,6 +81,7 @@ def bench_liveview(args: argparse.Namespace) -> dict:
         "lag_seconds_p95": round(_p95(lag) * period, 2),
         "lag_seconds_max": round(max(lag) * period, 2),
         "held_lag_steps_max": max(held),
+        "share_within_2_seconds": round(sum(1 for d in lag if d * period <= 2.0) / len(lag), 3),
     }
 
 

@@ -16,6 +16,7 @@ import pytest
 
 from curiobot.services.tutor.client import TutorInputError, parse_entry
 from curiobot.shared import messages as m
+from curiobot.shared.layout import SENSOR_DIM
 from tests.conftest import CURIOBOT, ROOT, client_bus, start_router
 
 ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
@@ -90,6 +91,14 @@ def test_parse_entry_refuses(text):
 
 
 @pytest.mark.integration
+def hub_step(bus, t: int) -> None:
+    """The loop's messages of step t that the hub joins: percept, learning in region 0 and, as
+    the default configuration's hub waits for a scripted tutor's verdict, an empty verdict."""
+    bus.publish(m.TutorSeen(t, "scripted", 0))
+    bus.publish(m.Percept(t=t, s=(0.5,) * SENSOR_DIM))
+    bus.publish(m.Learning(t=t, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=1))
+
+
 def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     # the deployment's shape: a router process, the hub and the tool as its clients, the test a client too
@@ -113,7 +122,12 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
                 assert time.monotonic() < deadline
             time.sleep(0.5)
             term.type("g")
-            term.wait_for("credited to step", pump=pump)
+            # no world here: a reward that names no step is credited to the next step the hub
+            # joins, so the test plays the loop's part for one step
+            term.wait_for("sent +1 (good)", pump=pump)
+            settle(pump, lambda: rewards)
+            hub_step(bus, 1)
+            term.wait_for("credited to step 1", pump=pump)
             settle(pump, lambda: rewards and acks)
             assert [(r.value, r.sender) for r in rewards] == [(1.0, "pat")]
             assert acks and acks[-1].accepted and acks[-1].sender == "pat"
@@ -122,7 +136,10 @@ def test_a_key_press_reaches_the_reward_hub_and_bad_input_sends_nothing(port):
             term.type("99\r")
             term.wait_for("outside", pump=pump)
             term.type("-2 nope\r")
-            term.wait_for("reward -2 credited", pump=pump)
+            term.wait_for("sent -2 (nope)", pump=pump)
+            settle(pump, lambda: len(rewards) >= 2)
+            hub_step(bus, 2)
+            term.wait_for("reward -2 credited to step 2", pump=pump)
             settle(pump, lambda: len(rewards) >= 2)
             for _ in range(10):
                 pump()

@@ -167,9 +167,9 @@ class TutorScreen:
         rid = self.client.send(entry)
         self.pending[rid] = (entry, time.monotonic())
         note = f" ({entry.note})" if entry.note else ""
-        self.log.append(
-            f"sent {entry.value:+g}{note} about step {max(self.client.step - self.client.reaction_steps, 0)} ..."
-        )
+        c = self.client
+        about = f"about step {max(c.step - c.reaction_steps, 0)}" if c.step >= 0 else "for the hub's next step"
+        self.log.append(f"sent {entry.value:+g}{note} {about} ...")
 
     def _poll(self) -> None:
         c = self.client
