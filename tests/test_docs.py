@@ -1,4 +1,5 @@
-"""The README's Python examples run as written (each in a fresh interpreter, in a scratch folder)."""
+"""The Python examples of the README and of every documentation page run as written (each in a
+fresh interpreter, in a scratch folder); the README stays a front page."""
 
 from __future__ import annotations
 
@@ -10,15 +11,38 @@ import pytest
 
 from tests.conftest import ROOT
 
-BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCKS = [
+    (page.relative_to(ROOT), code)
+    for page in PAGES
+    for code in re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
+]
 
 
-def test_the_readme_has_its_examples():
+def test_the_pages_have_their_examples():
     assert len(BLOCKS) >= 3
 
 
-@pytest.mark.parametrize("code", BLOCKS, ids=lambda c: c.splitlines()[0][:40])
-def test_a_readme_example_runs(code, tmp_path):
+def test_the_readme_is_a_front_page():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.encode()) <= 25 * 1024
+    assert "make up" in readme and "make test" in readme
+    linked = set(re.findall(r"\]\(docs/([a-z-]+\.md)\)", readme))
+    assert {p.name for p in PAGES[1:]} <= linked  # one line per documentation page
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_relative_link_of_a_page_is_there(page):
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)  # links, not code
+    targets = re.findall(r"\]\(([^)\s]+)\)", text)
+    missing = [
+        t for t in targets if not re.match(r"^(https?:|#|mailto:)", t) and not (page.parent / t.split("#")[0]).exists()
+    ]
+    assert missing == []
+
+
+@pytest.mark.parametrize("code", [code for _, code in BLOCKS], ids=[f"{p}:{c.splitlines()[0][:30]}" for p, c in BLOCKS])
+def test_an_example_runs(code, tmp_path):
     done = subprocess.run(
         [sys.executable, "-c", code],
         cwd=tmp_path,
