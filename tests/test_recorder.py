@@ -69,7 +69,9 @@ def test_the_cell_being_learnt_is_named_beside_the_robot(recording):
     path, _ = recording
     labels = [x for x in components(path, E.CELL)["Points2D:labels"] if x]
     assert labels and all(lab[0].startswith("region ") and " · LP " in lab[0] for lab in labels)
-    assert any(word in labels[-1][0] for word in ("v+", "v-"))  # a motor bin by its name
+    # a motor bin by its name, in what gripping lets the robot do: w and the gripper, v pinned at 0
+    assert any(word in labels[-1][0] for word in ("w+", "w-"))
+    assert not any(word in lab[0] for lab in labels for word in ("v+", "v-"))
 
 
 def test_splits_are_marked_on_the_lp_plot_and_the_goal_is_labelled(recording):
@@ -209,3 +211,20 @@ def test_what_is_buffered_goes_out_on_a_timer_before_a_batch_is_full(tmp_path):
     node = recorder_node(cfg, LocalBus(), tmp_path / "run")
     assert [(period, fn.__name__) for period, fn in node.ticks] == [(SEND_EVERY, "send_pending")]
     node.close()
+
+
+def test_the_cell_label_keeps_off_the_goals_label_and_inside_the_arena():
+    from curiobot.services.recorder.recorder import LABEL_CHAR, LABEL_OFFSET, label_at
+
+    bounds = (-5.0, -2.5, 5.0, 2.5)
+    text = "region 6 · w+ close · LP +0.027"
+    # gripping: the robot just below the object: the label goes below the robot, not onto the object
+    x, y = label_at((-2.5, -0.37), (-2.5, 0.0), bounds, text)
+    assert y == pytest.approx(-0.37 - LABEL_OFFSET) and x == pytest.approx(-2.5)
+    # the robot just above it: above
+    assert label_at((-2.5, 0.4), (-2.5, 0.0), bounds, text)[1] == pytest.approx(0.4 + LABEL_OFFSET)
+    # far from the object: above the robot, as before
+    assert label_at((3.0, 0.0), (-2.5, 0.0), bounds, text) == pytest.approx((3.0, LABEL_OFFSET))
+    # by a wall: the text's half-width kept inside the arena, and the label below its top wall
+    x, y = label_at((4.9, 2.4), None, bounds, text)
+    assert x + 0.5 * LABEL_CHAR * len(text) <= 5.0 and y <= 2.5

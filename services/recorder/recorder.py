@@ -164,6 +164,11 @@ class Recorder:
         self._ack_to = None
         self._ack_lock = threading.Lock()
         self._bins = motor_bins(cfg.motivation)
+        sc = cfg.scenario
+        self._allowed = (sc.translational, sc.rotational, sc.gripper)
+        """which motor dimensions the scenario lets the robot use: the cell label names only those."""
+        self._bounds = (-1e9, -1e9, 1e9, 1e9)
+        """the arena's extent (x0, y0, x1, y1): the cell label stays inside it."""
         self._closed = False
         self._seen: dict[str, set[tuple]] = {}
         self._floor: dict[str, int] = {}
@@ -175,6 +180,9 @@ class Recorder:
         self.rec.log(E.WORLD, rr.Transform3D(scale=Y_UP), static=True)
         arena = load_arena(self.cfg.scenario.world)
         walls = [list(b.corners) + [b.corners[0]] for b in arena.boxes if b.kind != OBSTACLE]
+        xs, ys = [x for w in walls for x, _ in w], [y for w in walls for _, y in w]
+        if xs:
+            self._bounds = (min(xs), min(ys), max(xs), max(ys))
         self.rec.log(E.WALLS, rr.LineStrips2D(walls, colors=[90, 90, 90]), static=True)
         obstacles = [b for b in arena.boxes if b.kind == OBSTACLE]
         self.rec.log(
@@ -394,8 +402,8 @@ class Recorder:
         self._add(f"{E.ERROR}/{msg.region}/{msg.bin}", "scalars", msg.t, (msg.mean_error,))
         pose = self._poses.get(msg.t)
         if pose is not None and 0 <= msg.bin < self._bins.count:
-            label = f"region {msg.region} · {self._bins.name(msg.bin)} · LP {msg.lp:+.3f}"
-            self._add(E.CELL, "labelled", msg.t, (pose[0], pose[1] + 0.45, label))
+            label = f"region {msg.region} · {self._bins.name(msg.bin, self._allowed)} · LP {msg.lp:+.3f}"
+            self._add(E.CELL, "labelled", msg.t, (*label_at(pose, self._goal, self._bounds, label), label))
         if msg.split is not None:
             sp = msg.split
             self._add(E.SPLITS, "scalars", msg.t, (0.0,))
@@ -452,6 +460,29 @@ class Recorder:
         except RuntimeError as exc:  # rerun's file writer died (a full or read-only disk): what it wrote stays
             log.error("recorder: the recording could not be written to its end: %s", exc)
         self.rec.disconnect()
+
+
+LABEL_OFFSET = 0.45
+"""m between the robot and its cell label."""
+LABEL_CHAR = 0.085
+"""m of arena a label's character takes in the default view (the arena filling the 2D view):
+used to keep the label's text inside the walls."""
+
+
+def label_at(
+    robot: tuple[float, float], goal: tuple[float, float] | None, bounds: tuple[float, float, float, float], text: str
+) -> tuple[float, float]:
+    """Where the cell label goes: beside the robot, on the side away from the goal object when
+    it is near (so the two labels do not cover each other), its text kept inside the arena."""
+    x, y = robot
+    dy = LABEL_OFFSET
+    if goal is not None and math.hypot(goal[0] - x, goal[1] - y) < 3 * LABEL_OFFSET:
+        dy = LABEL_OFFSET if y >= goal[1] else -LABEL_OFFSET
+    half = 0.5 * LABEL_CHAR * len(text)
+    x0, y0, x1, y1 = bounds
+    lx = min(max(x, x0 + half), x1 - half) if x1 - x0 > 2 * half else 0.5 * (x0 + x1)
+    ly = min(max(y + dy, y0 + 0.2), y1 - 0.2)
+    return lx, ly
 
 
 def _dim_name(dim: int) -> str:
