@@ -10,7 +10,7 @@ UP ?= --scenario gripping --view
 # `curiobot tutor` sees grips within minutes; ARGS="--scenario full" for the arena,
 # ARGS=--no-view without the live view
 
-.PHONY: help up down status test test-fast lint format typecheck bench experiment lock clean
+.PHONY: help up down status test test-fast lint format typecheck bench experiment docs lock clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## (.*)/  make \1\t\2/' | expand -t 20
@@ -52,6 +52,10 @@ bench: $(STAMP)  ## print the benchmark figures
 
 experiment: $(STAMP)  ## the paper's experiment matrix (see README, Results); ARGS='--seeds 20 ...'
 	$(BIN)/curiobot experiment $(ARGS)
+
+docs: $(STAMP)  ## build the documentation site into build/site (strict: a broken link fails)
+	$(BIN)/python docs/make_api.py
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lock: $(STAMP)  ## rewrite constraints.txt with the exact versions installed in .venv
 	{ head -2 constraints.txt; $(BIN)/python -m pip freeze --exclude-editable; } > constraints.new && mv constraints.new constraints.txt

@@ -3,9 +3,11 @@ fresh interpreter, in a scratch folder); the README stays a front page."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -28,7 +30,22 @@ def test_the_readme_is_a_front_page():
     assert len(readme.encode()) <= 25 * 1024
     assert "make up" in readme and "make test" in readme
     linked = set(re.findall(r"\]\(docs/([a-z-]+\.md)\)", readme))
-    assert {p.name for p in PAGES[1:]} <= linked  # one line per documentation page
+    assert {p.name for p in PAGES[1:]} - {"index.md"} <= linked  # one line per page (index.md: the site's home)
+
+
+def test_the_documentation_site_builds_strictly(tmp_path):
+    """`make docs`: a broken link or a page missing from the navigation fails the build."""
+    done = subprocess.run(
+        [str(Path(sys.executable).parent / "mkdocs"), "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "site" / "getting-started" / "index.html").exists()
+    assert (tmp_path / "site" / "configuration" / "index.html").exists()
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
@@ -62,3 +79,4 @@ def test_the_api_page_is_what_its_generator_writes_from_the_docstrings():
     make_api = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(make_api)
     assert (ROOT / "docs" / "api.md").read_text() == make_api.page(), "run: python docs/make_api.py"
+    assert (ROOT / "docs" / "configuration.md").read_text() == make_api.configuration(), "run: python docs/make_api.py"
