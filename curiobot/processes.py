@@ -69,9 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--stand-in",
         action=argparse.BooleanOptionalAction,
-        default=True,
+        default=None,
         help="with a person tutor: the scripted tutor (deploy/overlays/stand-in-tutor.toml) rewards "
-        "the robot until the person's first reward, then falls silent (default: on)",
+        "the robot until the person's first reward, then falls silent (default: on in real time)",
     )
     p.add_argument(
         "--tutor",
@@ -321,7 +321,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         if port is not None and (port == args.port or not port_free(port)):
             raise ConfigError(f"{flag} {port}: the port on 127.0.0.1 is in use")
     tutor = args.tutor or ("person" if args.mode == "realtime" else "auto")
-    if cfg.condition == "interactive" and tutor == "person" and args.stand_in:
+    stand_in = args.stand_in if args.stand_in is not None else args.mode == "realtime"
+    if cfg.condition == "interactive" and tutor == "person" and stand_in:
         # the scripted tutor stands in until the person's first key press (its settings first,
         # so the person's own overlays win)
         args.config = [str(DEPLOY / "overlays" / "stand-in-tutor.toml"), *(args.config or ())]

@@ -16,14 +16,12 @@ import pytest
 from curiobot import tracing
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
-from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
 from tests.conftest import ROOT, client_bus, free_port, run_cli
 from tests.procset import (
     ProcessSet,
     fast_realtime_set,
     leftover_processes,
-    pids_mentioning,
     view_processes_after_the_run,
 )
 
@@ -168,7 +166,6 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, co
     lock-step run ends exactly as the in-process run with the same seed, and the recording
     holds each step once. Under the steady body action also holds commands: the hold resumes;
     under the curious overlay motivation keeps trend LP's longer histories and a cell's expert."""
-    import os
 
     import numpy as np
 
@@ -208,7 +205,6 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
     ``curiobot.shared.checkpoint``): killed late in a run, the service resumes from the
     checkpoint, replays only the records since, and the run still ends exactly as in one
     process, the recording holding every step once."""
-    import os
     import re
 
     from curiobot.shared.journal import Journal
@@ -275,47 +271,6 @@ def test_ctrl_c_stops_everything_within_3_seconds(tmp_path):
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
 
 
-def test_ctrl_c_to_the_whole_group_of_make_up_piped_to_tee(tmp_path):
-    """A terminal's Ctrl-C reaches every process of the foreground group: make, up and tee.
-    tee dies first, so up's next line meets a closed pipe; up must still stop every service
-    within 3 s, leave a merged, verified recording holding every step, and write the summary
-    it can no longer print into the run directory."""
-    run_dir, port = tmp_path / "run", free_port()
-    up = f"--scenario gripping --no-view --run-dir {run_dir} --port {port} --progress-every 0.5"
-    shell = subprocess.Popen(
-        ["bash", "-c", f"make --no-print-directory up UP='{up}' 2>&1 | tee {tmp_path / 'log'}"],
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 90
-        while (snap := Checkpoint(run_dir / "world.json").load() if run_dir.exists() else None) is None or snap[
-            "t"
-        ] < 8:
-            assert shell.poll() is None and time.monotonic() < deadline, (tmp_path / "log").read_text()
-            time.sleep(0.1)
-        start = time.monotonic()
-        os.killpg(shell.pid, signal.SIGINT)
-        while leftover_processes(str(run_dir)) and time.monotonic() - start < 10:
-            time.sleep(0.05)
-        elapsed = time.monotonic() - start
-        shell.wait(timeout=10)
-    finally:
-        if shell.poll() is None:
-            os.killpg(shell.pid, signal.SIGKILL)
-        for pid in pids_mentioning(str(run_dir)):
-            os.kill(pid, signal.SIGKILL)
-    assert leftover_processes(str(run_dir)) == []
-    assert elapsed < 3.0
-    assert json.loads((run_dir / "summary.json").read_text())["steps"] >= 8
-    recording = run_dir / "recording.rrd"
-    assert rerun_verify(recording).returncode == 0
-    last = Checkpoint(run_dir / "world.json").load()["t"]
-    summary = json.loads(run_cli("report", str(recording), "--json").stdout)
-    assert summary["steps"] >= last - 1  # the world saves step t before it publishes it
-
-
 def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
     ps = ProcessSet(
         tmp_path, "--mode", "lockstep", "--steps", "100000", "--condition", "interactive", "--tutor", "person"
@@ -356,7 +311,6 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
 
     from curiobot.processes import rerun_binary
-    from tests.conftest import free_port
 
     web, grpc = free_port(), free_port()
     ps = fast_realtime_set(tmp_path, "--view", "--web-port", str(web), "--grpc-port", str(grpc))

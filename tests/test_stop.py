@@ -162,21 +162,27 @@ def test_a_killed_up_takes_its_whole_set_with_it(tmp_path):
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
 
 
-def test_ctrl_c_to_the_whole_group_of_up_piped_to_cat(tmp_path):
-    """A terminal's Ctrl-C reaches every process of the foreground group: up and cat. cat
-    dies first, so up's next line meets a closed pipe; up still stops the set within 3 s,
-    and the summary it could no longer print is in the run directory."""
-    run_dir, port = tmp_path / "run", free_port()
-    up = f"up --scenario gripping --no-view --run-dir {run_dir} --port {port} --progress-every 0.5"
-    shell = subprocess.Popen(
-        ["bash", "-c", f"{' '.join(CURIOBOT)} {up} | cat > {tmp_path / 'log'}"],
-        cwd=ROOT,
-        start_new_session=True,
-    )
+@pytest.mark.parametrize(
+    "pipeline",
+    [
+        "make --no-print-directory up UP='{up}' 2>&1 | tee {log}",
+        "{curiobot} up {up} | cat > {log}",
+    ],
+    ids=["make-up-tee", "up-cat"],
+)
+def test_ctrl_c_to_the_whole_group_of_a_piped_up(tmp_path, pipeline):
+    """A terminal's Ctrl-C reaches every process of the foreground group: make, up and tee (or
+    cat). The reader dies first, so up's next line meets a closed pipe; up still stops every
+    service within 3 s, leaves a merged, verified recording holding every step, and writes the
+    summary it can no longer print into the run directory."""
+    run_dir, port, log = tmp_path / "run", free_port(), tmp_path / "log"
+    up = f"--scenario gripping --no-view --run-dir {run_dir} --port {port} --progress-every 0.5"
+    command = pipeline.format(up=up, log=log, curiobot=" ".join(CURIOBOT))
+    shell = subprocess.Popen(["bash", "-c", command], cwd=ROOT, stdout=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 90
-        while (Checkpoint(run_dir / "world.json").load() or {"t": -1})["t"] < 5:
-            assert shell.poll() is None and time.monotonic() < deadline
+        while (Checkpoint(run_dir / "world.json").load() or {"t": -1})["t"] < 8:
+            assert shell.poll() is None and time.monotonic() < deadline, log.read_text() if log.exists() else ""
             time.sleep(0.1)
         os.killpg(shell.pid, signal.SIGINT)
         elapsed = gone_within(run_dir, 10)
@@ -189,9 +195,13 @@ def test_ctrl_c_to_the_whole_group_of_up_piped_to_cat(tmp_path):
     assert leftover_processes(str(run_dir)) == []
     assert elapsed < 3.0
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["ended"] == "stopped" and summary["steps"] >= 1
-    assert rerun_verify(run_dir / "recording.rrd").returncode == 0
-    assert "Traceback" not in (tmp_path / "log").read_text()
+    assert summary["ended"] == "stopped" and summary["steps"] >= 8
+    recording = run_dir / "recording.rrd"
+    assert rerun_verify(recording).returncode == 0
+    last = Checkpoint(run_dir / "world.json").load()["t"]
+    report = json.loads(run_cli("report", str(recording), "--json").stdout)
+    assert report["steps"] >= last - 1  # the world saves step t before it publishes it
+    assert "Traceback" not in log.read_text()
 
 
 def test_a_detached_set_outlives_its_terminal_and_down_stops_it(tmp_path):
@@ -200,10 +210,12 @@ def test_a_detached_set_outlives_its_terminal_and_down_stops_it(tmp_path):
     try:
         assert up.returncode == 0, up.stdout + up.stderr
         assert "curiobot up: detached" in up.stdout and "run directory" in up.stdout
-        ps_list = leftover_processes(str(run_dir))
-        assert any("supervisord" in c for c in ps_list)
-        time.sleep(2)
-        assert leftover_processes(str(run_dir))  # still running with its terminal gone
+        assert any("supervisord" in c for c in leftover_processes(str(run_dir)))
+        deadline = time.monotonic() + 60
+        while (Checkpoint(run_dir / "world.json").load() or {"t": -1})["t"] < 5:  # it steps, recorded
+            assert time.monotonic() < deadline, (run_dir / "logs" / "up.out").read_text()
+            time.sleep(0.1)
+        assert any("curiobot up" in c for c in leftover_processes(str(run_dir)))  # its terminal is gone
         down = run_cli("down", "--run-dir", str(run_dir), timeout=90)
         assert down.returncode == 0 and "stopped" in down.stdout, down.stdout + down.stderr
     finally:

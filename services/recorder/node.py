@@ -168,7 +168,7 @@ def finalise(run_dir: Path) -> Path | None:
         return None
     out = run_dir / "recording.rrd"
     rerun = Path(sys.executable).parent / "rerun"
-    tmp = run_dir / "recording.merging.rrd"
+    tmp = run_dir / f"recording.merging-{os.getpid()}.rrd"  # its own: never two merges into one file
     done = subprocess.run(
         [str(rerun), "rrd", "optimize", *map(str, parts), "-o", str(tmp)], capture_output=True, text=True
     )
