@@ -49,7 +49,7 @@ from curiobot.secure import secure_init
 from curiobot.service import WRITE_FAILED
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.shared import messages as m
-from curiobot.shared.bus import TRACE_ENV
+from curiobot.shared.bus import STEP_WINDOW, TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
@@ -395,7 +395,11 @@ def _run_set(
             start_new_session=True,  # neither the terminal's ^C nor up's own end reaches it
         )
     watch = RunWatch(
-        f"tcp/127.0.0.1:{args.port}", cfg.robot, every=args.progress_every, secure=str(secure) if secure else None
+        f"tcp/127.0.0.1:{args.port}",
+        cfg.robot,
+        every=args.progress_every,
+        secure=str(secure) if secure else None,
+        ahead=STEP_WINDOW[args.mode],  # the services' own window: a forged step is refused here too
     )
     try:
         return _watch(sup, run_dir, specs, watch, stop)

@@ -23,9 +23,20 @@ from curiobot.shared.config import ConfigError
 
 
 class RunWatch:
-    def __init__(self, endpoint: str, robot: str, every: float = 5.0, out=print, secure: str | None = None) -> None:  # noqa: ANN001
+    def __init__(
+        self,
+        endpoint: str,
+        robot: str,
+        every: float = 5.0,
+        out=print,  # noqa: ANN001
+        secure: str | None = None,
+        ahead: int | None = None,
+    ) -> None:
+        """``ahead``: the step window of the set's services (``STEP_WINDOW`` of its clock): a
+        message further ahead of the newest step than that is refused here too, so a forged
+        far-future step cannot make the progress line or the summary say what did not happen."""
         self.endpoint, self.robot, self.every, self.out = endpoint, robot, every, out
-        self.secure = secure
+        self.secure, self.ahead = secure, ahead
         self.bus: ZenohBus | None = None
         self.tally = Tally()
         self._marks: list[tuple[float, int]] = []
@@ -40,6 +51,7 @@ class RunWatch:
             self.bus = open_zenoh_bus(self.robot, connect=[self.endpoint], inbox=100_000, secure=self.secure)
         except ConfigError:
             return  # the router is not up yet: try at the next poll
+        self.bus.ahead = self.ahead
         t = self.tally
         # polled, not called back: four messages a step woke this process four times, which
         # cost the lock-step set ~8% of its speed on two cores (bench zenoh's trace)

@@ -72,6 +72,10 @@ def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_proc
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
     assert summary["steps"] == 400 and summary["goal_reached"] == inproc["goal_reached"]
     assert summary["collisions"] == inproc["collisions"]
+    # up's own summary (and its progress lines) are under the services' step window too
+    watched = json.loads((ps.run_dir / "summary.json").read_text())
+    assert watched["ended"] == "complete" and watched["steps"] == 400
+    assert (watched["goal_reached"], watched["collisions"]) == (inproc["goal_reached"], inproc["collisions"])
     logs = {p.stem: p.read_text() for p in (ps.run_dir / "logs").glob("*.log")}
     for name in ("fusion", "motivation", "rewards", "action", "recorder"):
         assert "refused a message" in logs[name] or "dropped malformed" in logs[name], name
