@@ -88,7 +88,11 @@ def plot_rewards(rec: Recording, out: Path) -> Path:
         for (entity, marker, label), colour in zip(tutor, ("tab:orange", "goldenrod"), strict=True):
             t, v = rec.series(entity)
             if len(t):
-                handles.append(each.scatter(t, v, marker=marker, s=22, color=colour, label=label, zorder=3))
+                # the credited hollow, so a sent reward under it still shows
+                face = "none" if entity == E.TUTOR_CREDITED else colour
+                handles.append(
+                    each.scatter(t, v, marker=marker, s=26, facecolors=face, edgecolors=colour, label=label, zorder=3)
+                )
     if handles:
         ax.legend(handles=handles, fontsize=8, loc="upper left")
     return save_figure(fig, out / "rewards.png")
