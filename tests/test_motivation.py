@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import re
+
 import numpy as np
 import pytest
 
@@ -376,3 +379,23 @@ def test_a_version_2_learner_file_with_its_histories_in_the_header_loads_and_con
     np.savez(tmp_path / "torn.npz", **arrays)
     with pytest.raises(LearnerFileError, match="do not match the tree"):
         Learner.load(tmp_path / "torn.npz")
+
+
+@pytest.mark.parametrize(
+    "sm,s,words",
+    [
+        ([0.5] * 27 + [1.5], [0.5] * 25, "sm[27] = 1.5 is outside [0, 1]"),
+        ([0.5] * 28, [0.5] * 24 + [-0.1], "s[24] = -0.1 is outside [0, 1]"),
+        ([math.nan] + [0.5] * 27, [0.5] * 25, "sm[0] = nan is not a finite number"),
+        ([0.5] * 28, [math.inf] + [0.5] * 24, "s[0] = inf is not a finite number"),
+        ([0.5] * 27, [0.5] * 25, "sm must hold 28 values, not 27"),
+    ],
+)
+def test_bad_input_to_the_learner_is_a_clear_error_and_teaches_it_nothing(sm, s, words):
+    learner = Learner(28, 25)
+    with pytest.raises(ValueError, match=re.escape(words)):
+        learner.observe(sm, s)
+    assert learner.steps == 0 and learner.root.mem.n == 0
+    if len(sm) == 28 and len(s) == 25 and "s[" not in words:
+        with pytest.raises(ValueError, match=re.escape(words)):
+            learner.predict(sm)

@@ -109,8 +109,9 @@ class Learner:
         return node
 
     def predict(self, sm: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The expert's estimate of S for SM, learning nothing (test errors, benchmarks)."""
-        q = np.asarray(sm, dtype=np.float32)
+        """The expert's estimate of S for SM, learning nothing (test errors, benchmarks).
+        ValueError for an SM of the wrong length, outside [0, 1] or not finite."""
+        q = _unit(sm, self.sm_dim, "sm", np.float32)
         return self._predict(self.leaf(q).mem, q, self.bins.of(q) if self.bins.count > 1 else 0)
 
     def _predict(self, mem: Memory, q: np.ndarray, b: int) -> np.ndarray:
@@ -127,11 +128,11 @@ class Learner:
         return self.leaf(np.asarray(sm, dtype=np.float64)).id
 
     def observe(self, sm: Sequence[float] | np.ndarray, s: Sequence[float] | np.ndarray) -> Observation:
-        """Predict S from SM with the leaf's expert, record the error, then learn the exemplar."""
-        q = np.asarray(sm, dtype=np.float32)
-        target = np.asarray(s, dtype=np.float64)
-        if q.shape != (self.sm_dim,) or target.shape != (self.s_dim,):
-            raise ValueError(f"expected sm of {self.sm_dim} and s of {self.s_dim} values")
+        """Predict S from SM with the leaf's expert, record the error, then learn the exemplar.
+        ValueError, learning nothing, for an SM or S of the wrong length, outside [0, 1] or not
+        finite (the regions' boxes and the experts' distances are over the unit cube)."""
+        q = _unit(sm, self.sm_dim, "sm", np.float32)
+        target = _unit(s, self.s_dim, "s", np.float64)
         leaf = self.leaf(q)
         mem = leaf.mem
         b = self.bins.of(q) if self.bins.count > 1 else 0
@@ -413,3 +414,17 @@ def _kept_errors(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Itera
     for node in header["nodes"]:
         cut = [next(pieces).tobytes() for _ in range(1 + len(node["bin_seen"]))]
         yield cut[0], cut[1:]
+
+
+def _unit(values: Sequence[float] | np.ndarray, dim: int, name: str, dtype: type[np.floating[Any]]) -> np.ndarray:
+    """``values`` as a vector of ``dim`` numbers in [0, 1]; ValueError naming what is wrong."""
+    v = np.asarray(values, dtype=dtype)
+    if v.shape != (dim,):
+        raise ValueError(f"{name} must hold {dim} values, not {v.size} (shape {v.shape})")
+    # one comparison pass for the common case; the reason only when it fails
+    if not (v.min() >= 0.0 and v.max() <= 1.0):
+        bad = int(np.flatnonzero(~((v >= 0.0) & (v <= 1.0)))[0])
+        value = float(v[bad])
+        what = "is not a finite number" if not np.isfinite(value) else "is outside [0, 1] (normalise it first)"
+        raise ValueError(f"{name}[{bad}] = {value} {what}")
+    return v
