@@ -49,7 +49,7 @@ from curiobot.secure import secure_init
 from curiobot.service import WRITE_FAILED
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.shared import messages as m
-from curiobot.shared.bus import STEP_WINDOW, TRACE_ENV
+from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
@@ -399,7 +399,6 @@ def _run_set(
         cfg.robot,
         every=args.progress_every,
         secure=str(secure) if secure else None,
-        ahead=STEP_WINDOW[args.mode],  # the services' own window: a forged step is refused here too
     )
     try:
         return _watch(sup, run_dir, specs, watch, stop)

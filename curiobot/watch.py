@@ -21,6 +21,13 @@ from curiobot.shared import messages as m
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.shared.config import ConfigError
 
+WATCH_WINDOW = 10_000
+"""steps a message (a raw reading too) may be ahead of the newest raw reading the watch has
+taken. Wider than the services' ``STEP_WINDOW``: the watch polls every 0.3 s and drains its
+keys one after another (in order within a key, not across keys), so in lock-step one key's
+messages may run a few hundred steps ahead of another's; a far-future forgery (a million
+steps, 2^40) is still refused, and unlike the services' window no run of them is followed."""
+
 
 class RunWatch:
     def __init__(
@@ -32,14 +39,16 @@ class RunWatch:
         secure: str | None = None,
         ahead: int | None = None,
     ) -> None:
-        """``ahead``: the step window of the set's services (``STEP_WINDOW`` of its clock): a
-        message further ahead of the newest step than that is refused here too, so a forged
-        far-future step cannot make the progress line or the summary say what did not happen."""
+        """``ahead`` (default ``WATCH_WINDOW``): a message further ahead of the world's newest
+        step the watch has taken is refused, so a forged far-future step cannot make the
+        progress line or the summary say what did not happen."""
         self.endpoint, self.robot, self.every, self.out = endpoint, robot, every, out
-        self.secure, self.ahead = secure, ahead
+        self.secure, self.ahead = secure, WATCH_WINDOW if ahead is None else ahead
         self.bus: ZenohBus | None = None
         self.tally = Tally()
         self._marks: list[tuple[float, int]] = []
+        self.refused = 0
+        """messages too far ahead of the world's newest step, left uncounted."""
         self._newest: dict[type, int] = {}
         """the newest step counted of each message type."""
         self._rewards: set[tuple[int, str, int]] = set()
@@ -51,7 +60,6 @@ class RunWatch:
             self.bus = open_zenoh_bus(self.robot, connect=[self.endpoint], inbox=100_000, secure=self.secure)
         except ConfigError:
             return  # the router is not up yet: try at the next poll
-        self.bus.ahead = self.ahead
         t = self.tally
         # polled, not called back: four messages a step woke this process four times, which
         # cost the lock-step set ~8% of its speed on two cores (bench zenoh's trace)
@@ -67,6 +75,10 @@ class RunWatch:
 
         def counted(msg: Any) -> None:
             if msg.t <= self._newest.get(kind, -1):
+                return
+            world = self._newest.get(m.Raw, -1)
+            if world >= 0 and msg.t > world + self.ahead:  # no resync rule: only the world moves it
+                self.refused += 1
                 return
             self._newest[kind] = msg.t
             handler(msg)

@@ -20,3 +20,16 @@ def test_a_resent_step_and_a_resent_reward_count_once_and_a_second_reward_counts
     ):
         watch._on_tutor(reward)
     assert watch.tally.tutor_rewards == 2
+
+
+def test_a_step_far_ahead_of_the_worlds_newest_is_not_counted_however_often_it_comes():
+    watch = RunWatch("tcp/127.0.0.1:1", "p2dx", every=3600.0, ahead=100)  # never opened: handlers only
+    raw = watch.once(m.Raw, watch._on_raw)
+    percept = watch.once(m.Percept, watch.tally.on_percept)
+    raw(m.Raw(t=10, sim_time=1.0, pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0)))
+    for _ in range(20):  # no run of forgeries is followed
+        raw(m.Raw(t=10**6, sim_time=0.0, pose=(0.0, 0.0, 0.0), goal=(1.0, 0.0)))
+        percept(m.Percept(t=10**6, s=(0.5,) * 25, goal_reached=True))
+    assert watch.tally.steps == 10 and watch.tally.goal_step is None and watch.refused == 40
+    percept(m.Percept(t=60, s=(0.5,) * 25, collision=True))  # a lagging key, within the window
+    assert watch.tally.collisions == 1
