@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import fcntl
+import json
 import os
 import pty
 import re
@@ -17,7 +18,7 @@ import pytest
 from curiobot.services.tutor.client import TutorInputError, parse_entry
 from curiobot.shared import messages as m
 from curiobot.shared.layout import SENSOR_DIM
-from tests.conftest import CURIOBOT, ROOT, client_bus, start_router
+from tests.conftest import CURIOBOT, ROOT, client_bus, run_cli, start_router
 
 ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]")
 
@@ -219,6 +220,16 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
         if term is not None:
             term.close()
         ps.kill()
+    # in real time with a key press too, `report` counts what the hub counted
+    from tests.test_procset import hub_counts
+
+    report = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    hub = hub_counts(ps.run_dir)
+    assert (report["tutor_rewards_received"], report["tutor_rewards_credited"]) == (
+        hub["tutor_received"],
+        hub["tutor_credited"],
+    )
+    assert report["tutor_rewards_credited"] >= 1
 
 
 @pytest.mark.integration
