@@ -30,50 +30,101 @@ class ConfigError(ValueError):
     """A configuration file or flag is invalid; the message is one line for the user."""
 
 
+def span(default: Any, low: float, high: float, *, high_open: bool = False) -> Any:
+    """A number setting allowed in [low, high] (``high_open``: [low, high)), checked by
+    ``check_settings`` and shown on the configuration page."""
+    return field(default=default, metadata={"low": low, "high": high, "high_open": high_open})
+
+
+def above(default: Any, low: float, high: float) -> Any:
+    """A number setting allowed in (low, high]."""
+    return field(default=default, metadata={"low": low, "high": high, "low_open": True})
+
+
+def one_of(default: str, *choices: str) -> Any:
+    """A string setting allowed to be one of ``choices``."""
+    return field(default=default, metadata={"choices": choices})
+
+
+def _number(x: float) -> str:
+    return f"{int(x):,}" if float(x).is_integer() and abs(x) < 1e15 else repr(x)
+
+
+def allowed(f: dataclasses.Field[Any]) -> str:
+    """What a setting may be, as its errors and the configuration page say it: ``(0, 1]``,
+    ``'paper', 'robust' or 'trend'``; empty for a setting that takes any value of its type
+    (a float any finite one)."""
+    m = f.metadata
+    if "choices" in m:
+        names = [repr(c) for c in m["choices"]]
+        return ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else names[0]
+    if "low" in m:
+        left, right = "(" if m.get("low_open") else "[", ")" if m.get("high_open") else "]"
+        return f"{left}{_number(m['low'])}, {_number(m['high'])}{right}"
+    return ""
+
+
+def check_settings(obj: Any, section: str) -> None:
+    """A ConfigError naming the first setting of ``obj`` outside what it may be: its section
+    and name, the value and the range (``[world] dt = 1e+308: must lie in (0, 1]``). Every
+    float must be finite."""
+    for f in dataclasses.fields(obj):
+        value, m = getattr(obj, f.name), f.metadata
+        if "choices" in m:
+            if value not in m["choices"]:
+                raise ConfigError(f"[{section}] {f.name} = {value!r}: must be {allowed(f)}")
+        elif "low" in m:
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            low_ok = number and (value > m["low"] if m.get("low_open") else value >= m["low"])
+            high_ok = number and (value < m["high"] if m.get("high_open") else value <= m["high"])
+            if not (low_ok and high_ok):  # NaN fails both
+                raise ConfigError(f"[{section}] {f.name} = {value!r}: must lie in {allowed(f)}")
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"[{section}] {f.name} = {value!r}: must be finite")
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """The simulated Pioneer P2-DX and its sensors (Stage's numbers, DESIGN §4)."""
 
-    dt: float = 0.1
+    dt: float = above(0.1, 0, 1.0)
     """simulation tick, s (Stage's default interval)."""
-    ticks_per_step: int = 1
+    ticks_per_step: int = span(1, 1, 100)
     """world ticks per learning step: a motor command is held for ticks_per_step · dt
     seconds (the control period), sensors are read at its end."""
-    sonar_range: float = 5.0
+    sonar_range: float = above(5.0, 0, 100.0)
     """sonar maximum range, m; the reading when nothing is hit."""
-    sonar_noise_prop: float = 0.0
+    sonar_noise_prop: float = span(0.0, 0.0, 1.0)
     """proportional range noise: r + r·prop·U(-1, 1)."""
-    sonar_noise_const: float = 0.0
+    sonar_noise_const: float = span(0.0, 0.0, 10.0)
     """constant range noise, standard deviation of N(0, const), m."""
-    fiducial_range: float = 8.0
+    fiducial_range: float = above(8.0, 0, 100.0)
     """fiducial finder range, m."""
-    fiducial_fov_deg: float = 180.0
+    fiducial_fov_deg: float = above(180.0, 0, 360.0)
     """fiducial finder field of view, degrees (centred ahead)."""
-    blob_range: float = 12.0
+    blob_range: float = above(12.0, 0, 100.0)
     """blob finder range, m."""
-    blob_fov_deg: float = 60.0
+    blob_fov_deg: float = above(60.0, 0, 360.0)
     """blob finder horizontal field of view, degrees."""
-    blob_image_width: int = 80
+    blob_image_width: int = span(80, 1, 4096)
     """blob finder image width, pixels."""
-    blob_image_height: int = 60
+    blob_image_height: int = span(60, 1, 4096)
     """blob finder image height, pixels."""
-    max_translational: float = 0.5
+    max_translational: float = above(0.5, 0, 10.0)
     """|v| bound, m/s."""
-    wheel_omega: float = 24.0
+    wheel_omega: float = above(24.0, 0, 1000.0)
     """the paper's ω in the rotational bound 0.1·180/(π·ω) rad/s."""
-    gripper_steps: int = 20
+    gripper_steps: int = span(20, 1, 1000)
     """steps for the paddles to open or close fully (2 s at dt = 0.1)."""
-    bisect_iterations: int = 5
+    bisect_iterations: int = span(5, 0, 64)
     """on a blocked move, halve the step this often to come to rest near the contact."""
 
     def __post_init__(self) -> None:
-        if not self.dt > 0:
-            raise ConfigError(f"[world] dt must be more than 0 s, not {self.dt}")
-        if self.ticks_per_step < 1:
-            raise ConfigError(f"[world] ticks_per_step must be at least 1, not {self.ticks_per_step}")
+        check_settings(self, "world")
 
     @property
     def max_rotational(self) -> float:
+        """The top rotational speed, rad/s: the paper's bound 0.1·180/(π·ω), ω = ``wheel_omega``."""
         return 0.1 * 180.0 / (math.pi * self.wheel_omega)
 
 
@@ -81,40 +132,40 @@ class WorldConfig:
 class MotivationConfig:
     """The intrinsic motivation system (IAC, DESIGN §6)."""
 
-    split_threshold: int = 250
+    split_threshold: int = span(250, 2, 1_000_000)
     """C1: a leaf splits when it holds more than this many exemplars."""
-    k: int = 3
+    k: int = span(3, 1, 1000)
     """neighbours of the memory-based expert."""
     distance_weighted: bool = True
     """weight neighbours by 1/distance (else a plain mean)."""
-    theta: int = 25
+    theta: int = span(25, 1, 10_000)
     """the mean error is taken over the last theta + 1 errors."""
-    tau: int = 15
+    tau: int = span(15, 1, 10_000)
     """LP = <e(t - tau)> - <e(t)>."""
-    min_child_fraction: float = 0.2
+    min_child_fraction: float = above(0.2, 0, 0.5)
     """C2: each child keeps at least this fraction of the parent's exemplars."""
-    bins_translational: int = 2
+    bins_translational: int = span(2, 1, 32)
     """motor bins (shared/bins.py): equal-width bins of normalised v; 2 = sign of v."""
-    bins_rotational: int = 2
+    bins_rotational: int = span(2, 1, 32)
     """motor bins: equal-width bins of normalised w; 2 = sign of w."""
     bins_gripper: bool = True
     """motor bins: one per gripper level. 1, 1, false is IAC as published (one value per region)."""
-    progress: str = "paper"
+    progress: str = one_of("paper", "paper", "robust", "trend")
     """the intrinsic reward r^l (services/motivation/progress.py): 'paper' (signed LP),
     'robust' (LP beyond its standard error, plus an exploration bonus for little-tried cells)
     or 'trend' (the fall of the error's least-squares trend over trend_window errors, beyond
     lp_z standard errors, plus the same bonus)."""
-    trend_window: int = 200
+    trend_window: int = span(200, 10, 100_000)
     """trend: the errors of a cell the trend is fitted over (its history keeps at least these)."""
-    lp_z: float = 1.0
+    lp_z: float = span(1.0, 0.0, 10.0)
     """robust, trend: progress counts only beyond lp_z standard errors (of the window
     difference, of the trend)."""
-    optimism: float = 0.01
+    optimism: float = span(0.01, 0.0, 10.0)
     """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
-    lp_windows: str = "partial"
+    lp_windows: str = one_of("partial", "partial", "full")
     """paper: 'partial' (LP from a cell's 16th error on, its windows shorter and overlapping
     until it has theta + tau + 1) or 'full' (LP 0 until both windows are full)."""
-    split_histories: str = "held"
+    split_histories: str = one_of("held", "held", "own", "parent")
     """what a new leaf's error histories are: 'held' (the default: the errors its own
     exemplars arrived with, in arrival order, per motor bin, and each cell worth its parent's
     value until it is tried again; the parent's early errors, and the LP they imply, stay with
@@ -125,19 +176,19 @@ class MotivationConfig:
     """trend: a significant rise of a cell's error counts as much as a fall (absolute
     progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no
     trend and the mastered a flat one, so both stay at 0)."""
-    lp_errors: str = "arrival"
+    lp_errors: str = one_of("arrival", "arrival", "loo")
     """the error series LP is measured on: 'arrival' (each exemplar's error when it arrives,
     IAC's) or 'loo' (after each exemplar, the mean leave-one-out error of the current expert
     on up to loo_sample of its cell's exemplars: the cell's competence, re-measured on the
     same exemplars, so a fall is what the expert has learnt; services/motivation/learner.py)."""
-    loo_sample: int = 32
+    loo_sample: int = span(32, 2, 10_000)
     """loo: the most exemplars of a cell re-predicted after each exemplar (evenly spaced in its leaf)."""
-    learn_command: str = "executed"
+    learn_command: str = one_of("executed", "executed", "chosen")
     """the translational command in SM(t-1): 'executed' (the default: as the safety filter
     passed it) or 'chosen' (as eq. 3 or the random draw asked for it, the filter being part of
     the body: a command clipped at a wall then learns in the cell it was chosen in, so that
     cell's value follows what choosing it does)."""
-    expert: str = "leaf"
+    expert: str = one_of("leaf", "leaf", "cell")
     """what a prediction is made from: 'leaf' (IAC's: the k nearest of the leaf's exemplars)
     or 'cell' (the k nearest of those of the query's motor bin in the leaf, the whole leaf
     while the bin holds fewer than k: a leaf whose split did not fall on a bin's edge then
@@ -145,97 +196,73 @@ class MotivationConfig:
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
-    so no region ever offers action selection a motor choice (see README, Results)."""
+    so no region ever offers action selection a motor choice (see docs/results, ablations)."""
 
     def __post_init__(self) -> None:
-        if self.progress not in ("robust", "paper", "trend"):
-            raise ConfigError(f"[motivation] progress must be 'paper', 'robust' or 'trend', not {self.progress!r}")
-        if self.lp_windows not in ("partial", "full"):
-            raise ConfigError(f"[motivation] lp_windows must be 'partial' or 'full', not {self.lp_windows!r}")
-        if self.split_histories not in ("parent", "own", "held"):
-            raise ConfigError(
-                f"[motivation] split_histories must be 'parent', 'own' or 'held', not {self.split_histories!r}"
-            )
-        if self.learn_command not in ("executed", "chosen"):
-            raise ConfigError(f"[motivation] learn_command must be 'executed' or 'chosen', not {self.learn_command!r}")
-        if self.lp_errors not in ("arrival", "loo"):
-            raise ConfigError(f"[motivation] lp_errors must be 'arrival' or 'loo', not {self.lp_errors!r}")
-        if self.expert not in ("leaf", "cell"):
-            raise ConfigError(f"[motivation] expert must be 'leaf' or 'cell', not {self.expert!r}")
+        check_settings(self, "motivation")
         if self.expert == "cell" and self.lp_errors == "loo":
             raise ConfigError("[motivation] expert 'cell' does not go with lp_errors 'loo' (leave-one-out is per leaf)")
-        if self.loo_sample < 2:
-            raise ConfigError(f"[motivation] loo_sample must be at least 2, not {self.loo_sample}")
-        if self.trend_window < 10:
-            raise ConfigError(f"[motivation] trend_window must be at least 10, not {self.trend_window}")
-        if self.k < 1:
-            raise ConfigError(f"[motivation] k must be at least 1, not {self.k}")
-        if self.split_threshold < 2:
-            raise ConfigError(f"[motivation] split_threshold must be at least 2, not {self.split_threshold}")
 
 
 @dataclass(frozen=True)
 class RewardsConfig:
     """Extrinsic and tutor rewards (eq. 1-2, DESIGN §7)."""
 
-    history: int = 15
+    history: int = span(15, 1, 10_000)
     """events kept per region and kind."""
-    phi: float = 0.99
+    phi: float = above(0.99, 0, 1.0)
     """eq. 2 discount per step."""
-    collision_penalty: float = -1.0
+    collision_penalty: float = span(-1.0, -100.0, 0.0)
     """K of a collision event (eq. 2)."""
-    grip_reward: float = 1.0
+    grip_reward: float = span(1.0, 0.0, 100.0)
     """K of a grip event (eq. 2)."""
-    tutor_bound: float = 10.0
+    tutor_bound: float = above(10.0, 0, 1000.0)
     """tutor rewards outside [-bound, bound] are refused."""
-    alpha_lp: float = 1.0
+    alpha_lp: float = span(1.0, 0.0, 100.0)
     """eq. 1 weight of learning progress r^l."""
-    alpha_collision: float = 0.3
+    alpha_collision: float = span(0.3, 0.0, 100.0)
     """collisions weigh less than the other terms (the paper's choice)."""
-    alpha_grip: float = 1.0
+    alpha_grip: float = span(1.0, 0.0, 100.0)
     """eq. 1 weight of the grip term r^g."""
-    alpha_fiducial: float = 1.0
+    alpha_fiducial: float = span(1.0, 0.0, 100.0)
     """eq. 1 weight of the fiducial-progress term r^f."""
-    alpha_tutor: float = 1.0
+    alpha_tutor: float = span(1.0, 0.0, 100.0)
     """eq. 1 weight of the tutor term r^int."""
-    revisit: float = 0.0
+    revisit: float = span(0.0, 0.0, 100.0)
     """beta of the revisit bonus beta · sqrt(ln(1 + t) / (1 + n)) added to r^l of a (region,
     bin) cell that has seen n errors, valued at step t (UCB1's exploration term): a cell not
     tried for long regains value while the others are tried, so no choice is frozen at the
     value it had when last tried. 0: off (the paper)."""
-    fiducial_reward: str = "distance"
+    fiducial_reward: str = one_of("distance", "distance", "xy")
     """r^f: 'distance' (decrease of sqrt(x² + y²) between sightings) or 'xy' (decrease of
     |x| plus decrease of |y|, which pulls a rotating robot to the edge of the view)."""
-    tutor_window: int = 50
+    tutor_window: int = span(50, 0, 100_000)
     """a tutor reward may be about a step at most this many steps before the hub's."""
-    tutor_lead: int = 2
+    tutor_lead: int = span(2, 0, 1000)
     """... or at most this many after it (the screen may see raw(t) before the hub is at t)."""
 
     def __post_init__(self) -> None:
-        if self.fiducial_reward not in ("distance", "xy"):
-            raise ConfigError(f"[rewards] fiducial_reward must be 'distance' or 'xy', not {self.fiducial_reward!r}")
-        if not self.revisit >= 0.0:
-            raise ConfigError(f"[rewards] revisit must be 0 or more, not {self.revisit}")
+        check_settings(self, "rewards")
 
 
 @dataclass(frozen=True)
 class ActionConfig:
     """Action selection (eq. 3, DESIGN §8)."""
 
-    epsilon: float = 0.3
+    epsilon: float = span(0.3, 0.0, 1.0)
     """probability of a uniformly random action."""
-    oracle_candidates: int = 100_000
+    oracle_candidates: int = span(100_000, 1, 10_000_000)
     """candidate actions of the literal sampled selector (the test oracle)."""
-    safety_margin: float = 0.1
+    safety_margin: float = span(0.1, 0.0, 5.0)
     """m: at this front clearance the forward bound reaches the creep speed."""
-    safety_gain: float = 0.5
+    safety_gain: float = span(0.5, 0.0, 100.0)
     """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
-    creep_speed: float = 0.05
+    creep_speed: float = above(0.05, 0, 1.0)
     """m/s allowed at any clearance, so the robot can still reach the goal object."""
     reverse_creep: bool = True
     """the creep speed allowed backward as well as forward at any clearance (the calibration so
     far); false: forward only, the backward bound falling to 0 at the rear margin."""
-    forward_creep: str = "always"
+    forward_creep: str = one_of("always", "always", "object")
     """where the creep speed is allowed forward: "always" (the calibration so far: at any
     clearance, so the robot can reach the goal object, which the sonars see as an obstacle) or
     "object" (only while the goal object's fiducial is seen ahead, within the front sonars'
@@ -245,7 +272,7 @@ class ActionConfig:
     """the sonars at the body's corners (±50° ahead, ±130° behind) bound the speed as well,
     where what they see lies within the body's width (projected on the direction of travel);
     false (the calibration so far): only the ±10°, ±30° sonars ahead and ±150°, ±170° behind."""
-    hold: int = 1
+    hold: int = span(1, 1, 1000)
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
     unchanged, then chooses again (a command the filter would cut ends the hold)."""
@@ -259,15 +286,15 @@ class ActionConfig:
     is not blocked (no collision in percept(t)), so a choice changes only when the values
     say so (persistence as in ethological action selection; services/action/select.py);
     false (the paper): a uniform command in the best cells every step."""
-    horizon: float = 0.0
+    horizon: float = span(0.0, 0.0, 1.0, high_open=True)
     """gamma of a value with a horizon: 0 values a cell by eq. 1 alone, the reward expected
     of the next step (the paper); 0 < gamma < 1 adds gamma · C(cell), C the best value
     eq. 3 found at the S(t+1) each time after the cell was executed (a running mean at
     ``horizon_rate``), so a cell is also worth where it leads: Q-learning's target over the
     (leaf, bin) cells (services/action/core.py)."""
-    horizon_rate: float = 0.1
+    horizon_rate: float = above(0.1, 0, 1.0)
     """the rate of that running mean, in (0, 1]."""
-    safety: str = "clip"
+    safety: str = one_of("clip", "clip", "restrict", "restrict_greedy")
     """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
     bound), "restrict" (only commands within the bounds are chosen, so the command executed
     is the command chosen and its region learns; services/action/safety.py) or
@@ -275,20 +302,7 @@ class ActionConfig:
     space and clipped: restrict's two halves apart)."""
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.epsilon <= 1.0:
-            raise ConfigError(f"[action] epsilon must lie in [0, 1], not {self.epsilon}")
-        if self.safety not in ("clip", "restrict", "restrict_greedy"):
-            raise ConfigError(f"[action] safety must be 'clip', 'restrict' or 'restrict_greedy', not {self.safety!r}")
-        if self.forward_creep not in ("always", "object"):
-            raise ConfigError(f"[action] forward_creep must be 'always' or 'object', not {self.forward_creep!r}")
-        if not self.creep_speed > 0.0:
-            raise ConfigError(f"[action] creep_speed must be above 0, not {self.creep_speed}")
-        if not 0.0 <= self.horizon < 1.0:
-            raise ConfigError(f"[action] horizon must lie in [0, 1), not {self.horizon}")
-        if not 0.0 < self.horizon_rate <= 1.0:
-            raise ConfigError(f"[action] horizon_rate must lie in (0, 1], not {self.horizon_rate}")
-        if self.hold < 1:
-            raise ConfigError(f"[action] hold must be at least 1 step, not {self.hold}")
+        check_settings(self, "action")
 
 
 @dataclass(frozen=True)
@@ -299,15 +313,15 @@ class TutorConfig:
     """interactive condition: the scripted tutor judges every step and the reward hub joins
     step t only with its verdict on it (deterministic); false: a person at ``curiobot tutor``
     (``up --tutor person`` sets it), whose rewards the hub takes as they come."""
-    attention: float = 0.3
+    attention: float = span(0.3, 0.0, 1.0)
     """probability that the tutor is watching at a given step."""
-    delay: int = 2
+    delay: int = span(2, 0, 1000)
     """reaction delay, steps (0.2 s at dt = 0.1)."""
-    reward: float = 0.5
+    reward: float = span(0.5, 0.0, 100.0)
     """value sent for progress toward the goal (its negative for moving away)."""
-    min_progress: float = 0.01
+    min_progress: float = span(0.01, 0.0, 10.0)
     """m of approach (or retreat) in one step that the tutor notices (0.1 m/s)."""
-    reaction_time: float = 0.5
+    reaction_time: float = span(0.5, 0.0, 60.0)
     """s between what a person saw and their key press: the tutor screen's reward is about
     the step on screen minus this (in control periods)."""
     credit_step: bool = True
@@ -320,10 +334,13 @@ class TutorConfig:
     """with a person at ``curiobot tutor`` (``scripted = false``): the scripted tutor still
     runs and rewards until the first reward from anyone else, then falls silent for the rest
     of the run (``up``'s real-time demo: a grip within minutes with no one at the keyboard)."""
-    turn_reward: float = 0.25
+    turn_reward: float = span(0.25, 0.0, 100.0)
     """rich tutor: value for turning toward the object (its negative for away)."""
-    min_turn_deg: float = 2.0
+    min_turn_deg: float = span(2.0, 0.0, 180.0)
     """rich tutor: change of bearing to the object, degrees in one step, that it notices."""
+
+    def __post_init__(self) -> None:
+        check_settings(self, "tutor")
 
 
 @dataclass(frozen=True)
@@ -344,16 +361,21 @@ class Scenario:
     """the robot may rotate (else w is pinned at 0)."""
     gripper: bool = True
     """the robot may use its gripper (else the command is "none")."""
-    goal_event: str = "grip"
+    goal_event: str = one_of("grip", "grip", "beam")
     """what ends the run: 'grip' (object held) or 'beam' (object between the paddles)."""
     end_at_goal: bool = True
     """stop the run at the goal event (else run to step_limit, counting goal events)."""
-    step_limit: int = 6000
+    step_limit: int = span(6000, 1, 10_000_000)
     """learning steps after which the run ends."""
     motivation: dict[str, Any] = field(default_factory=dict)
     """overrides of the [motivation] section for this scenario."""
     source: str = ""
     """the file it came from when not one of deploy/scenarios (services are handed this path)."""
+
+    def __post_init__(self) -> None:
+        check_settings(self, f"scenario {self.name}")
+        if not all(math.isfinite(v) for v in (*self.robot, *self.goal)):
+            raise ConfigError(f"[scenario {self.name}] robot and goal must be finite, not {self.robot} and {self.goal}")
 
 
 @dataclass(frozen=True)
@@ -408,6 +430,7 @@ def _coerce(hint: Any, value: Any, where: str) -> Any:
 
 
 def scenario_names() -> list[str]:
+    """The scenarios deploy/scenarios holds, by name (``full``, ``gripping``, ``reach_goal``)."""
     return sorted(p.stem for p in (DEPLOY / "scenarios").glob("*.toml"))
 
 
@@ -518,6 +541,11 @@ def load_run_config(
         scen = dataclasses.replace(scen, world=str(deploy_file(world, "worlds")) if is_path(world) else world)
     if not is_path(scen.world):
         deploy_file(scen.world, "worlds")  # an unknown world name fails here, in one line
+    from .worlds import load_arena, placement_error  # worlds reads files through this module
+
+    problem = placement_error(load_arena(scen.world), scen.robot, scen.goal)
+    if problem:
+        raise ConfigError(f"scenario {scen.name}: {problem}")
     sections["motivation"] = {**sections["motivation"], **scen.motivation}
     for name, values in given.items():
         sections[name] = {**sections[name], **values}

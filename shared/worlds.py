@@ -110,3 +110,58 @@ def _wall(i: int, a: list[float], b: list[float], thick: float) -> Box:
     nx, ny = -uy * h, ux * h
     corners = ((ax - nx, ay - ny), (bx - nx, by - ny), (bx + nx, by + ny), (ax + nx, ay + ny))
     return Box(f"wall_{i}", WALL, corners)
+
+
+def _axes(poly: tuple[tuple[float, float], ...]) -> list[tuple[float, float]]:
+    n = len(poly)
+    return [(poly[i][1] - poly[(i + 1) % n][1], poly[(i + 1) % n][0] - poly[i][0]) for i in range(n)]
+
+
+def _overlap(a: tuple[tuple[float, float], ...], b: tuple[tuple[float, float], ...]) -> bool:
+    """Whether two convex polygons overlap (separating axis theorem; touching is not overlap)."""
+    for ax, ay in _axes(a) + _axes(b):
+        pa = [x * ax + y * ay for x, y in a]
+        pb = [x * ax + y * ay for x, y in b]
+        if max(pa) <= min(pb) or max(pb) <= min(pa):
+            return False
+    return True
+
+
+def footprint(pose: tuple[float, float, float]) -> tuple[tuple[float, float], ...]:
+    """The robot's body at ``pose`` (x, y in m, heading in degrees) as four world-frame corners."""
+    from .layout import FRONT_X, HALF_W, REAR_X
+
+    x, y, heading = pose
+    c, s = math.cos(math.radians(heading)), math.sin(math.radians(heading))
+    local = ((REAR_X, -HALF_W), (FRONT_X, -HALF_W), (FRONT_X, HALF_W), (REAR_X, HALF_W))
+    return tuple((x + c * u - s * v, y + s * u + c * v) for u, v in local)
+
+
+def placement_error(arena: Arena, robot: tuple[float, float, float], goal: tuple[float, float]) -> str | None:
+    """Why a scenario's start cannot be simulated in ``arena``, or None: the robot's body or the
+    goal object outside the floor (the rooms, or else the walls' bounds), inside a wall or an
+    obstacle, or the body over the object."""
+    xs = [x for b in arena.boxes if b.kind == WALL for x, _ in b.corners]
+    ys = [y for b in arena.boxes if b.kind == WALL for _, y in b.corners]
+
+    def on_floor(x: float, y: float) -> bool:
+        if arena.rooms:
+            return arena.room_of(x, y) is not None
+        return bool(xs) and min(xs) < x < max(xs) and min(ys) < y < max(ys)
+
+    body = footprint(robot)
+    gx, gy = goal
+    r = arena.goal.radius
+    goal_box = ((gx - r, gy - r), (gx + r, gy - r), (gx + r, gy + r), (gx - r, gy + r))
+    if not on_floor(robot[0], robot[1]):
+        return f"the robot's start ({robot[0]:g}, {robot[1]:g}) is outside the world {arena.name}'s floor"
+    if not on_floor(gx, gy):
+        return f"the goal object ({gx:g}, {gy:g}) is outside the world {arena.name}'s floor"
+    for box in arena.boxes:
+        if _overlap(body, box.corners):
+            return f"the robot's start ({robot[0]:g}, {robot[1]:g}, {robot[2]:g}°) overlaps {box.kind} {box.name}"
+        if _overlap(goal_box, box.corners):
+            return f"the goal object ({gx:g}, {gy:g}) overlaps {box.kind} {box.name}"
+    if _overlap(body, goal_box):
+        return f"the robot's start ({robot[0]:g}, {robot[1]:g}, {robot[2]:g}°) overlaps the goal object"
+    return None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from curiobot.shared.config import ConfigError, load_run_config
@@ -70,3 +72,36 @@ def test_an_unknown_safety_mode_or_no_creep_speed_is_a_config_error():
 @pytest.mark.parametrize("overlay", sorted(p.name for p in (ROOT / "deploy" / "overlays").glob("*.toml")))
 def test_every_shipped_overlay_loads_and_changes_something(overlay):
     assert load_run_config(str(ROOT / "deploy" / "overlays" / overlay)) != load_run_config()
+
+
+def test_every_number_setting_has_its_range_and_every_word_its_choices():
+    import typing
+
+    from curiobot.shared import config
+
+    free = {("Scenario", "name"), ("Scenario", "world"), ("Scenario", "source")}  # names and paths
+    for cls in (*(typing.get_type_hints(config.RunConfig)[s] for s in config.SECTIONS), config.Scenario):
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            if hints[f.name] in (int, float):
+                assert "low" in f.metadata, f"{cls.__name__}.{f.name} has no range"
+            elif hints[f.name] is str and (cls.__name__, f.name) not in free:
+                assert "choices" in f.metadata, f"{cls.__name__}.{f.name} has no choices"
+            if config.allowed(f):  # the default itself is allowed
+                config.check_settings(cls(), "default")
+
+
+def test_a_range_refuses_just_outside_and_takes_its_edges():
+    from curiobot.shared.config import ActionConfig, ConfigError, WorldConfig
+
+    assert WorldConfig(dt=1.0).dt == 1.0 and WorldConfig(ticks_per_step=100).ticks_per_step == 100
+    assert ActionConfig(horizon=0.0).horizon == 0.0
+    for bad in ({"dt": 0.0}, {"dt": 1.0000001}, {"ticks_per_step": 101}, {"dt": float("nan")}):
+        with pytest.raises(ConfigError):
+            WorldConfig(**bad)
+    with pytest.raises(ConfigError, match=r"horizon = 1.0: must lie in \[0, 1\)"):
+        ActionConfig(horizon=1.0)
+    with pytest.raises(ConfigError, match="must be finite"):
+        from curiobot.shared.config import Scenario
+
+        Scenario(robot=(float("inf"), 0.0, 0.0))

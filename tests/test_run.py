@@ -84,23 +84,88 @@ def test_every_condition_runs_the_whole_loop(condition):
     assert (s["greedy_fraction"] == 0.0) == (condition == "random")
 
 
+BAD_SETTINGS = [
+    # (--set SECTION.NAME=VALUE, what the one line must say)
+    ("world.dt=1e308", "[world] dt = 1e+308: must lie in (0, 1]"),
+    ("world.dt=-0.1", "dt = -0.1: must lie in (0, 1]"),
+    ("world.dt=nan", "dt = nan: must lie in (0, 1]"),
+    ("world.dt=inf", "dt = inf"),
+    ("world.ticks_per_step=100000000", "ticks_per_step = 100000000: must lie in [1, 100]"),
+    ("world.ticks_per_step=0", "ticks_per_step = 0: must lie in [1, 100]"),
+    ("world.ticks_per_step=2.5", "expected int"),
+    ("world.sonar_range=-1", "sonar_range = -1.0: must lie in (0, 100]"),
+    ("world.sonar_noise_prop=3", "sonar_noise_prop = 3.0"),
+    ("world.fiducial_fov_deg=720", "fiducial_fov_deg = 720.0"),
+    ("world.blob_image_width=0", "blob_image_width = 0"),
+    ("world.max_translational=0", "max_translational = 0.0"),
+    ("world.wheel_omega=-24", "wheel_omega = -24.0"),
+    ("world.gripper_steps=0", "gripper_steps = 0"),
+    ("motivation.k=1e20", "expected int"),
+    ("motivation.k=0", "k = 0: must lie in [1, 1,000]"),
+    ("motivation.split_threshold=1", "split_threshold = 1"),
+    ("motivation.theta=0", "theta = 0"),
+    ("motivation.min_child_fraction=0.7", "min_child_fraction = 0.7: must lie in (0, 0.5]"),
+    ("motivation.bins_translational=100", "bins_translational = 100: must lie in [1, 32]"),
+    ("motivation.progress=fast", "progress = 'fast': must be 'paper', 'robust' or 'trend'"),
+    ("motivation.expert=tree", "expert = 'tree': must be 'leaf' or 'cell'"),
+    ("motivation.lp_z=-1", "lp_z = -1.0"),
+    ("motivation.unknown=1", "unknown setting 'unknown'"),
+    ("rewards.phi=2.0", "[rewards] phi = 2.0: must lie in (0, 1]"),
+    ("rewards.phi=0", "phi = 0.0"),
+    ("rewards.history=0", "history = 0"),
+    ("rewards.collision_penalty=5", "collision_penalty = 5.0: must lie in [-100, 0]"),
+    ("rewards.alpha_tutor=-1", "alpha_tutor = -1.0"),
+    ("rewards.fiducial_reward=yx", "fiducial_reward = 'yx': must be 'distance' or 'xy'"),
+    ("action.epsilon=1.5", "[action] epsilon = 1.5: must lie in [0, 1]"),
+    ("action.creep_speed=0", "creep_speed = 0.0"),
+    ("action.hold=0", "hold = 0"),
+    ("action.horizon=1", "horizon = 1.0: must lie in [0, 1)"),
+    ("action.safety=maybe", "safety = 'maybe'"),
+    ("action.oracle_candidates=0", "oracle_candidates = 0"),
+    ("tutor.attention=2", "[tutor] attention = 2.0: must lie in [0, 1]"),
+    ("tutor.delay=-1", "delay = -1"),
+    ("tutor.min_turn_deg=400", "min_turn_deg = 400.0"),
+    ("run.robot=a/b", "robot id 'a/b'"),
+    ("run.condition=bored", "unknown condition 'bored'"),
+    ("nosection.x=1", "expected SECTION.NAME"),
+]
+
+
+@pytest.mark.parametrize("setting, words", BAD_SETTINGS, ids=[s for s, _ in BAD_SETTINGS])
+def test_every_absurd_setting_is_one_line_naming_the_setting_value_and_range(setting, words):
+    out = run_cli("run", "--set", setting, "--steps", "1")
+    assert out.returncode == 2, out.stdout
+    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_the_same_ranges_hold_in_a_config_file(tmp_path):
+    overlay = tmp_path / "bad.toml"
+    overlay.write_text("[world]\ndt = 1e308\n")
+    out = run_cli("run", "--config", str(overlay), "--steps", "1")
+    assert out.returncode == 2 and out.stderr.strip().endswith("[world] dt = 1e+308: must lie in (0, 1]")
+
+
 @pytest.mark.parametrize(
-    "setting, words",
+    "scenario, words",
     [
-        ("[world]\ndt = -0.1\n", "dt must be more than 0"),
-        ("[world]\nticks_per_step = 0\n", "ticks_per_step must be at least 1"),
-        ("[action]\nepsilon = 1.5\n", "epsilon must lie in [0, 1]"),
-        ("[motivation]\nk = 0\n", "k must be at least 1"),
-        ("[run]\nrobot = 'a/b'\n", "robot id 'a/b'"),
-        ("[rewards]\nfiducial_reward = 'yx'\n", "fiducial_reward must be"),
+        ("robot = [9.0, 0.0, 0.0]", "the robot's start (9, 0) is outside the world two_rooms's floor"),
+        ("robot = [1.8, 0.0, 0.0]", "overlaps obstacle obstacle_a"),
+        ("robot = [0.05, 1.5, 0.0]", "overlaps wall"),
+        ("robot = [-2.5, 0.1, 90.0]", "overlaps the goal object"),
+        ("goal = [1.0, 1.2]", "the goal object (1, 1.2) overlaps obstacle obstacle_b"),
+        ("goal = [-9.0, 0.0]", "the goal object (-9, 0) is outside"),
+        ("robot = [nan, 0.0, 0.0]", "must be finite"),
+        ("step_limit = 0", "step_limit = 0: must lie in [1, 10,000,000]"),
+        ("goal_event = 'touch'", "goal_event = 'touch': must be 'grip' or 'beam'"),
     ],
 )
-def test_absurd_settings_are_one_line_errors(tmp_path, setting, words):
-    overlay = tmp_path / "bad.toml"
-    overlay.write_text(setting)
-    out = run_cli("run", "--config", str(overlay), "--steps", "5")
+def test_a_scenario_the_world_cannot_hold_is_one_line(tmp_path, scenario, words):
+    path = tmp_path / "odd.toml"
+    path.write_text(f"{scenario}\n")
+    out = run_cli("run", "--scenario", str(path), "--steps", "1")
     assert out.returncode == 2, out.stdout
-    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert words in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
 
 
 @pytest.mark.parametrize(
