@@ -63,17 +63,24 @@ class CuriosityWrapper(gymnasium.Wrapper):
         self._last: np.ndarray | None = None
 
     def norm_obs(self, obs: np.ndarray) -> np.ndarray:
+        """An observation scaled to [0, 1] by its space's bounds (clipped), as the learner sees it."""
         return np.clip((np.asarray(obs, np.float64) - self.obs_low) / (self.obs_high - self.obs_low), 0.0, 1.0)
 
     def norm_act(self, action: np.ndarray) -> np.ndarray:
+        """An action scaled to [0, 1] by its space's bounds (clipped), as the learner sees it."""
         return np.clip((np.asarray(action, np.float64) - self.act_low) / (self.act_high - self.act_low), 0.0, 1.0)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the wrapped env (``kwargs`` passed on). The learner is kept: what it learnt in
+        one episode it knows in the next, as the robot does across its runs."""
         obs, info = self.env.reset(**kwargs)
         self._last = self.norm_obs(obs)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the wrapped env, teach the learner {SM(t-1), S(t)}, and return its reward (kept
+        or not, ``extrinsic``) plus ``scale`` x the LP of the exemplar's region; ``info`` gains
+        region, error, lp and split. RuntimeError before the first ``reset``."""
         if self._last is None:
             raise RuntimeError("call reset() before step()")
         obs, reward, terminated, truncated, info = self.env.step(action)

@@ -51,6 +51,15 @@ def gripper_of(level: float) -> str:
 
 
 class PioneerEnv(gymnasium.Env):
+    """The Pioneer P2-DX in a scenario of the paper, one learning step a Gymnasium step.
+
+    ``scenario``: ``full``, ``reach_goal`` or ``gripping`` (deploy/scenarios, or a scenario
+    file); ``config``: overlays stacked on deploy/curiobot.toml, as ``--config`` takes them;
+    ``render_mode``: None or ``"rgb_array"``; ``reward``: ``"extrinsic"`` (eq. 1's extrinsic
+    events) or ``"none"`` (always 0). Observations, actions, rewards and episode ends are as
+    the module says; a ValueError names a bad ``render_mode`` or ``reward``.
+    """
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(
@@ -77,6 +86,9 @@ class PioneerEnv(gymnasium.Env):
 
     # --- the Gymnasium API ------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        """A new episode: the world and fusion seeded with ``seed`` as ``curiobot run --seed``
+        seeds them (None: a seed drawn from the env's own generator), the robot at the
+        scenario's start. Returns S(0) and the info dict; ``options`` is not used."""
         super().reset(seed=seed)
         if seed is None:  # a seed from the env's own generator (itself seeded by the first reset)
             seed = int(self.np_random.integers(0, 2**31))
@@ -91,6 +103,9 @@ class PioneerEnv(gymnasium.Env):
         return self._obs(percept), self._info(raw, percept)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One learning step (``[world] ticks_per_step`` ticks) with the normalised M(t) in
+        [0, 1]³ (clipped to it): (S(t+1), reward, terminated, truncated, info). RuntimeError
+        before the first ``reset``."""
         if self._world is None:
             raise RuntimeError("call reset() before step()")
         a = np.clip(np.asarray(action, dtype=np.float64), 0.0, 1.0)
@@ -112,6 +127,8 @@ class PioneerEnv(gymnasium.Env):
         return self._obs(percept), reward, terminated, truncated, self._info(raw, percept)
 
     def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"`` an RGB image (height x width x 3, uint8) of the
+        arena, the path so far and the robot; else None."""
         if self.render_mode != "rgb_array":
             return None
         return draw(self._arena, self._path, self._world, self.cfg)

@@ -30,13 +30,21 @@ class Tally:
     """What a run did, counted from its messages."""
 
     steps: int = 0
+    """world steps run."""
     collisions: int = 0
+    """steps with a bumper pressed (a collision percept)."""
     grips: int = 0
+    """grips of the goal object."""
     goal_step: int | None = None
+    """the step of the scenario's first goal event (None: never reached)."""
     greedy: int = 0
+    """commands chosen by eq. 3 rather than drawn at random."""
     tutor_rewards: int = 0
+    """tutor rewards sent (a person's or the scripted tutor's)."""
     regions: int = 1
+    """leaf regions at the end."""
     splits: int = 0
+    """region splits."""
     motor_splits: int = 0
     """splits that cut a motor dimension: only those give action selection a choice."""
     stalled: int = 0
@@ -51,6 +59,7 @@ class Tally:
     goal_room_step: int | None = None
     """the first step with the robot in the room the goal object stands in."""
     goal_room: Room | None = None
+    """the room the goal object stands in (None: the world has no rooms)."""
 
     def counts(self) -> dict[str, object]:
         """The counted part of a run's summary (``curiobot run`` and ``curiobot up`` print it)."""
@@ -73,6 +82,7 @@ class Tally:
         }
 
     def on_raw(self, raw: m.Raw) -> None:
+        """Count a world reading: stalls, time near an obstacle, the approach, the goal's room."""
         self.stalled += raw.stall
         self.stalled_on_goal += raw.stall and "goal" in raw.contacts
         self.near_obstacle += bool(raw.sonar) and min(raw.sonar) < NEAR_OBSTACLE
@@ -83,18 +93,22 @@ class Tally:
             self.goal_room_step = raw.t
 
     def on_percept(self, p: m.Percept) -> None:
+        """Count a percept: collisions, grips and the first goal event."""
         self.collisions += p.collision
         self.grips += p.grip
         if p.goal_reached and self.goal_step is None:
             self.goal_step = p.t
 
     def on_motor(self, msg: m.Motor) -> None:
+        """Count a command chosen by eq. 3 (greedy)."""
         self.greedy += msg.greedy
 
     def on_tutor(self, msg: m.TutorReward) -> None:
+        """Count a tutor reward sent (credited or not)."""
         self.tutor_rewards += 1
 
     def on_learning(self, msg: m.Learning) -> None:
+        """Count the regions and the splits, and of those the cuts of a motor dimension."""
         self.regions = msg.region_count
         if msg.split is not None:
             self.splits += 1
@@ -103,13 +117,22 @@ class Tally:
 
 @dataclass
 class RunResult:
+    """What ``run`` returns: the configuration run, the tally and where the robot ended."""
+
     config: RunConfig
+    """the resolved configuration of the run (scenario, condition, seed, every section)."""
     tally: Tally
+    """what the run did, counted from its messages."""
     final_pose: tuple[float, float, float]
+    """the robot's pose at the end: x, y in m, heading in radians (-pi, pi]."""
     wall_seconds: float
+    """the run's wall time, s."""
     services: dict[str, Service] = field(default_factory=dict)
+    """the run's services by name, their cores inspectable after the run (e.g. the learner)."""
 
     def summary(self) -> dict:
+        """The run's summary as ``curiobot run --json`` prints it: scenario, condition, seed,
+        the tally's counts, the final pose (6 decimals) and the wall time."""
         t = self.tally
         return {
             "scenario": self.config.scenario.name,

@@ -1,7 +1,7 @@
 """``curiobot secure init | rotate | show``: the credentials and certificates of a secured set.
 
 They live in a directory of their own (default ``./secure``; never commit it): see
-``curiobot.shared.secure`` for what is in it and README "Security" for the threat model.
+``curiobot.shared.secure`` for what is in it and docs/security.md for the threat model.
 """
 
 from __future__ import annotations

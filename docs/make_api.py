@@ -14,6 +14,7 @@ import dataclasses
 import importlib
 import inspect
 import sys
+import tomllib
 import typing
 from pathlib import Path
 
@@ -23,19 +24,24 @@ CONFIG_OUT = ROOT / "docs" / "configuration.md"
 SECTIONS = ("world", "motivation", "rewards", "action", "tutor")
 """the TOML sections of deploy/curiobot.toml, each a field of ``RunConfig``."""
 
-API: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("curiobot.services.motivation.learner", "Learner", ("observe", "region_of", "regions", "save", "load")),
-    ("curiobot.services.world.core", "WorldCore", ("reset", "step", "sense", "snapshot", "restore")),
-    ("curiobot.runner", "run", ()),
-    ("curiobot.env", "PioneerEnv", ("reset", "step", "render")),
-    ("curiobot.curious", "CuriosityWrapper", ("reset", "step")),
-    ("curiobot.curious", "IACAgent", ("act",)),
+API: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("curiobot.services.motivation.learner", ("Learner", "Observation", "LearnerFileError")),
+    ("curiobot.shared.messages", ("RegionInfo", "Split", "Raw", "Fiducial", "Blob")),
+    ("curiobot.shared.config", ("MotivationConfig", "RunConfig", "Scenario", "load_run_config", "ConfigError")),
+    ("curiobot.services.world.core", ("WorldCore",)),
+    ("curiobot.runner", ("run", "RunResult", "Tally")),
+    ("curiobot.env", ("PioneerEnv", "register", "draw", "gripper_of")),
+    ("curiobot.curious", ("CuriosityWrapper", "IACAgent")),
 )
-"""(module, object, its members): the library a researcher calls without the CLI."""
+"""(module, its objects): the library a researcher calls without the CLI. A class shows its
+own docstring, its fields (a dataclass) and every public method and property it defines
+itself: what it inherits (Gymnasium's ``Env``, for one) is left out."""
 
 
 def _doc(obj: object) -> str:
-    return inspect.cleandoc(inspect.getdoc(obj) or "(no docstring)")
+    """The object's own docstring (``inspect.getdoc`` would fall back on a base class's)."""
+    doc = obj.__doc__ if not isinstance(obj, property) else obj.fget.__doc__ if obj.fget else None
+    return inspect.cleandoc(doc) if doc else ""
 
 
 def _signature(obj: object) -> str:
@@ -45,28 +51,83 @@ def _signature(obj: object) -> str:
         return "(...)"
 
 
+def _members(cls: type) -> list[tuple[str, object]]:
+    """The public methods and properties ``cls`` defines itself, in the order it defines them."""
+    fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
+    out = []
+    for name, member in vars(cls).items():
+        if name.startswith("_") or name in fields:
+            continue
+        # a classmethod bound to its class shows its signature without ``cls``
+        fn = getattr(cls, name) if isinstance(member, classmethod) else member
+        fn = fn.__func__ if isinstance(fn, staticmethod) else fn
+        if isinstance(fn, property) or inspect.isfunction(fn) or inspect.ismethod(fn):
+            out.append((name, fn))
+    return out
+
+
+def _fields(cls: type) -> list[str]:
+    docs, types = field_docs(cls), typing.get_type_hints(cls)
+    lines = ["| field | type | default | what it is |", "|---|---|---|---|"]
+    for f in dataclasses.fields(cls):
+        what = docs.get(f.name, "").replace("|", "\\|")
+        lines.append(f"| `{f.name}` | `{_type(types[f.name])}` | `{_default(f)}` | {what} |")
+    return lines
+
+
+def _objects() -> list[tuple[str, str, object]]:
+    return [(m, name, getattr(importlib.import_module(m), name)) for m, names in API for name in names]
+
+
+def undocumented() -> list[str]:
+    """Every object, method, property and field of the API without a docstring of its own."""
+    missing = []
+    for module_name, name, obj in _objects():
+        if not _doc(obj):
+            missing.append(f"{module_name}.{name}")
+        if inspect.isclass(obj):
+            missing += [f"{module_name}.{name}.{m}" for m, fn in _members(obj) if not _doc(fn)]
+            if dataclasses.is_dataclass(obj):
+                docs = field_docs(obj)
+                missing += [f"{module_name}.{name}:{f.name}" for f in dataclasses.fields(obj) if f.name not in docs]
+    return missing
+
+
 def page() -> str:
     lines = [
         "# curiobot's library API",
         "",
-        "Generated from the docstrings by `python docs/make_api.py` (a test keeps it current).",
+        "Generated from the docstrings by `python docs/make_api.py` (a test keeps it current, and",
+        "fails when a public class, function, method, property or field below has no docstring).",
         "Examples that run: [the library and the Gymnasium environment](library.md)",
-        "(executed by tests/test_docs.py).",
+        "(executed by tests/test_docs.py); every setting: [Configuration](configuration.md).",
         "",
     ]
-    for module_name, name, members in API:
+    seen_modules: set[str] = set()
+    for module_name, name, obj in _objects():
         module = importlib.import_module(module_name)
-        obj = getattr(module, name)
-        kind = "class" if inspect.isclass(obj) else "function"
-        lines += [f"## `{module_name}.{name}`", "", f"{kind} `{name}{_signature(obj)}`", ""]
-        lines += [_doc(obj), ""]
-        if module.__doc__:
-            lines += [f"From the module `{module_name}`:", "", _doc(module), ""]
-        if inspect.isclass(obj) and obj.__init__.__doc__ and obj.__init__ is not object.__init__:
-            lines += [_doc(obj.__init__), ""]
-        for member in members:
-            fn = getattr(obj, member)
-            lines += [f"### `{name}.{member}{_signature(fn)}`", "", _doc(fn), ""]
+        if module_name not in seen_modules:
+            seen_modules.add(module_name)
+            lines += [f"## `{module_name}`", ""]
+            if module.__doc__:
+                lines += [_doc(module), ""]
+        if inspect.isclass(obj):
+            kind = (
+                "exception" if issubclass(obj, Exception) else "dataclass" if dataclasses.is_dataclass(obj) else "class"
+            )
+        else:
+            kind = "function"
+        lines += [f"### `{name}`", "", f"{kind} `{name}{_signature(obj)}`", "", _doc(obj), ""]
+        if inspect.isclass(obj):
+            init = vars(obj).get("__init__")
+            if init is not None and _doc(init):
+                lines += [_doc(init), ""]
+            if dataclasses.is_dataclass(obj):
+                lines += [*_fields(obj), ""]
+            for member, fn in _members(obj):
+                sig = "" if isinstance(fn, property) else _signature(fn)
+                label = " (property)" if isinstance(fn, property) else ""
+                lines += [f"#### `{name}.{member}{sig}`{label}", "", _doc(fn), ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -99,6 +160,15 @@ def _default(f: dataclasses.Field) -> str:
     return "(required)"
 
 
+def _allowed(f: dataclasses.Field, hint: object) -> str:
+    """What the loader accepts for a setting (``shared.config.allowed``; a bool either value)."""
+    from curiobot.shared.config import allowed
+
+    if hint is bool:
+        return "true or false"
+    return (allowed(f) or ("any finite number" if hint is float else "any")).replace("|", "\\|")
+
+
 def configuration() -> str:
     """Every setting of every section: its name, type, default and what it is."""
     from curiobot.shared.config import RunConfig
@@ -106,22 +176,31 @@ def configuration() -> str:
     lines = [
         "# Configuration",
         "",
-        "Every setting of `deploy/curiobot.toml`, by section, generated from the docstrings of the",
+        "Every setting of `deploy/curiobot.toml`, by section, with its default as that file gives it",
+        "(a scenario file may override `[motivation]`), generated from the docstrings of the",
         "configuration dataclasses in `shared/config.py` by `python docs/make_api.py` (a test keeps",
         "it current). An overlay (`--config FILE`) sets only what it changes; `--set SECTION.NAME=VALUE`",
-        "sets one value on the command line. The loader refuses an unknown setting or a value of the",
-        "wrong type with one line naming it.",
+        "sets one value on the command line. The loader refuses an unknown setting, a value of the",
+        "wrong type or one outside what the setting allows with one line naming the setting, the",
+        "value and what it allows (`[world] dt = 1e+308: must lie in (0, 1]`); it refuses a scenario",
+        "whose start the world cannot hold (the robot or the object off the floor, in a wall or an",
+        "obstacle, or the two overlapping) the same way.",
         "",
     ]
     hints = typing.get_type_hints(RunConfig)
+    deployed = tomllib.loads((ROOT / "deploy" / "curiobot.toml").read_text())
     for section in SECTIONS:
         cls = hints[section]
         docs, types = field_docs(cls), typing.get_type_hints(cls)
+        given = deployed.get(section, {})
         lines += [f"## `[{section}]`", "", inspect.cleandoc(cls.__doc__ or ""), ""]
-        lines += ["| setting | type | default | what it is |", "|---|---|---|---|"]
+        lines += ["| setting | type | default | allowed | what it is |", "|---|---|---|---|---|"]
         for f in dataclasses.fields(cls):
             what = docs.get(f.name, "").replace("|", "\\|")
-            lines.append(f"| `{f.name}` | `{_type(types[f.name])}` | `{_default(f)}` | {what} |")
+            default = repr(given[f.name]).replace("|", "\\|") if f.name in given else _default(f)
+            lines.append(
+                f"| `{f.name}` | `{_type(types[f.name])}` | `{default}` | {_allowed(f, types[f.name])} | {what} |"
+            )
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"
 

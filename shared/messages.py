@@ -64,8 +64,11 @@ class Fiducial:
     """One fiducial detection in the robot frame (m): x = r cos b, y = r sin b."""
 
     id: int
+    """the fiducial's id, as the world file gives the goal object's."""
     x: float
+    """ahead of the robot, m."""
     y: float
+    """to the robot's left, m."""
 
 
 @dataclass(frozen=True)
@@ -73,8 +76,11 @@ class Blob:
     """One blob of the blob finder: colour name, area (pixels) and image x (pixels)."""
 
     colour: str
+    """the colour's name, as the world file gives it."""
     area: float
+    """pixels of the blob in the 80 x 60 image."""
     x: float
+    """the blob's centre in the image, pixels from the left edge."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +88,9 @@ class Raw:
     """``world/raw``: the world's raw readings after step t (Stage units)."""
 
     t: int
+    """the step these readings follow (0: after reset)."""
     sim_time: float
+    """simulated seconds since reset."""
     sonar: tuple[float, ...] = vec(16)
     """16 sonar ranges in m, 5.0 when nothing is in range."""
     bumpers: tuple[bool, ...] = vec(3)
@@ -92,14 +100,20 @@ class Raw:
     gripper: float = 0.0
     """paddle closure, 0 open .. 1 closed."""
     gripper_closed: bool = False
+    """the paddles are fully closed."""
     holding: bool = False
+    """the paddles hold the goal object."""
     gripped: bool = False
     """a grip happened during this step."""
     stall: bool = False
+    """the robot's move was blocked this step: it came to rest against something."""
     contacts: tuple[str, ...] = vec(max_length=8)
     """kinds of what the robot touched this step: wall, obstacle, goal."""
     fiducials: tuple[Fiducial, ...] = vec(max_length=8)
+    """what the fiducial finder sees: the goal object's fiducial when it is in view (180 degrees,
+    8 m by default), else nothing."""
     blobs: tuple[Blob, ...] = vec(max_length=3)
+    """what the blob finder sees (60 degrees, 12 m by default), largest first."""
     pose: tuple[float, ...] = vec(3)
     """true pose x, y, heading (logging only; no core may act on it)."""
     goal: tuple[float, ...] = vec(2)
@@ -111,16 +125,26 @@ class Percept:
     """``percept``: S(t) in [0,1] (layout in shared.layout) and salient events."""
 
     t: int
+    """the step of the raw readings this percept fuses."""
     s: tuple[float, ...] = vec(SENSOR_DIM)
+    """S(t): the sensor vector, every value in [0, 1]."""
     collision: bool = False
+    """a bumper touched something this step."""
     collided_with: str = choice("", "wall", "obstacle", "goal")
+    """what was touched: wall, obstacle or goal (empty: nothing)."""
     grip: bool = False
+    """a grip of the goal object happened this step."""
     fiducial_seen: bool = False
+    """the goal object's fiducial is in view."""
     fiducial_x: float = 0.0
+    """the goal's fiducial ahead of the robot, m (0 when not seen)."""
     fiducial_y: float = 0.0
+    """the goal's fiducial to the robot's left, m (0 when not seen)."""
     goal_reached: bool = False
+    """the scenario's goal event happened this step (a beam broken or a grip)."""
 
     def check(self) -> None:
+        """ValueError unless every value of S(t) lies in [0, 1] (the codec checks on decode)."""
         if any(not 0.0 <= v <= 1.0 for v in self.s):
             raise ValueError("percept s values must lie in [0, 1]")
 
@@ -130,20 +154,31 @@ class Split:
     """A region split: the low child holds points with x[dim] < value."""
 
     parent: int
+    """the leaf region that split (it stops being a leaf)."""
     dim: int
+    """the SM dimension of the cut."""
     value: float
+    """the cut, in normalised SM units: the low child holds x[dim] < value."""
     low: int
+    """the new low child's region id."""
     high: int
+    """the new high child's region id."""
     low_bin_lp: tuple[float, ...] = vec(max_length=4096)
     """the low child's learning progress per motor bin where it differs from the parent's
     (``split_histories = "own"`` or ``"held"``); empty: both children inherit the parent's statistics."""
     low_bin_mean_error: tuple[float, ...] = vec(max_length=4096)
+    """the low child's mean error per motor bin (with low_bin_lp)."""
     low_bin_seen: tuple[int, ...] = vec(max_length=4096)
+    """errors the low child has seen per motor bin."""
     high_bin_lp: tuple[float, ...] = vec(max_length=4096)
+    """the high child's learning progress per motor bin."""
     high_bin_mean_error: tuple[float, ...] = vec(max_length=4096)
+    """the high child's mean error per motor bin."""
     high_bin_seen: tuple[int, ...] = vec(max_length=4096)
+    """errors the high child has seen per motor bin."""
 
     def check(self) -> None:
+        """ValueError unless the children's per-bin statistics agree in length and no count is negative."""
         n = len(self.low_bin_lp)
         lengths = (self.low_bin_mean_error, self.low_bin_seen, self.high_bin_lp, self.high_bin_mean_error)
         if any(len(v) != n for v in (*lengths, self.high_bin_seen)):
@@ -162,21 +197,27 @@ class Learning:
     """``learning``: what the motivation system learnt from {SM(t-1), S(t)}."""
 
     t: int
+    """the step of S(t), whose arrival completed the exemplar {SM(t-1), S(t)}."""
     region: int
     """leaf region of SM(t-1) when the exemplar arrived."""
     error: float
+    """the squared distance between S(t) and the expert's prediction of it, before the exemplar
+    is learnt."""
     mean_error: float
     """mean error of that (region, bin) after this error."""
     lp: float
     """learning progress of that (region, bin) after this error."""
     region_count: int
+    """leaf regions after this exemplar (and its split, if any)."""
     split: Split | None = None
+    """the split this exemplar caused (None: none)."""
     bin: int = 0
     """motor bin of M(t-1) (shared/bins.py)."""
     seen: int = 0
     """errors that (region, bin) has seen, this one included (action's revisit bonus)."""
 
     def check(self) -> None:
+        """ValueError unless a split's parent and children are three different regions."""
         sp = self.split
         if sp is not None and len({sp.parent, sp.low, sp.high}) != 3:
             raise ValueError("a split's parent and children are three different regions")
@@ -187,11 +228,17 @@ class RegionInfo:
     """One leaf region: its box in normalised SM space and its statistics."""
 
     id: int
+    """the region's id (0: the root; children get the next free ids)."""
     lower: tuple[float, ...] = vec()
+    """the box's lower corner in normalised SM space, one value a dimension."""
     upper: tuple[float, ...] = vec()
+    """the box's upper corner in normalised SM space."""
     count: int = 0
+    """exemplars in the region's memory."""
     mean_error: float = 0.0
+    """mean error over the region's recent errors, every motor bin together."""
     lp: float = 0.0
+    """learning progress over the region's recent errors, every motor bin together."""
     bin_mean_error: tuple[float, ...] = vec(max_length=4096)
     """mean error per motor bin."""
     bin_lp: tuple[float, ...] = vec(max_length=4096)
@@ -200,6 +247,7 @@ class RegionInfo:
     """errors seen per motor bin (empty: not known, taken as none)."""
 
     def check(self) -> None:
+        """ValueError unless the box's corners and the per-bin values agree in length and no count is negative."""
         if len(self.lower) != len(self.upper):
             raise ValueError("region lower and upper bounds differ in length")
         if len(self.bin_lp) != len(self.bin_mean_error):
@@ -217,11 +265,14 @@ class RegionTable:
     t: int = field(metadata=UNSET_STEP)
     """the learner's step (-1: before its first exemplar)."""
     sm_dim: int
+    """the length of SM(t) (sensors, then motor)."""
     regions: tuple[RegionInfo, ...] = vec()
+    """every leaf region."""
     bins: int = 1
     """motor bins per region; every region lists that many bin values."""
 
     def check(self) -> None:
+        """ValueError unless the table holds a region, every box has sm_dim values and every region bins values."""
         if not self.regions:
             raise ValueError("a region table holds at least one region (the root)")
         if any(len(r.lower) != self.sm_dim for r in self.regions):
@@ -235,7 +286,9 @@ class RewardEvent:
     """An extrinsic reward earned during step t (before weighting)."""
 
     kind: str = choice(*REWARD_KINDS)
+    """collision, grip, fiducial or tutor."""
     value: float = 0.0
+    """the reward before its weight alpha (e.g. -1 for a collision)."""
 
 
 @dataclass(frozen=True)
@@ -243,9 +296,13 @@ class RewardTerm:
     """Eq. 2's r_n^i of one (region, motor bin) and kind, valued at the message's step t."""
 
     region: int
+    """the leaf region whose history the reward went to."""
     kind: str = choice(*REWARD_KINDS)
+    """collision, grip, fiducial or tutor."""
     value: float = 0.0
+    """eq. 2's discounted sum of that history at step t."""
     bin: int = 0
+    """the motor bin of that (region, bin)."""
 
 
 @dataclass(frozen=True)
@@ -253,10 +310,15 @@ class Rewards:
     """``rewards``: events of step t, the (region, bin) they went to, and changed terms."""
 
     t: int
+    """the step whose events these are."""
     region: int
+    """the leaf region of SM(t-1), where this step's rewards went."""
     events: tuple[RewardEvent, ...] = vec(max_length=64)
+    """the rewards earned during step t."""
     terms: tuple[RewardTerm, ...] = vec()
+    """the terms that changed at step t (every other term is as it was)."""
     bin: int = 0
+    """the motor bin of M(t-1)."""
 
 
 @dataclass(frozen=True)
@@ -264,16 +326,21 @@ class Motor:
     """``motor``: M(t) and how it was chosen."""
 
     t: int
+    """the step of the percept S(t) it was chosen at; the world carries it out in its next step."""
     translational: float
     """m/s."""
     rotational: float
     """rad/s."""
     gripper: str = choice(*GRIPPER_COMMANDS, default="none")
+    """none, open or close."""
     region: int = -1
+    """the leaf region of SM(t) = {S(t), M(t)}, random commands included (-1: not known)."""
     greedy: bool = False
+    """eq. 3 chose it (else a random draw, probability epsilon)."""
     expected: float = 0.0
+    """eq. 3's value of the command's (region, bin), random commands included."""
     bin: int = -1
-    """the motor bin of the chosen (region, bin) (-1: not chosen by eq. 3)."""
+    """the motor bin of the command's (region, bin) (-1: not known)."""
     requested: float | None = None
     """m/s asked for before the safety filter cut it (None: the filter passed it as is)."""
 
@@ -288,9 +355,13 @@ class TutorReward:
     t: int = field(metadata=UNSET_STEP)
     """the step on the sender's screen (-1: it has seen none yet)."""
     value: float = field(metadata={"nonfinite": True})
+    """the reward; the hub refuses one outside +-tutor_bound or not finite."""
     note: str = ""
+    """free text shown beside the reward in the recording."""
     sender: str = "tutor"
+    """who sent it (a person's name, or scripted)."""
     id: int = 0
+    """a number the sender gives the reward, so that the hub's ack names it."""
     about: int = -1
     """the step the tutor judged (its reward goes to that step's region and bin); -1: the
     step the hub is at when the reward arrives."""
@@ -308,8 +379,11 @@ class TutorSeen:
     """
 
     t: int
+    """the step whose raw readings the scripted tutor judged."""
     sender: str = "scripted"
+    """the scripted tutor's name."""
     reward: int = 0
+    """the id of the reward it sent about step t (0: it sent none)."""
 
 
 @dataclass(frozen=True)
@@ -319,10 +393,15 @@ class TutorAck:
     t: int = field(metadata=UNSET_STEP)
     """the hub's step (-1: it has joined none yet)."""
     sender: str
+    """the sender of the reward this answers."""
     id: int
+    """the reward's id, as its sender numbered it."""
     accepted: bool
+    """the reward was credited (else refused, with a reason)."""
     reason: str = ""
+    """why it was refused (empty when accepted)."""
     value: float = field(default=0.0, metadata={"nonfinite": True})
+    """the reward's value as received."""
     region: int = -1
     """the region the reward was credited to."""
     about: int = -1
@@ -338,6 +417,7 @@ class Recorded:
     no step."""
 
     t: int
+    """the step every message of which the recorder holds."""
 
 
 @dataclass(frozen=True)
@@ -345,5 +425,8 @@ class Control:
     """``control``: commands from the CLI to every service."""
 
     t: int
+    """the step the command is for."""
     command: str = choice(*CONTROL_COMMANDS)
+    """reset, pause, resume or stop."""
     scenario: str = ""
+    """the scenario to reset to (reset only; empty: the current one)."""

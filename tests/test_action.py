@@ -317,7 +317,7 @@ def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     from curiobot.shared import messages as m
 
     # reach_goal splits every 8 exemplars, so its leaves soon cut the translational command;
-    # with copied histories (as measured, README Results) the robot fails and runs all 600 steps
+    # with copied histories (as measured, the results pages) the robot fails and runs all 600 steps
     settings = {"motivation.split_histories": "parent"}
     if safety.endswith("chosen command"):  # the filter part of the body: SM(t-1) holds the command chosen
         safety, settings["motivation.learn_command"] = "clip", "chosen"

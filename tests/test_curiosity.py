@@ -193,7 +193,7 @@ def test_a_random_chooser_spreads_its_choices_evenly():
 
 
 def test_signed_lp_avoids_the_noise_but_robust_lp_does_not_tell_it_from_the_learnable():
-    # the measured behaviour of both (README Results, curiosity), so a change shows up here
+    # the measured behaviour of both (docs/results/three-activity), so a change shows up here
     paper = [run(BASE, steps=2000, seed=s) for s in (100, 101)]
     held = [run(dataclasses.replace(BASE, split_histories="held"), steps=2000, seed=s) for s in (100, 101)]
     assert all(r.shares[0] <= 0.15 for r in paper + held)
@@ -241,14 +241,14 @@ def test_a_trend_window_below_ten_errors_is_a_config_error():
 
 
 def test_trend_lp_prefers_the_learnable_over_noise_and_the_mastered():
-    # README Results, curiosity: chosen on seeds 100-109, these are the bench's seeds
+    # docs/results/three-activity: chosen on seeds 100-109, these are the bench's seeds
     trend = [run(dataclasses.replace(BASE, progress="trend"), steps=3000, seed=s) for s in (0, 1, 2)]
     assert np.mean([r.shares[2] for r in trend]) >= 0.6
     assert all(r.shares[0] <= 0.15 for r in trend)
 
 
 def test_an_expert_per_cell_frees_the_learnable_activity_from_a_leaf_that_straddles_its_edge():
-    # README Results, curiosity: the two seeds that made trend LP's mean test error worse than
+    # docs/results/three-activity: the two seeds that made trend LP's mean test error worse than
     # random's. With one expert per leaf, seed 4's mastered cell keeps its early fall (its first
     # neighbours came from the other activities) and takes 98% of the choices; in seed 7 a leaf
     # cut at v = 0.74, not at the activity's edge 2/3, predicts the learnable corner from the
@@ -264,7 +264,7 @@ def test_an_expert_per_cell_frees_the_learnable_activity_from_a_leaf_that_stradd
 
 def test_the_curious_overlay_prefers_the_learnable_and_learns_it_better_than_chance():
     # deploy/overlays/curious.toml's motivation (trend LP, held histories, an expert per cell),
-    # the configuration README Results reports on the robot too: on the three-activity test
+    # the configuration the results pages reports on the robot too: on the three-activity test
     # the learnable activity takes most of the choices, noise few, and the learnt map's mean
     # test error is below a random chooser's with as many samples (seeds 0-9 of the bench's 0-19)
     cfg = dataclasses.replace(load_run_config(["deploy/overlays/curious.toml"]).motivation, split_threshold=100)

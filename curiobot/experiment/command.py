@@ -108,7 +108,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.seeds < MIN_SEEDS:
         print(
             f"curiobot experiment: warning: {args.seeds} seeds a cell; a verdict on fewer than {MIN_SEEDS} "
-            "is not worth much (--seeds 20 for the README's tables)",
+            "is not worth much (--seeds 20 for the results pages)",
             file=sys.stderr,
         )
     results = run_matrix(jobs, args.jobs, progress=not args.quiet, scheduler=args.scheduler)

@@ -61,11 +61,18 @@ class Observation:
     the mean error and learning progress of that (leaf, bin), any split."""
 
     region: int
+    """the leaf region that held SM when the exemplar arrived (before any split it caused)."""
     error: float
+    """the squared distance between S and the expert's prediction of it, before learning it."""
     mean_error: float
+    """the mean error of that (leaf, bin) after this error."""
     lp: float
+    """the learning progress of that (leaf, bin) after this error (eq. 2's windows, or the measure
+    ``[motivation] progress`` names)."""
     split: Split | None
+    """the split this exemplar caused (None: none)."""
     bin: int = 0
+    """the motor bin of SM (shared/bins.py; 0 with one bin)."""
     seen: int = 0
     """errors that (leaf, bin) has seen, this one included."""
 
@@ -103,6 +110,7 @@ class Learner:
 
     # --- learning ------------------------------------------------------------------
     def leaf(self, sm: np.ndarray) -> Region:
+        """The leaf region whose box holds the normalised ``sm`` (no checks: ``region_of`` checks)."""
         node = self.root
         while node.low is not None:  # float() compares exactly, as the split did
             node = node.low if float(sm[node.dim]) < node.value else node.high  # type: ignore[assignment]
@@ -231,6 +239,7 @@ class Learner:
 
     # --- inspection ------------------------------------------------------------------
     def leaves(self) -> list[Region]:
+        """Every leaf region (the tree's internal nodes are not regions any more)."""
         out, stack = [], [self.root]
         while stack:
             node = stack.pop()
@@ -262,17 +271,21 @@ class Learner:
         return out
 
     def region(self, rid: int) -> Region:
+        """The region with id ``rid``, leaf or not (KeyError for an id never given)."""
         return self._by_id[rid]
 
     @property
     def region_count(self) -> int:
+        """Leaf regions now (1 before the first split, one more with every split)."""
         return (self._next_id + 1) // 2
 
     @property
     def exemplar_count(self) -> int:
+        """Exemplars held in every leaf's memory together."""
         return sum(r.mem.n for r in self.leaves())
 
     def memory_bytes(self) -> int:
+        """Bytes the leaves' exemplar memories hold (arrays only; the checkpoint is about this size)."""
         return sum(r.mem.nbytes() for r in self.leaves())
 
     # --- persistence -------------------------------------------------------------------

@@ -15,7 +15,7 @@ chosen once from ``[motivation] progress``:
   SE the standard error of the difference of the two window means (so fluctuation in
   noise counts as 0), n the errors the cell has seen (a count-based exploration bonus,
   as MBIE-EB's β/√n: never-tried and mastered cells are no longer tied, the mastered
-  one having been tried). Measured (README Results): it ends the wall trap, but on the
+  one having been tried). Measured (the results pages): it ends the wall trap, but on the
   three-activity test it spreads its choices almost evenly, noise included — a 26-error
   window sees too little of a slow learner's progress to tell it from noise.
 """

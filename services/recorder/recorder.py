@@ -53,7 +53,7 @@ third of its loop after 7,000 steps)."""
 FLUSH_EVERY = 100
 """steps of per-step data buffered before it is sent as columns (and at least every 0.5 s:
 the node's timer, ``send_pending``). Each send costs a call per entity, so in lock-step 100
-steps a batch ran the set ~10% faster than 25 (``bench zenoh``, README Benchmarks)."""
+steps a batch ran the set ~10% faster than 25 (``bench zenoh``, docs/benchmarks.md)."""
 
 
 class ColumnBuffer:

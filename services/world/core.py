@@ -98,6 +98,7 @@ class WorldCore:
 
     @property
     def goal_xy(self) -> tuple[float, float]:
+        """Where the goal object stands at reset, m (the scenario's ``goal``)."""
         return self._goal_xy
 
     # --- stepping ----------------------------------------------------------------
