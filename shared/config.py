@@ -118,6 +118,14 @@ class WorldConfig:
     """steps for the paddles to open or close fully (2 s at dt = 0.1)."""
     bisect_iterations: int = span(5, 0, 64)
     """on a blocked move, halve the step this often to come to rest near the contact."""
+    start_jitter: float = span(0.0, 0.0, 5.0)
+    """m: at reset the robot starts up to this far from the scenario's start in x and in y
+    (uniform, from the world's seeded generator: the seed decides it); 0: exactly there (the
+    paper's runs). A start the world cannot hold is drawn again."""
+    heading_jitter: float = span(0.0, 0.0, 180.0)
+    """degrees: the start heading varies by up to this much either way (0: the scenario's)."""
+    goal_jitter: float = span(0.0, 0.0, 5.0)
+    """m: the goal object stands up to this far from the scenario's place in x and in y."""
 
     def __post_init__(self) -> None:
         check_settings(self, "world")

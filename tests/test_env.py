@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import curiobot.env  # noqa: F401 (registers the id)
+import curiobot
+import curiobot.env  # noqa: F401 (registers the ids)
 from curiobot.env import ENV_ID, PioneerEnv, gripper_of
 from curiobot.registry import build
 from curiobot.shared.config import load_run_config
@@ -18,6 +19,52 @@ from curiobot.shared.layout import denormalise_motor
 def test_gymnasiums_checker_passes_in_every_scenario(scenario):
     env = gymnasium.make(f"curiobot.env:{ENV_ID}", scenario=scenario)
     check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", sorted(curiobot.GYM_IDS))
+def test_gymnasiums_checker_passes_on_every_registered_id(env_id):
+    env = gymnasium.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped)
+    assert len(env.unwrapped.sensor_names) == env.observation_space.shape[0] == 25
+    assert env.unwrapped.motor_names == ("translational", "rotational", "gripper")
+
+
+def test_a_seed_moves_the_start_only_in_the_randomised_ids():
+    for env_id, varies in (("curiobot/PioneerFull-v0", False), ("curiobot/PioneerFullRandom-v0", True)):
+        env = gymnasium.make(env_id)
+        starts = [(env.reset(seed=seed)[1]["pose"], env.unwrapped._world.goal_xy) for seed in (3, 4, 3)]
+        assert starts[0] == starts[2]  # the same seed, the same start
+        assert (starts[0] != starts[1]) == varies
+    world = gymnasium.make("curiobot/PioneerFullRandom-v0").unwrapped
+    world.reset(seed=5)
+    x, y, _ = world._world.sense().pose
+    assert abs(x - 3.2) <= 0.5 and abs(y) <= 0.5  # within the jitter of full's start
+
+
+def test_settings_pass_through_make_and_add_to_the_ids_own():
+    env = gymnasium.make("curiobot/PioneerFullRandom-v0", settings={"world.sonar_noise_const": 0.0}).unwrapped
+    assert env.cfg.world.sonar_noise_const == 0.0 and env.cfg.world.start_jitter == 0.5
+    plain = gymnasium.make(ENV_ID, scenario="reach_goal", settings={"rewards.alpha_collision": 0.5}).unwrapped
+    assert plain.cfg.rewards.alpha_collision == 0.5
+    with pytest.raises(ValueError, match=r"\[world\] start_jitter = 9.0: must lie in \[0, 5\]"):
+        gymnasium.make(ENV_ID, settings={"world.start_jitter": 9.0})
+
+
+def test_driving_straight_ahead_solves_reach_goal_but_not_its_randomised_id():
+    forward = np.array([1.0, 0.5, 0.5], dtype=np.float32)
+    solved = {}
+    for env_id in ("curiobot/PioneerReach-v0", "curiobot/PioneerReachRandom-v0"):
+        env, wins = gymnasium.make(env_id), 0
+        for seed in range(10):
+            _, info = env.reset(seed=seed)
+            assert info["is_success"] is False
+            terminated = truncated = False
+            while not (terminated or truncated):
+                _, _, terminated, truncated, info = env.step(forward)
+            wins += info["is_success"]
+            assert info["is_success"] == terminated  # reach_goal ends at its goal
+        solved[env_id] = wins
+    assert solved["curiobot/PioneerReach-v0"] == 10 and solved["curiobot/PioneerReachRandom-v0"] <= 3
 
 
 def test_an_episode_is_the_loops_world_and_fusion_for_the_same_seed_and_commands():
@@ -61,6 +108,10 @@ def test_rewards_come_from_the_hub_and_rgb_array_draws_the_world():
     assert total != 0.0  # driving at the object: fiducial progress
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8 and frame.std() > 0
+    from curiobot.env import GOAL_COLOUR, ROBOT_COLOUR
+
+    colours = {tuple(c) for c in frame.reshape(-1, 3)}
+    assert ROBOT_COLOUR in colours and GOAL_COLOUR in colours  # the robot and the object are drawn
     silent = gymnasium.make(ENV_ID, scenario="reach_goal", reward="none")
     silent.reset(seed=0)
     assert silent.step(np.array([1.0, 0.5, 0.5], dtype=np.float32))[1] == 0.0

@@ -210,3 +210,26 @@ def test_native_collider_matches_pymunk():
         disagreements += a != b
     assert hits > 200
     assert disagreements <= 2  # touching-contact edge cases may differ by a hair
+
+
+def test_the_jitters_move_the_start_by_the_seed_and_draw_nothing_when_off():
+    import dataclasses
+
+    from curiobot.services.world.core import WorldCore
+    from curiobot.shared.config import load_run_config
+    from curiobot.shared.worlds import placement_error
+
+    cfg = load_run_config(scenario="full")
+    plain = WorldCore(cfg.world, cfg.scenario, 7)
+    state = plain.rng.bit_generator.state
+    assert plain.reset().pose[:2] == (3.2, 0.0) and plain.rng.bit_generator.state == state  # nothing drawn
+    jittered = dataclasses.replace(cfg.world, start_jitter=0.5, heading_jitter=180.0, goal_jitter=0.3)
+    a, b = WorldCore(jittered, cfg.scenario, 7), WorldCore(jittered, cfg.scenario, 7)
+    assert a.sense().pose == b.sense().pose and a.goal_xy == b.goal_xy  # the seed decides
+    x, y, heading = a.sense().pose
+    assert placement_error(a.arena, (x, y, math.degrees(heading)), a.goal_xy) is None
+    assert (x, y) != (3.2, 0.0) and a.goal_xy != (-2.5, 0.0)
+    c = WorldCore(jittered, cfg.scenario, 8)
+    assert c.goal_xy != a.goal_xy
+    c.restore(a.snapshot())  # a restarted world node takes the jittered start back
+    assert c.sense() == a.sense()

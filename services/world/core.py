@@ -20,7 +20,7 @@ from curiobot.services.world.raycast import RayCaster, place_rays
 from curiobot.shared.config import Scenario, WorldConfig
 from curiobot.shared.layout import SONAR_ANGLE, SONAR_XY
 from curiobot.shared.messages import Blob, Fiducial, Motor, Raw
-from curiobot.shared.worlds import Arena, load_arena
+from curiobot.shared.worlds import Arena, load_arena, placement_error
 
 _BLOB_VFOV = math.radians(45.0)
 
@@ -57,16 +57,36 @@ class WorldCore:
         """A fresh space (pymunk keeps cached impulses otherwise) and the scenario's start."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        self.space, self._goal_body = build_space(self.arena, self.scenario.goal)
+        (x, y, heading), goal = self._start()
+        self.space, self._goal_body = build_space(self.arena, goal)
         self._collider = make_collider(self.arena, self.space, self._goal_body)
-        self._goal_xy = (float(self.scenario.goal[0]), float(self.scenario.goal[1]))
-        x, y, heading = self.scenario.robot
+        self._goal_xy = (float(goal[0]), float(goal[1]))
         self.x, self.y, self.heading = float(x), float(y), math.radians(heading)
         self.t = 0
         self.closure = 0.0
         self.holding = False
         self._held_offset = (0.0, 0.0)
         return self._sense(stall=False, contacts=(), bumpers=(False,) * 3, gripped=False)
+
+    def _start(self) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """The robot's start pose and the object's place: the scenario's, moved by up to the
+        ``[world]`` jitters (drawn from the world's generator, so the seed decides them; the
+        first of 100 draws the world can hold, else the scenario's own). With no jitter
+        nothing is drawn, so the paper's runs are unchanged."""
+        cfg, robot, goal = self.cfg, self.scenario.robot, self.scenario.goal
+        if not (cfg.start_jitter or cfg.heading_jitter or cfg.goal_jitter):
+            return robot, goal
+        for _ in range(100):
+            dx, dy, dh, gx, gy = self.rng.uniform(-1.0, 1.0, size=5)
+            pose = (
+                robot[0] + dx * cfg.start_jitter,
+                robot[1] + dy * cfg.start_jitter,
+                robot[2] + dh * cfg.heading_jitter,
+            )
+            place = (goal[0] + gx * cfg.goal_jitter, goal[1] + gy * cfg.goal_jitter)
+            if placement_error(self.arena, pose, place) is None:
+                return pose, place
+        return robot, goal
 
     def snapshot(self) -> dict[str, Any]:
         """Everything needed to resume exactly (JSON-able): the world node checkpoints it."""
