@@ -22,6 +22,7 @@ from typing import Any, Protocol
 import zenoh
 
 from . import codec
+from . import messages as m
 from .config import DEPLOY, ConfigError
 from .journal import Journal
 from .keys import TOPICS, Keys
@@ -219,7 +220,16 @@ step as stale until the world got there)."""
 
 
 RESYNC = 8
-"""refused steps in a row, each near the one before, after which the window follows them."""
+"""refused steps in a row, each a little after the one before, after which the window follows them."""
+
+CLOCKS: tuple[type, ...] = (m.Raw, m.Percept)
+"""the messages whose steps are the loop's clock: only a run of these (the world's readings,
+and fusion's percepts of them) can make the window follow the loop (``RESYNC``); no run of
+another type, nor the same step repeated, can move it."""
+
+UNWINDOWED: tuple[type, ...] = (m.TutorReward, m.TutorAck)
+"""steps that are not the loop's: a tutor's reward carries the step on the sender's screen,
+which may lag by any amount (the reward hub judges it, and answers)."""
 
 
 class ZenohBus:
@@ -253,7 +263,7 @@ class ZenohBus:
         """refuse a message whose step is more than this many steps ahead of the newest step
         this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
         self._newest = -1
-        self._ahead_run: list[int] = []
+        self._ahead_runs: dict[type, list[int]] = {}
         self._polled: list[tuple[type, Any]] = []
         """subscriptions whose samples wait in a zenoh channel until ``process`` (``subscribe_polled``)."""
         self.trace: list[tuple[Any, ...]] | None = [] if os.environ.get(TRACE_ENV) else None
@@ -426,11 +436,16 @@ class ZenohBus:
             return 0
         t = msg.t
         if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
-            if not self._moved_on(t):
+            if not self._moved_on(t, cls):
                 self._refuse(
                     cls, "step_ahead", f"step {t} is more than {self.ahead} steps ahead of step {self._newest}"
                 )
                 return 0
+        if self.ahead is not None and 0 <= t < self._newest - self.ahead and cls not in UNWINDOWED:
+            # a step long handled: nothing about it may change state now (a stop at step 0, a
+            # learning or reward message naming today's regions at an old step)
+            self._refuse(cls, "step_stale", f"step {t} is more than {self.ahead} steps before step {self._newest}")
+            return 0
         if t > self._newest:
             self._newest = t
         self.stats["received"] += 1
@@ -462,12 +477,15 @@ class ZenohBus:
         self.stats["replayed"] = n
         return n
 
-    def _moved_on(self, t: int) -> bool:
+    def _moved_on(self, t: int, cls: type) -> bool:
         """Whether the loop moved on while this service was away (a restart, a gap): RESYNC
-        refused messages in a row, each within the window of the one before, are a stream,
-        not a stray absurd value; the window then follows them."""
-        run = self._ahead_run
-        if run and abs(t - run[-1]) <= (self.ahead or 0):
+        refused ``CLOCKS`` messages in a row, each a step or a few after the one before, are the
+        loop going on, not a stray absurd value; the window then follows them. Other types,
+        and a step repeated, never count."""
+        if cls not in CLOCKS:
+            return False
+        run = self._ahead_runs.setdefault(cls, [])  # one run a clock: raw and percept share steps
+        if run and run[-1] < t <= run[-1] + (self.ahead or 0):
             run.append(t)
         else:
             run[:] = [t]

@@ -151,6 +151,43 @@ def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_
 
 
 @pytest.mark.integration
+def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_window(port):
+    from curiobot.shared.bus import RESYNC
+
+    with two_sessions(port, "t4") as (rx, tx):
+        rx.ahead = 2
+        got: list = []
+        for cls in (m.Motor, m.Learning, m.Raw, m.Control):
+            rx.subscribe(cls, got.append)
+        time.sleep(0.5)
+
+        def raw(t: int) -> m.Raw:
+            return m.Raw(t, 0.0, (5.0,) * 16, (False,) * 3, (False,) * 2, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
+
+        sent = [m.Motor(t=t, translational=0.1, rotational=0.0) for t in (5, 6, 7)]
+        sent += [m.Control(t=0, command="stop"), m.Motor(t=4, translational=0.1, rotational=0.0)]  # stale
+        sent += [m.Motor(t=6, translational=0.1, rotational=0.0)]  # within the window: a late one, taken
+        sent += [m.Learning(t=100 + i, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=1) for i in range(9)]
+        sent += [raw(200)] * (RESYNC + 1)  # one step repeated is no stream
+        sent += [raw(300 + i) for i in range(RESYNC)]  # the world's steps, one after another: followed
+        for msg in sent:
+            tx.publish(msg)
+        deadline = time.monotonic() + 10
+        counted = ("received", "refused_step_ahead", "refused_step_stale")
+        while sum(rx.stats[k] for k in counted) < len(sent) and time.monotonic() < deadline:
+            rx.process(timeout=0.1)
+        assert [(type(g).__name__, g.t) for g in got] == [
+            ("Motor", 5),
+            ("Motor", 6),
+            ("Motor", 7),
+            ("Motor", 6),
+            ("Raw", 307),
+        ]
+        assert rx.stats["refused_step_stale"] == 2 and rx.stats["refused_step_ahead"] == 9 + RESYNC + 1 + RESYNC - 1
+        assert rx.newest == 307
+
+
+@pytest.mark.integration
 def test_zenoh_bus_between_two_processes(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     keys = Keys("t3")

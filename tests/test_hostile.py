@@ -3,7 +3,9 @@
 Each message below once broke a running set (issue 13): a step far in the future froze
 fusion or motivation, a ``percept`` with ``goal_reached`` ended the run, a future ``motor``
 took over the robot, a split on dimension 10^6 or an empty region table crashed action, a
-huge or negative step crashed the recorder or made it drop a batch. Now each is refused
+huge or negative step crashed the recorder or made it drop a batch; a stop at step 0 ended
+every service, learning and reward messages at old steps changed the run, and one far-future
+step sent 8 times made the window follow it (issue 33). Now each is refused
 (by the codec's ranges or by the bus's step window), counted and logged, and the lock-step
 run goes on to the same end as the in-process run with the same seed.
 """
@@ -46,6 +48,13 @@ def absurd(now: int) -> list[object]:
         m.Raw(t=-(2**63), sim_time=0.0, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0)),
         m.TutorReward(t=now, value=1.0, about=10**12),
         m.Control(t=-(2**63), command="pause"),
+        # steps long handled: a stop, and learning and rewards naming today's regions
+        m.Control(t=0, command="stop"),
+        m.Learning(t=3, region=0, error=5.0, mean_error=5.0, lp=9.0, region_count=1),
+        m.Rewards(t=3, region=0, terms=(m.RewardTerm(0, "grip", 9.0),)),
+        # the same far-future step over and over is no stream for the window to follow
+        *[m.Percept(t=now + 20_000, s=s, goal_reached=True)] * 12,
+        *[m.Raw(now + 20_000, 0.0, (5.0,) * 16, (False,) * 3, (False,) * 2, pose=(0.0,) * 3, goal=(0.0,) * 2)] * 12,
     ]
 
 
