@@ -69,6 +69,7 @@ def test_a_small_matrix_writes_results_summary_and_plots(small_matrix):
     assert "warning: 2 seeds a cell" in done.stderr
     made = json.loads((out / "experiment.json").read_text())
     assert len(made["commit"]) == 40 and made["command"].endswith(f"--out {out}")
+    assert made["dependencies"]["numpy"] == np.__version__ and made["python"].startswith("3.")
     assert "--seeds 2 --first-seed 3" in made["command"]
     reach = made["configuration"]["reach_goal"]
     assert reach["motivation"]["split_threshold"] == 8 and reach["world"]["ticks_per_step"] == 5

@@ -81,6 +81,7 @@ def test_the_wheel_holds_one_top_level_package_with_its_data_and_kernel(wheel: P
     assert "curiobot/deploy/zenoh/local.json5" in names
     assert any(n.startswith("curiobot/services/world/_raykernel") and n.endswith(".so") for n in names)
     assert "curiobot/shared/messages.py" in names and "curiobot/services/motivation/learner.py" in names
+    assert "curiobot/py.typed" in names  # type checkers read the package's annotations
 
 
 def test_the_installed_wheel_runs_from_another_directory(venv: Path, tmp_path: Path):

@@ -7,6 +7,8 @@ import dataclasses
 import importlib.metadata
 import itertools
 import json
+import platform
+import re
 import shlex
 import subprocess
 import sys
@@ -157,6 +159,19 @@ MIN_SEEDS = 10
 """fewer seeds a cell than this and the command warns that its verdicts are weak."""
 
 
+def dependency_versions() -> dict[str, str | None]:
+    """The installed version of every distribution curiobot requires (its extras' included;
+    None: not installed), so a result names the numpy, zenoh or Dask it was made with."""
+    out: dict[str, str | None] = {}
+    for requirement in importlib.metadata.requires("curiobot") or []:
+        name = re.split(r"[\s<>=!~;\[(]", requirement, maxsplit=1)[0]
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return dict(sorted(out.items()))
+
+
 def provenance(args: argparse.Namespace) -> dict[str, object]:
     """What made these results: the git commit, the exact command, every resolved setting."""
     root = Path(__file__).resolve().parent.parent.parent
@@ -172,6 +187,8 @@ def provenance(args: argparse.Namespace) -> dict[str, object]:
 
     return {
         "version": importlib.metadata.version("curiobot"),
+        "python": platform.python_version(),
+        "dependencies": dependency_versions(),
         "commit": git("rev-parse", "HEAD") or None,
         "uncommitted_changes": bool(git("status", "--porcelain", "--untracked-files=no")),
         "command": _command(args) + f" --out {args.out}",
