@@ -251,3 +251,22 @@ def test_a_sweeps_labels_read_without_toml_quotes():
         "intrinsic [action.safety=restrict, motivation.k=5]"
     )
     assert label("random", 'x.y="a\\"b"') == 'random [x.y="a\\"b"]'  # a quote inside stays spelt
+
+
+def test_the_learnt_model_is_judged_on_one_test_set_over_the_whole_floor():
+    from curiobot.experiment import model
+    from curiobot.services.motivation.learner import Learner
+    from curiobot.shared.config import load_run_config
+    from curiobot.shared.layout import SENSOR_DIM, SM_DIM
+
+    cfg = load_run_config(scenario="full", seed=3)
+    sms, targets = model.test_set(cfg)
+    assert sms.shape == (model.TEST_SIZE, SM_DIM) and targets.shape == (model.TEST_SIZE, SENSOR_DIM)
+    model._cache.clear()
+    again, _ = model.test_set(load_run_config(scenario="full", seed=9, condition="random"))
+    assert np.array_equal(sms, again)  # one set for every run of the scenario, whatever its seed
+    naive = Learner(SM_DIM, SENSOR_DIM, cfg.motivation)
+    taught = Learner(SM_DIM, SENSOR_DIM, cfg.motivation)
+    for sm, s in zip(sms, targets):
+        taught.observe(sm, s)
+    assert model.model_error(taught, cfg) < 0.01 < model.model_error(naive, cfg)

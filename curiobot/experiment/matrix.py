@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from curiobot.experiment.model import model_error
 from curiobot.runner import run
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.shared import messages as m
@@ -44,6 +45,7 @@ RESULT_FIELDS = (
     "min_goal_distance",
     "goal_room_step",
     "near_obstacle_steps",
+    "model_error",
 )
 """the columns of results.csv: everything a run decides, nothing a machine does (the same
 command gives the same bytes, locally or on a Dask cluster); wall times go to timings.csv."""
@@ -121,6 +123,9 @@ def run_job(job: Job) -> tuple[dict, Trace | None]:
     s = result.summary()
     row = {k: s[k] for k in RESULT_FIELDS if k in s}
     row["step_limit"] = cfg.scenario.step_limit
+    motivation = result.services.get("motivation")
+    if motivation is not None:  # the learnt model, judged on the scenario's test set
+        row["model_error"] = model_error(motivation.core.learner, cfg)
     row["settings"] = job.variant
     row["wall_seconds"] = s["wall_seconds"]
     return row, trace

@@ -25,7 +25,7 @@ from curiobot.experiment.matrix import RESULT_FIELDS, write_rows
 
 INTS: tuple[str, ...] = ("seed", "goal_step", "steps", "step_limit", "collisions", "grips", "regions", "splits")
 INTS += ("motor_splits", "stalled_steps", "stalled_on_goal", "goal_room_step", "near_obstacle_steps")
-FLOATS = ("greedy_fraction", "min_goal_distance")
+FLOATS = ("greedy_fraction", "min_goal_distance", "model_error")
 
 
 class PoolError(Exception):

@@ -167,6 +167,13 @@ def _exploration_differences(a: list[dict], b: list[dict]) -> str:
         ("stalled steps a run, mean", "stalled_steps", np.mean, False, ".0f"),
         ("of them not against the object, mean", "stalled_elsewhere", np.mean, False, ".0f"),
         ("steps near an obstacle (sonar < 0.25 m), mean", "near_obstacle_steps", np.mean, False, ".0f"),
+        (
+            "the learnt model's test error (a test set over the whole floor), median",
+            "model_error",
+            np.median,
+            False,
+            ".5f",
+        ),
     ):
         d, lo, hi = field_difference(a, b, key, stat, censor_at_limit=censor)
         if np.isnan(d):
