@@ -3,7 +3,7 @@
 The top floor of three: ``curiobot`` imports the services (``curiobot.services.NAME``), a
 service imports only ``curiobot.shared``, and ``curiobot.shared`` imports neither. Every
 service passes through this file on its way to ``curiobot.shared``, so it imports nothing
-but ``sys`` and ``typing``.
+but ``sys``.
 
 Gymnasium 1.x loads no plugin entry points: ``import curiobot.env`` registers the ids of
 ``GYM_IDS``, and so does ``import curiobot`` when gymnasium is imported already
@@ -11,9 +11,8 @@ Gymnasium 1.x loads no plugin entry points: ``import curiobot.env`` registers th
 """
 
 import sys as _sys
-from typing import Any as _Any
 
-GYM_IDS: dict[str, dict[str, _Any]] = {
+GYM_IDS: dict[str, dict[str, object]] = {
     "curiobot/Pioneer-v0": {},
     "curiobot/PioneerReach-v0": {"scenario": "reach_goal"},
     "curiobot/PioneerGrip-v0": {"scenario": "gripping"},
@@ -29,7 +28,7 @@ ids, where the seed moves the start, the heading and the object (``curiobot.env.
 so that no fixed sequence of commands solves them."""
 
 
-def _register(gym: _Any) -> None:
+def _register(gym) -> None:  # noqa: ANN001 (gymnasium, not imported here)
     for env_id, kwargs in GYM_IDS.items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="curiobot.env:make", kwargs=kwargs)

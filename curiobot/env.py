@@ -39,6 +39,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+import curiobot
 from curiobot.registry import build
 from curiobot.services.fusion.core import FusionCore
 from curiobot.services.rewards.core import RewardsCore
@@ -271,8 +272,6 @@ def register() -> None:
     """Register the ids of ``curiobot.GYM_IDS`` (on import of this module; ``curiobot/__init__``
     does it too when gymnasium came first: Gymnasium 1.x loads no plugin entry points, and
     importing gymnasium there would cost every command ~0.1 s)."""
-    import curiobot
-
     curiobot._register(gymnasium)
 
 

@@ -10,7 +10,6 @@ the resulting ``RunConfig`` is passed down explicitly.
 from __future__ import annotations
 
 import dataclasses
-import importlib.resources
 import math
 import tomllib
 import typing
@@ -19,15 +18,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-DEPLOY = Path(str(importlib.resources.files("curiobot") / "deploy"))
-"""the shipped configuration: ``deploy/`` of the checkout, package data of an installed
-wheel (pip installs a wheel unzipped, so the resource is a directory)."""
+# re-exported (``X as X``): every loader's error and the shipped files' lookup are config's API
+from .deploy import DEPLOY as DEPLOY
+from .deploy import ConfigError as ConfigError
+from .deploy import deploy_file as deploy_file
+from .deploy import is_path as is_path
+from .worlds import load_arena, placement_error
+
 CONDITIONS = ("intrinsic", "extrinsic", "interactive", "random", "max_error")
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration file or flag is invalid; the message is one line for the user."""
 
 
 def span(default: Any, low: float, high: float, *, high_open: bool = False) -> Any:
@@ -442,27 +441,6 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in (DEPLOY / "scenarios").glob("*.toml"))
 
 
-def is_path(name: str) -> bool:
-    """A scenario or world given as a file of one's own rather than a name in deploy/."""
-    return name.endswith(".toml") or "/" in name
-
-
-def deploy_file(name: str, folder: str) -> Path:
-    """``deploy/<folder>/<name>.toml``, or a file of one's own when ``name`` is a path; a
-    one-line ConfigError when there is no such file or name."""
-    what = folder.rstrip("s")
-    if is_path(name):
-        path = Path(name).expanduser().resolve()
-        if not path.is_file():
-            raise ConfigError(f"{what} file {name}: no such file")
-        return path
-    path = DEPLOY / folder / f"{name}.toml"
-    if not path.exists():
-        known = ", ".join(sorted(p.stem for p in (DEPLOY / folder).glob("*.toml")))
-        raise ConfigError(f"unknown {what} {name!r} (choose from {known}, or a .toml file)")
-    return path
-
-
 def load_scenario(name: str) -> Scenario:
     """A scenario by name (``deploy/scenarios/<name>.toml``) or from a file of one's own
     (a path ending in .toml). A world named in such a file by path is found relative to it."""
@@ -549,8 +527,6 @@ def load_run_config(
         scen = dataclasses.replace(scen, world=str(deploy_file(world, "worlds")) if is_path(world) else world)
     if not is_path(scen.world):
         deploy_file(scen.world, "worlds")  # an unknown world name fails here, in one line
-    from .worlds import load_arena, placement_error  # worlds reads files through this module
-
     problem = placement_error(load_arena(scen.world), scen.robot, scen.goal)
     if problem:
         raise ConfigError(f"scenario {scen.name}: {problem}")

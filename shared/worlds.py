@@ -11,7 +11,8 @@ import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-from .config import ConfigError, deploy_file
+from .deploy import ConfigError, deploy_file
+from .layout import FRONT_X, HALF_W, REAR_X
 
 WALL, OBSTACLE, GOAL = "wall", "obstacle", "goal"
 
@@ -129,8 +130,6 @@ def _overlap(a: tuple[tuple[float, float], ...], b: tuple[tuple[float, float], .
 
 def footprint(pose: tuple[float, float, float]) -> tuple[tuple[float, float], ...]:
     """The robot's body at ``pose`` (x, y in m, heading in degrees) as four world-frame corners."""
-    from .layout import FRONT_X, HALF_W, REAR_X
-
     x, y, heading = pose
     c, s = math.cos(math.radians(heading)), math.sin(math.radians(heading))
     local = ((REAR_X, -HALF_W), (FRONT_X, -HALF_W), (FRONT_X, HALF_W), (REAR_X, HALF_W))
