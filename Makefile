@@ -55,6 +55,7 @@ experiment: $(STAMP)  ## the paper's experiment matrix (see README, Results); AR
 
 docs: $(STAMP)  ## build the documentation site into build/site (strict: a broken link fails)
 	$(BIN)/python docs/make_api.py
+	$(BIN)/python docs/make_results.py
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lock: $(STAMP)  ## rewrite constraints.txt with the exact versions installed in .venv

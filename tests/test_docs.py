@@ -3,6 +3,7 @@ fresh interpreter, in a scratch folder); the README stays a front page."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -13,7 +14,8 @@ import pytest
 
 from tests.conftest import ROOT
 
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+TOP = [p for p in PAGES if p.parent == ROOT / "docs"]  # the site's pages beside its home
 BLOCKS = [
     (page.relative_to(ROOT), code)
     for page in PAGES
@@ -30,7 +32,8 @@ def test_the_readme_is_a_front_page():
     assert len(readme.encode()) <= 25 * 1024
     assert "make up" in readme and "make test" in readme
     linked = set(re.findall(r"\]\(docs/([a-z-]+\.md)\)", readme))
-    assert {p.name for p in PAGES[1:]} - {"index.md"} <= linked  # one line per page (index.md: the site's home)
+    assert {p.name for p in TOP} - {"index.md"} <= linked  # one line per page (index.md: the site's home)
+    assert "](docs/results/index.md)" in readme
 
 
 def test_the_documentation_site_builds_strictly(tmp_path):
@@ -48,7 +51,7 @@ def test_the_documentation_site_builds_strictly(tmp_path):
     assert (tmp_path / "site" / "configuration" / "index.html").exists()
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_relative_link_of_a_page_is_there(page):
     text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)  # links, not code
     targets = re.findall(r"\]\(([^)\s]+)\)", text)
@@ -71,12 +74,58 @@ def test_an_example_runs(code, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
 
 
-def test_the_api_page_is_what_its_generator_writes_from_the_docstrings():
+def _script(name: str):
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("make_api", ROOT / "docs" / "make_api.py")
+    spec = importlib.util.spec_from_file_location(name, ROOT / "docs" / f"{name}.py")
     assert spec is not None and spec.loader is not None
-    make_api = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make_api)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_api_page_is_what_its_generator_writes_from_the_docstrings():
+    make_api = _script("make_api")
     assert (ROOT / "docs" / "api.md").read_text() == make_api.page(), "run: python docs/make_api.py"
     assert (ROOT / "docs" / "configuration.md").read_text() == make_api.configuration(), "run: python docs/make_api.py"
+
+
+def test_every_public_name_of_the_library_has_its_own_docstring():
+    assert _script("make_api").undocumented() == []
+
+
+def test_the_results_index_is_what_its_generator_writes_from_the_folders():
+    make_results = _script("make_results")
+    assert (ROOT / "docs" / "results" / "index.md").read_text() == make_results.page(), (
+        "run: python docs/make_results.py"
+    )
+
+
+def test_results_are_kept_by_question_each_folder_whole_each_plot_shown():
+    results = ROOT / "docs" / "results"
+    make_results = _script("make_results")
+    questions = {p.name for p in results.iterdir() if p.is_dir()}
+    assert questions == set(make_results.QUESTIONS)  # every question folder is in the index, in its order
+    assert all((results / q / "index.md").exists() for q in questions)
+    folders = [p.parent for p in results.rglob("experiment.json")]
+    assert len(folders) >= 10
+    for folder in folders:
+        assert {"results.csv", "summary.md"} <= {p.name for p in folder.iterdir()}, folder
+        meta = json.loads((folder / "experiment.json").read_text())
+        assert meta["command"].endswith(f"--out {folder.relative_to(ROOT).as_posix()}"), folder  # its own command
+    assert make_results.unshown() == [], "run: python docs/make_results.py --prune"
+
+
+def test_docs_stay_small():
+    size = sum(p.stat().st_size for p in (ROOT / "docs").rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    assert size <= 5 * 1024 * 1024
+
+
+def test_no_other_test_reads_a_file_under_docs():
+    """Docs move freely: fixtures live in tests/data."""
+    readers = [
+        p.name
+        for p in (ROOT / "tests").glob("*.py")
+        if p.name != "test_docs.py" and re.search(r"""["']docs/|/ ["']docs["']""", p.read_text())
+    ]
+    assert readers == []

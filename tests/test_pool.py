@@ -100,11 +100,11 @@ def test_the_goal_room_plot_draws_a_line_per_cell_of_full_runs(tmp_path):
 
 
 def test_tradeoff_puts_the_cells_of_several_folders_on_one_plot(tmp_path):
-    # the committed 40-seed blocks: the figures README Results quotes
+    # the committed 40-seed blocks: copies of the 40-seed blocks the research log quotes (tests/data)
     done = run_cli(
         "tradeoff",
-        "defaults=docs/results-own/seeds-0-39",
-        "docs/results-hold/seeds-0-39",
+        "defaults=tests/data/results-own/seeds-0-39",
+        "tests/data/results-hold/seeds-0-39",
         "--conditions",
         "random,intrinsic",
         "--out",
@@ -125,21 +125,24 @@ def test_tradeoff_puts_the_cells_of_several_folders_on_one_plot(tmp_path):
 
 
 def test_tradeoff_draws_only_the_cells_with_the_settings_after_an_at(tmp_path):
-    steady = 'docs/results-release/seeds-0-39@action.safety="restrict";action.hold=3;action.reverse_creep=false'
+    steady = 'tests/data/results-release/seeds-0-39@action.safety="restrict";action.hold=3;action.reverse_creep=false'
     done = run_cli("tradeoff", f"steady={steady}", "--out", str(tmp_path / "t.png"), "--json")
     assert done.returncode == 0, done.stderr
     pts = json.loads(done.stdout)
     assert [p["cell"].split()[0] for p in pts] == ["random", "intrinsic"]  # 2 of the sweep's 16 cells
     assert all("safety=restrict, action.hold=3" in p["cell"] and "reverse_creep=false" in p["cell"] for p in pts)
-    assert pts[1]["goal_room"] == 28 / 40  # README Results: the steady body
+    assert pts[1]["goal_room"] == 28 / 40  # the steady body, as the results pages quote it
 
 
 def test_tradeoff_refuses_what_it_cannot_plot_in_one_line(tmp_path):
     for args, said in (
-        (("docs/results-hold/seeds-0-39@action.hold=7", "--out", str(tmp_path / "t.png")), "no full cell has"),
-        (("docs/results-hold/seeds-0-39", "--out", str(tmp_path / "t.svg")), "give a .png file"),
+        (("tests/data/results-hold/seeds-0-39@action.hold=7", "--out", str(tmp_path / "t.png")), "no full cell has"),
+        (("tests/data/results-hold/seeds-0-39", "--out", str(tmp_path / "t.svg")), "give a .png file"),
         ((str(tmp_path), "--out", str(tmp_path / "t.png")), "no results.csv"),
-        (("docs/results-hold/seeds-0-39", "--conditions", "extrinsic", "--out", str(tmp_path / "t.png")), "no full"),
+        (
+            ("tests/data/results-hold/seeds-0-39", "--conditions", "extrinsic", "--out", str(tmp_path / "t.png")),
+            "no full",
+        ),
     ):
         done = run_cli("tradeoff", *args)
         assert done.returncode == 2 and said in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr

@@ -1,0 +1,122 @@
+"""Write docs/results/index.md, the index of every result, from the result folders
+(``python docs/make_results.py``; ``--prune`` first deletes the plots no page shows).
+
+Results are kept by the question they answer: ``docs/results/<question>/index.md`` is the
+question's page (its title is the question, its first paragraph the answer), and every folder
+under it with an ``experiment.json`` is one command's output. The index lists each question
+with its answer, and each of its folders with the command that wrote it, the commit, the
+settings it changed from the defaults, its seeds and its runs. A test checks that the
+committed index is what this script writes, so it cannot go stale.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import shlex
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+OUT = RESULTS / "index.md"
+QUESTIONS = ("paper", "rich-tutor", "fig2", "curiosity", "three-activity", "options", "ablations")
+"""the question folders of docs/results, in the order the index gives them."""
+
+HEAD = """\
+# Results
+
+Every result curiobot reports, by the question it answers. Each question has a page — its
+answer, its tables with 95% intervals, its plots and what it does not show — and one or more
+folders, each written by one command: `experiment.json` (the command, the commit, every
+resolved setting), `results.csv` (one row a run: the same command writes the same bytes),
+`summary.md` (every table of the experiment, each comparison with a bootstrap interval) and
+the plots the page shows. A run is a pure function of its scenario, condition, settings and
+seed, so any folder is one command away (`curiobot experiment ... --out DIR`, about 5 minutes
+for 300 runs on a 2-core machine).
+
+How they are measured: 20 seeds a cell or more; settings chosen on a block of seeds the
+results are not reported on (seeds 100–119 unless a page says otherwise); a difference counts
+only beyond the spread (its 95% bootstrap interval excludes 0). What was tried and not kept is
+in the [research log](../research-log.md), with the commit that holds its folders.
+
+This page is generated from the folders by `python docs/make_results.py`; a test fails when it
+is stale.
+"""
+
+
+def _title_and_answer(page: Path) -> tuple[str, str]:
+    lines = page.read_text().splitlines()
+    title = next(line[2:].strip() for line in lines if line.startswith("# "))
+    start = next(i for i, line in enumerate(lines) if line.startswith("# ")) + 1
+    para: list[str] = []
+    for line in lines[start:]:
+        if not line.strip():
+            if para:
+                break
+            continue
+        para.append(line.strip())
+    return title, " ".join(para)
+
+
+def _option(argv: list[str], name: str) -> list[str]:
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == name]
+
+
+def _folder_row(folder: Path) -> str:
+    meta = json.loads((folder / "experiment.json").read_text())
+    argv = shlex.split(meta["command"])
+    first = int((_option(argv, "--first-seed") or ["0"])[0])
+    seeds = int((_option(argv, "--seeds") or ["20"])[0])
+    settings = [f"`{Path(c).name}`" for c in _option(argv, "--config")]
+    settings += [f"`{k}` = {', '.join(json.dumps(v) for v in vs)}" for k, vs in meta.get("sweep", {}).items()]
+    with open(folder / "results.csv", newline="") as f:
+        runs = sum(1 for _ in csv.DictReader(f))
+    commit = (meta.get("commit") or meta.get("version") or "?")[:7]
+    if meta.get("uncommitted_changes"):
+        commit += " (with uncommitted changes)"
+    command = meta["command"].replace("|", "\\|")
+    rel = folder.relative_to(RESULTS).as_posix()
+    return (
+        f"| [{rel}]({rel}/summary.md) | `{command}` | {commit} | {'; '.join(settings) or 'the defaults'} "
+        f"| {first}–{first + seeds - 1} | {runs} |"
+    )
+
+
+def page() -> str:
+    lines = [HEAD]
+    for question in QUESTIONS:
+        title, answer = _title_and_answer(RESULTS / question / "index.md")
+        lines += [f"## [{title}]({question}/index.md)", "", answer.strip("*").strip(), ""]
+        folders = sorted(p.parent for p in (RESULTS / question).rglob("experiment.json"))
+        if not folders:
+            lines += [f"Its command writes no folder: it is on [the page]({question}/index.md).", ""]
+        else:
+            lines += ["| folder | command | commit | settings | seeds | runs |", "|---|---|---|---|---|---:|"]
+            lines += [_folder_row(f) for f in folders]
+            lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def unshown() -> list[Path]:
+    """The plots under docs/results that no page shows (``--prune`` deletes them)."""
+    shown: set[Path] = set()
+    for md in (ROOT / "docs").rglob("*.md"):
+        for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+\.png)\)", md.read_text()):
+            shown.add((md.parent / target).resolve())
+    return sorted(p for p in RESULTS.rglob("*.png") if p.resolve() not in shown)
+
+
+def main(argv: list[str]) -> int:
+    if "--prune" in argv:
+        for plot in unshown():
+            plot.unlink()
+            print(f"removed {plot.relative_to(ROOT)} (no page shows it)")
+    OUT.write_text(page())
+    print(f"wrote {OUT.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
