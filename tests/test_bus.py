@@ -154,6 +154,9 @@ def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_
 def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_window(port):
     from curiobot.shared.bus import RESYNC
 
+    def raw(t: int) -> m.Raw:
+        return m.Raw(t, 0.0, (5.0,) * 16, (False,) * 3, (False,) * 2, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
+
     with two_sessions(port, "t4") as (rx, tx):
         rx.ahead = 2
         got: list = []
@@ -161,21 +164,24 @@ def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_windo
             rx.subscribe(cls, got.append)
         time.sleep(0.5)
 
-        def raw(t: int) -> m.Raw:
-            return m.Raw(t, 0.0, (5.0,) * 16, (False,) * 3, (False,) * 2, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
+        def send(msgs: list, until: dict[str, int]) -> None:
+            # zenoh keeps order within a key, not across keys: each phase waits for its answer
+            for msg in msgs:
+                tx.publish(msg)
+            deadline = time.monotonic() + 10
+            while any(rx.stats[k] < n for k, n in until.items()) and time.monotonic() < deadline:
+                rx.process(timeout=0.1)
 
-        sent = [m.Motor(t=t, translational=0.1, rotational=0.0) for t in (5, 6, 7)]
-        sent += [m.Control(t=0, command="stop"), m.Motor(t=4, translational=0.1, rotational=0.0)]  # stale
-        sent += [m.Motor(t=6, translational=0.1, rotational=0.0)]  # within the window: a late one, taken
-        sent += [m.Learning(t=100 + i, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=1) for i in range(9)]
-        sent += [raw(200)] * (RESYNC + 1)  # one step repeated is no stream
-        sent += [raw(300 + i) for i in range(RESYNC)]  # the world's steps, one after another: followed
-        for msg in sent:
-            tx.publish(msg)
-        deadline = time.monotonic() + 10
-        counted = ("received", "refused_step_ahead", "refused_step_stale")
-        while sum(rx.stats[k] for k in counted) < len(sent) and time.monotonic() < deadline:
-            rx.process(timeout=0.1)
+        send([m.Motor(t=t, translational=0.1, rotational=0.0) for t in (5, 6, 7)], {"received": 3})
+        stale = [m.Control(t=0, command="stop"), m.Motor(t=4, translational=0.1, rotational=0.0)]
+        late = [m.Motor(t=6, translational=0.1, rotational=0.0)]  # within the window: taken
+        send(stale + late, {"received": 4, "refused_step_stale": 2})
+        learning = [
+            m.Learning(t=100 + i, region=0, error=0.1, mean_error=0.1, lp=0.0, region_count=1) for i in range(9)
+        ]
+        send(learning, {"refused_step_ahead": 9})  # a run of another key is no clock
+        send([raw(200)] * (RESYNC + 1), {"refused_step_ahead": 9 + RESYNC + 1})  # one step repeated: no stream
+        send([raw(300 + i) for i in range(RESYNC)], {"received": 5})  # the world's steps, one after another
         assert [(type(g).__name__, g.t) for g in got] == [
             ("Motor", 5),
             ("Motor", 6),
