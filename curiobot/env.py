@@ -44,7 +44,7 @@ from curiobot.registry import build
 from curiobot.services.fusion.core import FusionCore
 from curiobot.services.rewards.core import RewardsCore
 from curiobot.services.world.core import WorldCore
-from curiobot.shared.config import RunConfig, load_run_config
+from curiobot.shared.config import RunConfig, Scenario, WorldConfig, load_run_config
 from curiobot.shared.events import goal_reached
 from curiobot.shared.layout import MOTOR_NAMES, SENSOR_DIM, SENSOR_NAMES, denormalise_motor
 from curiobot.shared.messages import Learning, Percept, Raw
@@ -57,6 +57,19 @@ REWARDS = ("extrinsic", "none")
 def gripper_of(level: float) -> str:
     """The gripper command of a normalised level: open / none / close by thirds of [0, 1]."""
     return "open" if level < 1 / 3 else "none" if level < 2 / 3 else "close"
+
+
+def command_of(action: Any, scenario: Scenario, world: WorldConfig) -> tuple[float, float, str]:
+    """The command (v m/s, w rad/s, gripper) of a normalised M(t) in [0, 1]³ (clipped to it),
+    with what the scenario forbids pinned (v or w at 0, the gripper none)."""
+    a = np.clip(np.asarray(action, dtype=np.float64), 0.0, 1.0)
+    v, rot, _ = denormalise_motor((a[0], a[1], 0.5), world.max_translational, world.max_rotational)
+    gripper = gripper_of(float(a[2]))
+    return (
+        v if scenario.translational else 0.0,
+        rot if scenario.rotational else 0.0,
+        gripper if scenario.gripper else "none",
+    )
 
 
 class PioneerEnv(gymnasium.Env):
@@ -130,17 +143,8 @@ class PioneerEnv(gymnasium.Env):
         before the first ``reset``."""
         if self._world is None:
             raise RuntimeError("call reset() before step()")
-        a = np.clip(np.asarray(action, dtype=np.float64), 0.0, 1.0)
-        sc, w = self.cfg.scenario, self.cfg.world
-        v, rot, _ = denormalise_motor((a[0], a[1], 0.5), w.max_translational, w.max_rotational)
-        gripper = gripper_of(float(a[2]))
-        if not sc.translational:
-            v = 0.0
-        if not sc.rotational:
-            rot = 0.0
-        if not sc.gripper:
-            gripper = "none"
-        raw = self._world.step(v, rot, gripper)
+        sc = self.cfg.scenario
+        raw = self._world.step(*command_of(action, sc, self.cfg.world))
         self._path.append((raw.pose[0], raw.pose[1]))
         percept = self._percept(raw)
         reward = self._score(percept)

@@ -30,7 +30,7 @@ API: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("curiobot.shared.config", ("MotivationConfig", "RunConfig", "Scenario", "load_run_config", "ConfigError")),
     ("curiobot.services.world.core", ("WorldCore",)),
     ("curiobot.runner", ("run", "RunResult", "Tally")),
-    ("curiobot.env", ("PioneerEnv", "make", "register", "draw", "gripper_of")),
+    ("curiobot.env", ("PioneerEnv", "make", "register", "draw", "command_of", "gripper_of")),
     ("curiobot.curious", ("CuriosityWrapper", "IACAgent")),
 )
 """(module, its objects): the library a researcher calls without the CLI. A class shows its

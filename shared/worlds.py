@@ -136,17 +136,29 @@ def footprint(pose: tuple[float, float, float]) -> tuple[tuple[float, float], ..
     return tuple((x + c * u - s * v, y + s * u + c * v) for u, v in local)
 
 
+def floor_bounds(arena: Arena) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The floor's bounding box, min and max corners: its rooms' (or else its walls'); a world
+    with neither is open, its floor unbounded."""
+    if arena.rooms:
+        corners = [c for r in arena.rooms for c in (r.min, r.max)]
+    else:
+        corners = [c for b in arena.boxes if b.kind == WALL for c in b.corners]
+    if not corners:
+        return (-math.inf, -math.inf), (math.inf, math.inf)
+    xs, ys = [x for x, _ in corners], [y for _, y in corners]
+    return (min(xs), min(ys)), (max(xs), max(ys))
+
+
 def placement_error(arena: Arena, robot: tuple[float, float, float], goal: tuple[float, float]) -> str | None:
     """Why a scenario's start cannot be simulated in ``arena``, or None: the robot's body or the
     goal object outside the floor (the rooms, or else the walls' bounds), inside a wall or an
     obstacle, or the body over the object."""
-    xs = [x for b in arena.boxes if b.kind == WALL for x, _ in b.corners]
-    ys = [y for b in arena.boxes if b.kind == WALL for _, y in b.corners]
+    (x0, y0), (x1, y1) = floor_bounds(arena)
 
     def on_floor(x: float, y: float) -> bool:
         if arena.rooms:
             return arena.room_of(x, y) is not None
-        return bool(xs) and min(xs) < x < max(xs) and min(ys) < y < max(ys)
+        return x0 < x < x1 and y0 < y < y1
 
     body = footprint(robot)
     gx, gy = goal

@@ -17,13 +17,13 @@ import math
 
 import numpy as np
 
-from curiobot.env import gripper_of
+from curiobot.env import command_of
 from curiobot.registry import build
 from curiobot.services.motivation.learner import Learner
 from curiobot.services.world.core import WorldCore
-from curiobot.shared.config import RunConfig
-from curiobot.shared.layout import denormalise_motor, normalise_motor
-from curiobot.shared.worlds import WALL, load_arena, placement_error
+from curiobot.shared.config import ConfigError, RunConfig
+from curiobot.shared.layout import normalise_motor
+from curiobot.shared.worlds import floor_bounds, load_arena, placement_error
 
 TEST_SEED = 20_251_219
 """the seed of every scenario's test set (no run uses it)."""
@@ -41,13 +41,9 @@ def test_set(cfg: RunConfig) -> tuple[np.ndarray, np.ndarray]:
         return _cache[key]
     rng = np.random.default_rng(TEST_SEED)
     arena = load_arena(cfg.scenario.world)
-    if arena.rooms:
-        lo = (min(r.min[0] for r in arena.rooms), min(r.min[1] for r in arena.rooms))
-        hi = (max(r.max[0] for r in arena.rooms), max(r.max[1] for r in arena.rooms))
-    else:
-        walls = [c for b in arena.boxes if b.kind == WALL for c in b.corners]
-        lo = (min(x for x, _ in walls), min(y for _, y in walls))
-        hi = (max(x for x, _ in walls), max(y for _, y in walls))
+    lo, hi = floor_bounds(arena)
+    if not all(math.isfinite(v) for v in (*lo, *hi)):
+        raise ConfigError(f"world {arena.name} has no walls or rooms: no floor to spread a test set over")
     sc, w = cfg.scenario, cfg.world
     sms: list[tuple[float, ...]] = []
     targets: list[tuple[float, ...]] = []
@@ -58,11 +54,7 @@ def test_set(cfg: RunConfig) -> tuple[np.ndarray, np.ndarray]:
         world = WorldCore(w, dataclasses.replace(sc, robot=pose), int(rng.integers(2**31)), arena=arena)
         fusion = build("fusion", cfg).core
         [before] = fusion.on_raw(world.sense())
-        a = rng.random(3)
-        v, rot, _ = denormalise_motor((a[0], a[1], 0.5), w.max_translational, w.max_rotational)
-        gripper = gripper_of(float(a[2]))
-        v, rot, gripper = (v if sc.translational else 0.0), (rot if sc.rotational else 0.0), gripper
-        gripper = gripper if sc.gripper else "none"
+        v, rot, gripper = command_of(rng.random(3), sc, w)
         [after] = fusion.on_raw(world.step(v, rot, gripper))
         sms.append((*before.s, *normalise_motor(v, rot, gripper, w.max_translational, w.max_rotational)))
         targets.append(after.s)
