@@ -281,7 +281,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     ``cpu_ms_*`` is what a step costs each process in CPU (the untraced run);
     ``cpu_bound_steps_per_second`` the rate that CPU would allow spread over every core
     with no wait at all: no change in how the processes wait for each other can pass it,
-    only less work.
+    only less work. The set is secured, as ``up`` is by default (logins, the router's
+    access-control list); ``*_insecure`` is the same untraced run with ``--insecure``, and
+    ``secured_cpu_ratio`` what the security costs in CPU a step.
     ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
     through a router process (a ring of two, the mean of 3,000 laps; its second relay also
     takes both keys, as every ring's last relay does, which may lengthen it a little).
@@ -290,6 +292,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     rtt_before = zenoh_round_trip(free_port())
     rate, _, cpu = _lockstep_set(steps, trace=False)
+    rate_open, _, cpu_open = _lockstep_set(steps, trace=False, insecure=True)
     _, traced, _ = _lockstep_set(max(steps // 2, 200), trace=True)
     rtt_after = zenoh_round_trip(free_port())
     ring = relay_ring(hops).laps_per_second
@@ -307,6 +310,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
+        "lockstep_steps_per_second_insecure": round(rate_open, 1),
+        "cpu_ms_per_step_insecure": round(sum(cpu_open.values()), 3),
+        "secured_cpu_ratio": round(total_cpu / sum(cpu_open.values()), 3) if cpu_open else None,
         "zenoh_rtt_ms": round(rtt, 3),
         "zenoh_rtt_ms_before_after": [round(rtt_before, 3), round(rtt_after, 3)],
         "ceiling_steps_per_second": round(ceiling, 1) if ceiling else None,
@@ -338,8 +344,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     }
 
 
-def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None, dict[str, float]]:
-    """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic): its
+def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[float, dict | None, dict[str, float]]:
+    """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic; secured
+    unless ``insecure``): its
     steady-state steps/s, with ``trace`` where its steps went (``curiobot.tracing``), and
     the CPU milliseconds a step each of its processes spent meanwhile (``cpu_by_process``)."""
     port = free_port()
@@ -348,6 +355,7 @@ def _lockstep_set(steps: int, trace: bool) -> tuple[float, dict | None, dict[str
         command = ["up", "--mode", "lockstep", "--steps", str(steps), "--port", str(port)]
         command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
         command += ["--trace"] if trace else []
+        command += ["--insecure"] if insecure else []
         proc = subprocess.Popen(
             [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
         )

@@ -31,9 +31,11 @@ RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")
 ENDPOINT_FILE = "endpoint"
 """in a run directory: the router endpoint of the running set (written by ``up``)."""
 SECURE_FILE = "secure"
+"""in a run directory of a secured set: the path of the secure directory the set uses."""
+RUN_SECURE_DIR = "credentials"
+"""in a run directory: the secure directory ``up`` makes for the run unless ``--secure DIR``."""
 RUN_FILE = "run.json"
 """what a set runs (scenario, condition, seed, mode), for the tools that join it."""
-"""in a run directory of ``up --secure``: the path of the secure directory the set uses."""
 
 CONFIG_HELP = "configuration overlay stacked on deploy/curiobot.toml (repeatable; later files win)"
 
@@ -224,8 +226,8 @@ def add_zenoh_flags(p: argparse.ArgumentParser) -> None:
         "--secure",
         metavar="DIR",
         default=None,
-        help="log in to a secured set with the credentials in DIR (`curiobot secure init`); "
-        "a set started with `up --secure` is found through its run directory",
+        help="log in with the credentials in DIR (`curiobot secure init`); by default those of the "
+        "set in --run-dir (runs/current) when it is that set's router you connect to",
     )
 
 
@@ -273,11 +275,15 @@ def open_bus(
     args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False, user: str = OBSERVER
 ) -> ZenohBus:
     """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
-    ``discover``, and neither --connect nor --zenoh, the running set's own endpoint (and its
-    credentials, when it is secured). In a secured set the session logs in as ``user``."""
+    ``discover``, and neither --connect nor --zenoh, the running set's own endpoint. A session
+    to the running set's router (found, or named by --connect) logs in with the set's own
+    credentials, as ``user``, unless --secure names others."""
     connect = args.connect
     secure = getattr(args, "secure", None)
+    run_dir = getattr(args, "run_dir", None)
+    found = running_set_endpoint(run_dir)
     if discover and not connect and not args.zenoh:
-        connect = running_set_endpoint(getattr(args, "run_dir", None))
-        secure = secure or running_set_secure(getattr(args, "run_dir", None))
+        connect = found
+    if secure is None and connect and connect == found:
+        secure = running_set_secure(run_dir)
     return open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user)

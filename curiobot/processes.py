@@ -33,6 +33,7 @@ from curiobot import tracing
 from curiobot.flags import (
     ENDPOINT_FILE,
     RUN_FILE,
+    RUN_SECURE_DIR,
     RUNS,
     SECURE_FILE,
     add_run_dir_flag,
@@ -45,9 +46,10 @@ from curiobot.flags import (
     settings_of,
 )
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
-from curiobot.secure import secure_init
+from curiobot.secure import LOCAL, secure_init
 from curiobot.service import WRITE_FAILED
 from curiobot.services.recorder.node import MergeFailed, finalise
+from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
@@ -80,14 +82,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="interactive condition: a person with `curiobot tutor` (realtime default) "
         "or the scripted tutor (lockstep default)",
     )
-    p.add_argument(
+    access = p.add_mutually_exclusive_group()
+    access.add_argument(
         "--secure",
-        nargs="?",
-        const="secure",
         default=None,
         metavar="DIR",
-        help="a secured set: every session logs in with the credentials in DIR (default ./secure, "
-        "made on first use as by `curiobot secure init`), and each service may put only on its own keys",
+        help="log every session in with the credentials in DIR (made on first use as by `curiobot "
+        "secure init`; default: RUN_DIR/secure, made for the run); a set is secured either way",
+    )
+    access.add_argument(
+        "--insecure",
+        action="store_true",
+        help="an open set: no logins, anyone who reaches the router's port may publish on every key",
     )
     p.add_argument("--run-dir", default=None, help="run directory (default: runs/<timestamp>-...)")
     p.add_argument("--progress-every", type=seconds, default=5.0, help="seconds between progress lines (default 5)")
@@ -349,7 +355,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
     run = {"scenario": cfg.scenario.source or cfg.scenario.name, "condition": cfg.condition, "seed": cfg.seed}
     (run_dir / RUN_FILE).write_text(json.dumps({**run, "mode": args.mode, "steps": args.steps}) + "\n")
-    _banner(args, cfg, tutor, run_dir)
+    _banner(args, cfg, tutor, run_dir, secure)
     viewer = None
     if live_port is not None:
         viewer, lines = start_viewer(live_port, run_dir, args.web_port)
@@ -435,24 +441,30 @@ def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir:
 
 
 def _secure(args: argparse.Namespace, run_dir: Path) -> Path | None:
-    """The credentials of a secured set (made on first use), or None."""
-    if args.secure is None:
+    """The credentials of the set (made on first use), or None with ``--insecure``. Made for
+    the run in its own directory, they need no certificates: the set listens on loopback only."""
+    if args.insecure:
         return None
-    secure = Path(args.secure).resolve()
+    secure = Path(args.secure).resolve() if args.secure else run_dir / RUN_SECURE_DIR
     if not (secure / CREDENTIALS).exists():
-        made = secure_init(secure, ["127.0.0.1", "localhost"])
-        print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
+        made = secure_init(secure, LOCAL, certificates=args.secure is not None)
+        if args.secure:
+            print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
     read_credentials(secure)  # a malformed file fails here, before anything starts
     (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
     return secure
 
 
-def _banner(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path) -> None:
+def _banner(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path, secure: Path | None) -> None:
     print(
         f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
         + (f", {args.steps} steps" if args.steps else "")
     )
     print(f"  run directory  {run_dir}")
+    if secure is None:
+        print(f"  access         OPEN (--insecure): anyone who reaches 127.0.0.1:{args.port} may publish on every key")
+    else:
+        print(f"  access         secured: every session logs in, each user puts only on its own keys ({secure})")
     print(f"  recording      {run_dir / 'recording.rrd'}  (view: rerun {run_dir / 'recording.rrd'})")
     print(f"  service logs   {run_dir / 'logs'}/")
     if cfg.condition == "interactive" and tutor == "person":
@@ -596,7 +608,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
         except MergeFailed as exc:
             print(f"curiobot up: error: {exc}", flush=True)
             recording, status = None, 1
-        summary = watch.summary()
+        summary = _from_world(watch.summary(), run_dir)
         record = {"ended": ended, "status": status, **summary, "recording": str(recording) if recording else None}
         (run_dir / SUMMARY_FILE).write_text(json.dumps(record, indent=1) + "\n")
         width = max(map(len, summary))
@@ -606,6 +618,21 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
             print(f"curiobot up: recording {recording}", flush=True)
         print(f"curiobot up: summary {run_dir / SUMMARY_FILE}", flush=True)
     return status
+
+
+def _from_world(summary: dict[str, object], run_dir: Path) -> dict[str, object]:
+    """The watch's counts, with the steps and the goal as the world's own state has them (its
+    checkpoint, written by the world alone): what the watch heard cannot overrule it."""
+    world = Checkpoint(run_dir / "world.json").load()
+    if world is None:
+        return summary
+    own = {"steps": int(world["t"]), "goal_reached": bool(world.get("goal_reached", False))}
+    differ = {k: (summary.get(k), v) for k, v in own.items() if summary.get(k) != v}
+    if differ:
+        log.warning("the watch heard %s; the world's own state wins", differ)
+        if not own["goal_reached"]:
+            summary = {**summary, "goal_step": None}
+    return {**summary, **own}
 
 
 def _reap(proc: subprocess.Popen, timeout: float = 5.0) -> None:

@@ -296,15 +296,18 @@ ALWAYS_ALIVE: tuple[str, ...] = tuple(s.name for s in SPECS if s.holds_token and
 """the services every running set has, each holding its liveliness token."""
 
 
-USERS: tuple[str, ...] = ("router", *(s.name for s in SPECS if s.needs_bus), OBSERVER)
-"""the users of a secured set: the router, one per service (a person at ``curiobot tutor``
-logs in as ``tutor``), and ``observer`` for the tools that only look."""
+USERS: tuple[str, ...] = ("router", *(s.name for s in SPECS if s.needs_bus), m.PERSON_USER, OBSERVER)
+"""the users of a secured set: the router, one per service (the scripted tutor is ``tutor``),
+``person`` for a person at ``curiobot tutor``, and ``observer`` for the tools that only look."""
+PERSON_PUTS: tuple[str, ...] = ("tutor/reward",)
+"""what a person at ``curiobot tutor`` may put on: rewards, under its own user (never the
+scripted tutor's verdicts, ``tutor/seen``, nor its rewards, ``tutor/reward/tutor``)."""
 
 
 def access_list() -> dict[str, Any]:
     """The router's access-control list of a secured set, from what each service publishes."""
     return access_control(
-        {s.name: s.publishes for s in SPECS if s.needs_bus} | {OBSERVER: ()},
+        {s.name: s.publishes for s in SPECS if s.needs_bus} | {m.PERSON_USER: PERSON_PUTS, OBSERVER: ()},
         {s.name: s.answers_on for s in SPECS if s.answers_on},
     )
 

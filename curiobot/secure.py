@@ -25,8 +25,9 @@ DEFAULT_DIR = "secure"
 LOCAL = ["127.0.0.1", "localhost"]
 
 
-def secure_init(folder: Path, addresses: list[str], force: bool = False) -> list[Path]:
-    """Fresh passwords for every user, a CA and a router certificate for ``addresses``."""
+def secure_init(folder: Path, addresses: list[str], force: bool = False, certificates: bool = True) -> list[Path]:
+    """Fresh passwords for every user, and (``certificates``) a CA and a router certificate
+    for ``addresses`` (TLS, for a set across hosts)."""
     folder = Path(folder)
     if (folder / CREDENTIALS).exists() and not force:
         raise ConfigError(
@@ -37,14 +38,38 @@ def secure_init(folder: Path, addresses: list[str], force: bool = False) -> list
         if force:
             for name in ("ca.pem", "ca.key"):
                 (folder / name).unlink(missing_ok=True)
-        return [write_credentials(folder, USERS), *make_certificates(folder, addresses)]
+        made = [write_credentials(folder, USERS)]
+        return made + (make_certificates(folder, addresses) if certificates else [])
     except OSError as exc:
         raise ConfigError(f"cannot write {exc.filename or folder}: {exc.strerror}") from None
 
 
+def _export(folder: Path, users: dict[str, str], chosen: list[str], dest: Path) -> int:
+    """Copy the lines of ``chosen`` (and the CA's certificate, never its key) into ``dest``:
+    all a host needs whose sessions log in only as those users."""
+    unknown = [u for u in chosen if u not in users]
+    if unknown:
+        raise ConfigError(f"no user {unknown[0]!r} in {folder / CREDENTIALS} (users: {', '.join(users)})")
+    if (dest / CREDENTIALS).exists():
+        raise ConfigError(f"{dest} holds credentials already (choose another --to)")
+    try:
+        dest.mkdir(parents=True, exist_ok=True, mode=0o700)
+        write_credentials(dest, chosen, keep=users)
+        if (folder / CA_CERT).exists():
+            (dest / CA_CERT).write_bytes((folder / CA_CERT).read_bytes())
+    except OSError as exc:
+        raise ConfigError(f"cannot write {exc.filename or dest}: {exc.strerror}") from None
+    print(
+        f"wrote {dest / CREDENTIALS} ({', '.join(chosen)})"
+        + (f" and {dest / CA_CERT}" if (dest / CA_CERT).exists() else "")
+    )
+    print(f"on that host: --secure {dest}")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("secure", help="credentials and certificates of a secured set (init, rotate, show)")
-    ssub = p.add_subparsers(dest="action", required=True, metavar="init|rotate|show")
+    ssub = p.add_subparsers(dest="action", required=True, metavar="init|rotate|show|export")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--dir", default=DEFAULT_DIR, help=f"the secure directory (default ./{DEFAULT_DIR})")
     i = ssub.add_parser("init", parents=[common], help="passwords for every user, a CA, a router certificate")
@@ -67,6 +92,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also issue a new router certificate for these addresses (same CA)",
     )
     ssub.add_parser("show", parents=[common], help="the users and the router certificate (no secret)")
+    e = ssub.add_parser(
+        "export", parents=[common], help="a directory with only some users' lines (and the CA), for another host"
+    )
+    e.add_argument("users", nargs="+", metavar="USER", help="whose lines, e.g. person (a person tutor's host)")
+    e.add_argument("--to", required=True, metavar="DEST", help="the new directory (0700; must not hold credentials)")
     p.set_defaults(func=cmd_secure)
 
 
@@ -79,6 +109,8 @@ def cmd_secure(args: argparse.Namespace) -> int:
         print(f"users: {', '.join(USERS)}; start a secured set with `curiobot up --secure {folder}`")
         return 0
     users = read_credentials(folder)
+    if args.action == "export":
+        return _export(folder, users, args.users, Path(args.to))
     if args.action == "rotate":
         unknown = [u for u in args.users if u not in users]
         if unknown:

@@ -11,6 +11,7 @@ from curiobot import registry
 from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, running_set_run, seconds
 from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
 from curiobot.services.tutor.screen import TutorScreen
+from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.config import load_run_config
 
@@ -62,7 +63,8 @@ def cmd_tutor(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    with open_bus(args, args.robot or cfg.robot, discover=True, user="tutor") as bus:
+    user = m.TUTOR_USER if args.action == "auto" else m.PERSON_USER  # the scripted tutor, or a person
+    with open_bus(args, args.robot or cfg.robot, discover=True, user=user) as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
             spec = registry.spec("tutor")

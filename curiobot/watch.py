@@ -51,8 +51,8 @@ class RunWatch:
         """messages too far ahead of the world's newest step, left uncounted."""
         self._newest: dict[type, int] = {}
         """the newest step counted of each message type."""
-        self._rewards: set[tuple[int, str, int]] = set()
-        """the tutor rewards counted, as (t, sender, id)."""
+        self._rewards: set[tuple[int, str, str, int]] = set()
+        """the tutor rewards counted, as (t, user, sender, id)."""
         self._next = time.monotonic() + every
 
     def _open(self) -> None:
@@ -88,7 +88,7 @@ class RunWatch:
     def _on_tutor(self, msg: m.TutorReward) -> None:
         """Each reward once, as the recorder counts them: a person may reward one step twice
         (two ids), while a tutor answering a re-published raw(t) sends the same reward again."""
-        key = (msg.t, msg.sender, msg.id)
+        key = (msg.t, msg.user, msg.sender, msg.id)
         if key not in self._rewards:
             self._rewards.add(key)
             self.tally.on_tutor(msg)

@@ -8,6 +8,7 @@ queue, never call zenoh or a core. A malformed message is dropped, counted in
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -25,7 +26,7 @@ from . import codec
 from . import messages as m
 from .config import DEPLOY, ConfigError
 from .journal import Journal
-from .keys import TOPICS, Keys
+from .keys import TOPICS, USER_TYPES, Keys
 from .secure import CREDENTIALS, login_refused, secure_client
 
 log = logging.getLogger("curiobot.bus")
@@ -235,9 +236,14 @@ which may lag by any amount (the reward hub judges it, and answers)."""
 class ZenohBus:
     """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
 
-    def __init__(self, keys: Keys | None = None, config: Any = None, *, inbox: int = 4096) -> None:
+    def __init__(
+        self, keys: Keys | None = None, config: Any = None, *, inbox: int = 4096, user: str = "observer"
+    ) -> None:
         self._zenoh = zenoh
         self.keys = keys or Keys()
+        self.user = user
+        """who this session publishes as: the last chunk of its keys under ``keys.BY_USER``
+        (in a secured set, the user it logged in as; the router lets it put on no other)."""
         self.stats: Counter[str] = Counter()
         self.session: Any = zenoh.open(config if config is not None else zenoh_config())
         self._inbox: queue.Queue[tuple[str, Any, Any, int]] = queue.Queue(maxsize=inbox)
@@ -295,7 +301,7 @@ class ZenohBus:
         pub = self._publishers.get(cls)
         if pub is None:
             pub = self.session.declare_publisher(
-                self.keys.for_type(cls), congestion_control=self._zenoh.CongestionControl.BLOCK
+                self.keys.publish_key(cls, self.user), congestion_control=self._zenoh.CongestionControl.BLOCK
             )
             self._publishers[cls] = pub
         trace = self.trace
@@ -318,7 +324,7 @@ class ZenohBus:
             def on_sample(sample: Any, c: type = cls) -> None:
                 self._enqueue(c, sample)
 
-            sub = self.session.declare_subscriber(self.keys.for_type(cls), on_sample)
+            sub = self.session.declare_subscriber(self.keys.subscribe_key(cls), on_sample)
             self._keep.append(sub)
         self._handlers[cls].append(handler)
 
@@ -336,7 +342,7 @@ class ZenohBus:
             raise ValueError(f"{cls.__name__} is already subscribed with a callback")
         handlers = self._handlers.setdefault(cls, [])
         if not polled:
-            sub = self.session.declare_subscriber(self.keys.for_type(cls), zenoh.handlers.RingChannel(keep))
+            sub = self.session.declare_subscriber(self.keys.subscribe_key(cls), zenoh.handlers.RingChannel(keep))
             self._polled.append((cls, sub))
             self._keep.append(sub)
         handlers.append(handler)
@@ -348,7 +354,7 @@ class ZenohBus:
     def _enqueue(self, cls: type, sample: Any) -> None:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
         arrived = time.perf_counter_ns() if self.trace is not None else 0
-        payload = sample.payload.to_bytes()
+        payload = _payload_of(cls, sample)
         if self.journal_arrivals and self.journal is not None and self.write_error is None:
             # journal and inbox in one order (zenoh may call back on several threads), so the
             # records after the last one delivered are exactly those still in the inbox
@@ -388,7 +394,7 @@ class ZenohBus:
         n = 0
         for cls, sub in self._polled:
             while (sample := sub.try_recv()) is not None:
-                n += self._deliver(("msg", cls, sample.payload.to_bytes(), 0))
+                n += self._deliver(("msg", cls, _payload_of(cls, sample), 0))
         try:
             item = self._inbox.get(timeout=timeout) if timeout and not n else self._inbox.get_nowait()
         except queue.Empty:
@@ -554,7 +560,8 @@ class ZenohBus:
 
     def publish_raw(self, cls: type, payload: bytes) -> None:
         """Put arbitrary bytes on ``cls``'s key (fault-injection tests and tools)."""
-        self.session.put(self.keys.for_type(cls), payload, congestion_control=self._zenoh.CongestionControl.BLOCK)
+        key = self.keys.publish_key(cls, self.user)
+        self.session.put(key, payload, congestion_control=self._zenoh.CongestionControl.BLOCK)
 
     def close(self) -> None:
         if self._closed:
@@ -593,6 +600,21 @@ class ZenohBus:
         self.close()
 
 
+def _payload_of(cls: type, sample: Any) -> bytes:
+    """A sample's bytes; under ``keys.BY_USER``, re-encoded with ``user`` the key's last chunk
+    (who the router let put it), whatever the sender wrote there. Bytes that do not decode
+    pass as they are, to be counted as malformed where they are delivered."""
+    payload: bytes = sample.payload.to_bytes()
+    if cls not in USER_TYPES:
+        return payload
+    try:
+        msg: Any = codec.decode(cls, payload)
+    except codec.DecodeError:
+        return payload
+    user = str(sample.key_expr).rsplit("/", 1)[-1]
+    return payload if msg.user == user else codec.encode(dataclasses.replace(msg, user=user))
+
+
 REFUSED_FOR = 2.0
 """seconds a router must go on refusing sessions, its port open, before that is a refused login."""
 
@@ -621,7 +643,7 @@ def open_zenoh_bus(
         if secure is not None:
             secure_client(conf, Path(secure), user, endpoints)
         try:
-            return ZenohBus(Keys(robot), conf, inbox=inbox)
+            return ZenohBus(Keys(robot), conf, inbox=inbox, user=user)
         except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
             where = ", ".join(endpoints) or str(zenoh_file or DEFAULT_ZENOH_CONFIG)
             now = time.monotonic()

@@ -28,6 +28,17 @@ TOPICS: dict[str, type] = {
     "control": m.Control,
 }
 SUFFIX_OF: dict[type, str] = {cls: suffix for suffix, cls in TOPICS.items()}
+BY_USER: tuple[str, ...] = ("tutor/reward",)
+"""topics whose every key ends with the publishing user (``tutor/reward/person``): in a
+secured set only that user may put there, so the key says who sent a message, not a field."""
+USER_TYPES: frozenset[type] = frozenset(TOPICS[s] for s in BY_USER)
+
+
+def user_chunk(user: str) -> str:
+    """A user name as a key chunk (one the router's ACL can match: no wildcards, no slash)."""
+    if not user or any(c in user for c in "/*$?#@"):
+        raise ValueError(f"user {user!r} must be a non-empty key chunk")
+    return user
 
 
 @dataclass(frozen=True)
@@ -55,6 +66,16 @@ class Keys:
 
     def for_message(self, msg: object) -> str:
         return self.for_type(type(msg))
+
+    def publish_key(self, cls: type, user: str) -> str:
+        """The key ``user`` puts messages of ``cls`` on (its own under ``BY_USER``)."""
+        base = self.for_type(cls)
+        return f"{base}/{user_chunk(user)}" if cls in USER_TYPES else base
+
+    def subscribe_key(self, cls: type) -> str:
+        """The key expression that receives every message of ``cls`` (from every user)."""
+        base = self.for_type(cls)
+        return f"{base}/*" if cls in USER_TYPES else base
 
     def alive(self, service: str) -> str:
         """Liveliness token of one service."""

@@ -46,6 +46,11 @@ UNSET_STEP = {"min": -1, "max": MAX_STEP}
 
 REWARD_KINDS = ("collision", "grip", "fiducial", "tutor")
 CONTROL_COMMANDS = ("reset", "pause", "resume", "stop")
+TUTOR_USER = "tutor"
+"""the user the scripted tutor logs in as (its service's name)."""
+PERSON_USER = "person"
+"""the user a person at ``curiobot tutor`` logs in as: another user than the scripted tutor's,
+so that a person's credentials cannot pass for the scripted tutor's verdicts or rewards."""
 
 
 def vec(length: int | None = None, max_length: int | None = None, **extra: object) -> Any:
@@ -365,6 +370,10 @@ class TutorReward:
     about: int = -1
     """the step the tutor judged (its reward goes to that step's region and bin); -1: the
     step the hub is at when the reward arrives."""
+    user: str = TUTOR_USER
+    """who the router let publish it: over zenoh, the last chunk of the key it came on
+    (``tutor/reward/<user>``, which only that user may put on in a secured set), set by the
+    receiving bus over whatever the sender wrote; in one process, the scripted tutor's."""
 
 
 @dataclass(frozen=True)
@@ -408,6 +417,8 @@ class TutorAck:
     """the step it was credited for."""
     bin: int = -1
     """the motor bin it was credited to."""
+    user: str = TUTOR_USER
+    """the user the answered reward came from (its ``user``)."""
 
 
 @dataclass(frozen=True)

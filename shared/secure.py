@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import ConfigError
+from .keys import BY_USER
 
 CREDENTIALS = "credentials.txt"
 CA_CERT, CA_KEY, ROUTER_CERT, ROUTER_KEY = "ca.pem", "ca.key", "router.pem", "router.key"
@@ -137,6 +138,12 @@ def _any_robot(suffix: str) -> str:
     return f"{ROOT}/*/{suffix}"
 
 
+def _own(suffix: str, user: str) -> str:
+    """The key expression ``user`` may put a topic on, for every robot id: its own key under
+    ``keys.BY_USER`` (so the key names who sent it)."""
+    return _any_robot(f"{suffix}/{user}" if suffix in BY_USER else suffix)
+
+
 def _allow(rule_id: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
     return {"id": rule_id, "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": keys}
 
@@ -158,7 +165,7 @@ def access_control(publishes: Mapping[str, Sequence[str]], answers: Mapping[str,
     policies: list[dict[str, Any]] = [{"id": "anyone", "rules": ["receive", "look"], "subjects": ["anyone"]}]
     for user in users:
         mine = [_allow(f"alive-{user}", "ingress", ["liveliness_token"], [_any_robot(f"alive/{user}")])]
-        if own := [_any_robot(k) for k in publishes.get(user, ())]:
+        if own := [_own(k, user) for k in publishes.get(user, ())]:
             mine.append(_allow(f"put-{user}", "ingress", ["put"], own))
         if answered := [_any_robot(k) for k in answers.get(user, ())]:
             mine.append(_allow(f"answer-{user}", "ingress", ["declare_queryable", "reply"], answered))

@@ -6,6 +6,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,8 @@ from curiobot.shared.worlds import arena_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 CURIOBOT = [sys.executable, "-m", "curiobot"]
+# the sets the tests start point runs/current here, not at the checkout's own runs/
+os.environ.setdefault("CURIOBOT_RUNS", tempfile.mkdtemp(prefix="curiobot-test-runs-"))
 
 
 def world_with(

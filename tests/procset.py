@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from curiobot.services.world.node import Checkpoint
+from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.supervisor import Supervisor
 from tests.conftest import CURIOBOT, ROOT, free_port
 
@@ -31,6 +32,20 @@ class ProcessSet:
     @property
     def endpoint(self) -> str:
         return f"tcp/127.0.0.1:{self.port}"
+
+    @property
+    def secure(self) -> Path | None:
+        """The set's credentials (a default ``up`` makes them in its run directory; None when
+        it runs ``--insecure``)."""
+        written = self.run_dir / "secure"
+        return Path(written.read_text().strip()) if written.exists() else None
+
+    def bus(self, user: str = "observer", wait: float = 15.0) -> ZenohBus:
+        """A session to the set's router, logged in as ``user`` when the set is secured."""
+        deadline = time.monotonic() + wait
+        while not (self.run_dir / "endpoint").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)  # up writes it once the credentials are in place
+        return open_zenoh_bus("p2dx", connect=[self.endpoint], wait=wait, secure=self.secure, user=user)
 
     def step(self) -> int:
         snap = Checkpoint(self.run_dir / "world.json").load()

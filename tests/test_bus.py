@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 import pytest
 
@@ -68,6 +69,12 @@ def _per_key(msgs: list) -> dict[str, list[bytes]]:
     return out
 
 
+def as_received(sent: list, user: str) -> list:
+    """What a bus hands over of ``sent`` from a session of ``user``: a tutor reward as that
+    user's (the key it came on), whatever it said."""
+    return [replace(e, user=user) if isinstance(e, m.TutorReward) else e for e in sent]
+
+
 @contextmanager
 def two_sessions(port: int, robot: str) -> Iterator[tuple[ZenohBus, ZenohBus]]:
     """A receiving and a sending bus of robot ``robot``, peers on loopback ``port``."""
@@ -95,7 +102,9 @@ def test_zenoh_bus_carries_every_message_type_between_two_sessions(port):
         for e in EXAMPLES:
             tx.publish(e)
         _collect(rx, len(EXAMPLES))
-        assert _per_key(got) == _per_key(EXAMPLES)
+        # a tutor reward arrives as its sender's user's (the key it came on), whatever it said
+        assert tx.user == "observer" and any(isinstance(e, m.TutorReward) and e.user != tx.user for e in EXAMPLES)
+        assert _per_key(got) == _per_key(as_received(EXAMPLES, tx.user))
 
 
 @pytest.mark.integration
@@ -207,7 +216,7 @@ def test_zenoh_bus_between_two_processes(port):
             _collect(rx, len(EXAMPLES), timeout=30)
         finally:
             assert peer.wait(timeout=30) == 0
-        assert _per_key(got) == _per_key(EXAMPLES)
+        assert _per_key(got) == _per_key(as_received(EXAMPLES, "observer"))
 
 
 @pytest.mark.integration

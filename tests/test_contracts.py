@@ -42,8 +42,8 @@ def test_every_subscribed_key_is_matched_by_a_published_key():
     subscribed = {cls for s in loop_specs(cfg) for cls in build(s.name, cfg).inputs}
     published = {type(e) for e in EXAMPLES}  # every type some service or tool publishes
     for cls in subscribed:
-        sub = zenoh.KeyExpr(keys.for_type(cls))
-        assert any(sub.intersects(zenoh.KeyExpr(keys.for_type(p))) for p in published), cls
+        sub = zenoh.KeyExpr(keys.subscribe_key(cls))
+        assert any(sub.intersects(zenoh.KeyExpr(keys.publish_key(p, "tutor"))) for p in published), cls
     assert zenoh.KeyExpr(keys.alive_any).intersects(zenoh.KeyExpr(keys.alive("world")))
 
 

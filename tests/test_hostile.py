@@ -17,9 +17,11 @@ import time
 
 import pytest
 
+from curiobot.registry import SPECS
 from curiobot.shared import messages as m
+from curiobot.shared.keys import SUFFIX_OF
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM
-from tests.conftest import client_bus, run_cli
+from tests.conftest import run_cli
 from tests.procset import ProcessSet, leftover_processes
 
 pytestmark = pytest.mark.integration
@@ -58,20 +60,35 @@ def absurd(now: int) -> list[object]:
     ]
 
 
-def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_process(tmp_path):
+def owner(cls: type) -> str:
+    """The user that may put ``cls`` in a secured set (a person for tutor rewards)."""
+    if cls is m.TutorReward:
+        return m.PERSON_USER
+    return next(s.name for s in SPECS if SUFFIX_OF[cls] in s.publishes)
+
+
+@pytest.mark.parametrize("access", ["secured", "insecure"])
+def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_process(tmp_path, access):
+    """Open (``--insecure``), anyone may send them; secured (the default), each is sent with
+    the credentials of the user that owns its key, as a service whose login leaked would:
+    the router lets them through, and the services' own checks still refuse every one."""
     args = ("--steps", "400", "--seed", "4", "--scenario", "full", "--condition", "extrinsic")
-    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args, *(["--insecure"] if access == "insecure" else []))
     try:
         ps.wait_step(60)
-        bus = client_bus(ps.endpoint)
+        users = {owner(type(msg)) for msg in absurd(0)} if access == "secured" else {"observer"}
+        buses = {u: ps.bus(u) for u in users}
         try:
             for _ in range(3):  # at several steps of the run
                 for msg in absurd(ps.step()):
-                    bus.publish(msg)
+                    buses[owner(type(msg)) if access == "secured" else "observer"].publish(msg)
                 time.sleep(0.3)
         finally:
-            bus.close()
+            for bus in buses.values():
+                bus.close()
         assert ps.wait(180) == 0, ps.output()
+        assert ("OPEN (--insecure)" in ps.output()) == (access == "insecure")
+        assert (ps.secure is None) == (access == "insecure")
     finally:
         ps.kill()
     inproc = json.loads(run_cli("run", *args, "--json").stdout)

@@ -17,7 +17,7 @@ from curiobot import tracing
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
 from curiobot.shared import messages as m
-from tests.conftest import ROOT, client_bus, free_port, run_cli
+from tests.conftest import ROOT, free_port, run_cli
 from tests.procset import (
     ProcessSet,
     fast_realtime_set,
@@ -277,7 +277,7 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
     )
     try:
         ps.wait_step(50)
-        with client_bus(ps.endpoint) as bus:
+        with ps.bus() as bus:
             tutor_events = []
             bus.subscribe(
                 m.Rewards,

@@ -242,6 +242,26 @@ def test_with_a_judging_tutor_step_t_waits_for_its_verdict_and_the_reward_it_nam
     assert core.term(0, "tutor", 2) == pytest.approx(0.99)
 
 
+def test_a_reward_under_the_scripted_tutors_name_from_another_user_does_not_pass_for_it():
+    """Over zenoh a reward's ``user`` is the key it came on (the router's login): a person who
+    names their reward "scripted" with the id the scripted tutor will use is heard as the
+    person, so neither the join on the scripted tutor's verdict nor its own reward is spoiled."""
+    from curiobot.shared.messages import Rewards, TutorSeen
+
+    core = RewardsCore(RewardsConfig(), judged=True)
+    step_one = core.on_percept(percept(1)) + core.on_learning(learning(1, region=0))
+    assert [type(o) for o in step_one + core.on_tutor_seen(TutorSeen(1, "scripted", 0))] == [Rewards]
+    assert core.on_percept(percept(2)) == [] and core.on_learning(learning(2, region=0)) == []
+    # the person's copy first: heard as the person's reward, and not what the verdict names
+    assert core.on_tutor(TutorReward(t=2, value=-1.0, sender="scripted", id=3, user="person")) == []
+    assert core.on_tutor_seen(TutorSeen(2, "scripted", 3)) == []  # still waiting for the real one
+    real, out, person = core.on_tutor(TutorReward(t=2, value=1.0, sender="scripted", id=3, about=1))
+    assert isinstance(out, Rewards) and out.t == 2
+    assert (real.user, real.accepted, real.value) == ("tutor", True, 1.0)
+    assert (person.user, person.accepted, person.value, person.about) == ("person", True, -1.0, 2)
+    assert core.tutor_counts["received"] == 2
+
+
 def test_without_a_judging_tutor_the_hub_does_not_wait():
     core = RewardsCore(RewardsConfig())
     assert step(core, 1, region=0).t == 1

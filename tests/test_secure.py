@@ -16,9 +16,11 @@ from pathlib import Path
 import pytest
 
 from curiobot.registry import SPECS, USERS, access_list
+from curiobot.shared import codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import open_zenoh_bus
 from curiobot.shared.config import ConfigError
+from curiobot.shared.keys import BY_USER
 from curiobot.shared.secure import read_credentials
 from tests.conftest import CURIOBOT, ROOT, free_port, run_cli
 from tests.procset import ProcessSet, fast_realtime_set, leftover_processes
@@ -89,12 +91,33 @@ def test_the_access_list_lets_each_service_put_on_its_own_keys_only():
         if not spec.needs_bus:
             continue
         puts = rules.get(f"put-{spec.name}", {"key_exprs": []})["key_exprs"]
-        assert puts == [f"curiobot/*/{k}" for k in spec.publishes], spec.name
+        own = [f"{k}/{spec.name}" if k in BY_USER else k for k in spec.publishes]
+        assert puts == [f"curiobot/*/{k}" for k in own], spec.name
         assert rules[f"alive-{spec.name}"]["key_exprs"] == [f"curiobot/*/alive/{spec.name}"]
     assert "put-observer" not in rules
-    assert [k for r in rules.values() if r["id"].startswith("put-") for k in r["key_exprs"]].count(
-        "curiobot/*/tutor/reward"
-    ) == 1  # one user may reward: the tutor
+    # a person rewards under its own user only: never the scripted tutor's verdicts or rewards
+    assert rules["put-person"]["key_exprs"] == ["curiobot/*/tutor/reward/person"]
+    puts = [k for r in rules.values() if r["id"].startswith("put-") for k in r["key_exprs"]]
+    assert puts.count("curiobot/*/tutor/seen") == 1 and "curiobot/*/tutor/reward" not in puts
+    services = {s.name for s in SPECS}  # the scripted tutor logs in as its service; a person is no service
+    assert m.TUTOR_USER in services and m.PERSON_USER in set(USERS) - services
+
+
+def test_export_gives_another_host_only_the_users_it_runs(router: str, secure_dir: Path, tmp_path: Path):
+    dest = tmp_path / "pat"
+    done = run_cli("secure", "export", "person", "--dir", str(secure_dir), "--to", str(dest))
+    assert done.returncode == 0, done.stderr
+    assert read_credentials(dest) == {"person": read_credentials(secure_dir)["person"]}
+    assert stat.S_IMODE(dest.stat().st_mode) == 0o700
+    assert stat.S_IMODE((dest / "credentials.txt").stat().st_mode) == 0o600
+    assert (dest / "ca.pem").exists() and not (dest / "ca.key").exists()
+    open_zenoh_bus("p2dx", connect=[router], wait=15, secure=dest, user="person").close()
+    with pytest.raises(ConfigError, match="no password for user 'tutor'"):
+        open_zenoh_bus("p2dx", connect=[router], wait=15, secure=dest, user="tutor")
+    again = run_cli("secure", "export", "person", "--dir", str(secure_dir), "--to", str(dest))
+    assert again.returncode == 2 and "holds credentials already" in again.stderr
+    unknown = run_cli("secure", "export", "mallory", "--dir", str(secure_dir), "--to", str(tmp_path / "m"))
+    assert unknown.returncode == 2 and "no user 'mallory'" in unknown.stderr
 
 
 def test_a_login_without_or_with_wrong_credentials_is_refused_in_one_line(router: str, tmp_path: Path):
@@ -133,36 +156,76 @@ def _pump(buses, seconds: float) -> None:
 
 
 def test_the_router_drops_what_a_user_may_not_put(router: str, secure_dir: Path):
-    observer = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="observer")
-    action = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="action")
-    tutor = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="tutor")
-    other = open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user="observer")
+    def login(user: str):
+        return open_zenoh_bus("p2dx", connect=[router], wait=15, secure=secure_dir, user=user)
+
+    observer, action, tutor, other, person = (login(u) for u in ("observer", "action", "tutor", "observer", "person"))
     try:
         rewards, motors = _collect(observer, m.TutorReward), _collect(observer, m.Motor)
+        verdicts = _collect(observer, m.TutorSeen)
         _pump([observer], 0.5)  # the subscriptions reach the router
         action.publish(m.TutorReward(t=3, value=1.0, sender="action", id=1))  # not the action's key
         action.publish(m.Motor(t=3, translational=0.1, rotational=0.0))  # its own
-        tutor.publish(m.TutorReward(t=4, value=-1.0, sender="tutor", id=2))  # the tutor's own
+        tutor.publish(m.TutorReward(t=4, value=-1.0, sender="scripted", id=2))  # the tutor's own
+        tutor.publish(m.TutorSeen(t=4, sender="scripted", reward=2))  # its verdict
         tutor.publish(m.Motor(t=4, translational=0.5, rotational=0.0))  # not the tutor's
         # an observer puts nothing (another session: a session delivers its own puts to itself)
         other.publish(m.Motor(t=5, translational=0.5, rotational=0.0))
+        # a person rewards under its own user, whatever it writes in the message ...
+        person.publish(m.TutorReward(t=6, value=1.0, sender="scripted", id=7, user="tutor"))
+        # ... and cannot put the scripted tutor's verdicts, nor rewards on its key
+        person.publish(m.TutorSeen(t=6, sender="scripted", reward=7))
+        forged = m.TutorReward(t=6, value=1.0, sender="scripted", id=8)
+        person.user = "tutor"  # a session that claims the tutor's key chunk
+        person.publish_raw(m.TutorReward, codec.encode(forged))
         _pump([observer], 1.5)
-        assert [(r.sender, r.t) for r in rewards] == [("tutor", 4)]
+        # (sorted: two users' rewards travel on two keys, and zenoh keeps order within a key only)
+        assert sorted((r.user, r.sender, r.t) for r in rewards) == [("person", "scripted", 6), ("tutor", "scripted", 4)]
+        assert [(v.sender, v.t) for v in verdicts] == [("scripted", 4)]
         assert [mo.t for mo in motors] == [3]
     finally:
-        for b in (observer, action, tutor, other):
+        for b in (observer, action, tutor, other, person):
             b.close()
 
 
-def test_a_secured_lockstep_set_ends_as_the_in_process_run_and_the_tools_log_in(tmp_path: Path, secure_dir: Path):
+def test_up_is_secured_by_default_and_a_persons_forgeries_change_nothing(tmp_path: Path):
+    """A default ``up`` makes its credentials in the run directory; with the person's login
+    (what a person at ``curiobot tutor`` has) every message that could change the run as
+    another user's is dropped by the router: the scripted tutor's verdicts and rewards, a stop
+    at the current step, motors, a far-future raw. A stranger gets no session at all."""
     args = ("--mode", "lockstep", "--steps", "300", "--seed", "2", "--scenario", "full", "--condition", "interactive")
-    ps = ProcessSet(tmp_path, *args, "--tutor", "auto", "--secure", str(secure_dir))
+    ps = ProcessSet(tmp_path, *args, "--tutor", "auto")
+    secure = ps.run_dir / "credentials"
     try:
+        ps.wait_step(40)
+        with pytest.raises(ConfigError, match="refused this session"):
+            open_zenoh_bus("p2dx", connect=[ps.endpoint], secure=None)
+        person = open_zenoh_bus("p2dx", connect=[ps.endpoint], wait=15, secure=secure, user="person")
+        try:
+            for _ in range(3):
+                now = ps.step()
+                person.publish(m.Control(t=now, command="stop"))
+                person.publish(m.Motor(t=now + 1, translational=0.5, rotational=1.0))
+                person.publish(m.Raw(t=now + 10**6, sim_time=0.0, pose=(0.0,) * 3, goal=(0.0,) * 2))
+                for t in range(now, now + 5):
+                    person.publish(m.TutorSeen(t=t, sender="scripted", reward=0))
+                person.user = "tutor"  # the scripted tutor's own key: the router drops the put
+                for t in range(now, now + 5):
+                    fake = m.TutorReward(t=t, value=-3.0, sender="scripted", id=t + 1, about=t)
+                    person.publish_raw(m.TutorReward, codec.encode(fake))
+                person.user = "person"
+                time.sleep(0.3)
+        finally:
+            person.close()
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
-    assert (ps.run_dir / "secure").read_text().strip() == str(secure_dir.resolve())
-    assert f"--secure {secure_dir.resolve()}" in (ps.run_dir / "supervisord.conf").read_text()
+    assert "access         secured" in ps.output()
+    assert stat.S_IMODE(secure.stat().st_mode) == 0o700
+    assert stat.S_IMODE((secure / "credentials.txt").stat().st_mode) == 0o600
+    assert not (secure / "ca.key").exists()  # loopback only: no TLS, no certificates
+    assert (ps.run_dir / "secure").read_text().strip() == str(secure)
+    assert f"--secure {secure}" in (ps.run_dir / "supervisord.conf").read_text()
     inproc = json.loads(run_cli("run", *args[2:], "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == 300 and [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
@@ -171,6 +234,9 @@ def test_a_secured_lockstep_set_ends_as_the_in_process_run_and_the_tools_log_in(
         line.split(None, 1) for line in ps.output().splitlines() if line.startswith("  ") and len(line.split()) == 2
     )
     assert printed["tutor_rewards"] == str(inproc["tutor_rewards"])
+    assert printed["collisions"] == str(inproc["collisions"])
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert summary["steps"] == 300 and summary["collisions"] == inproc["collisions"]
     assert leftover_processes(str(ps.run_dir)) == []
 
 

@@ -169,7 +169,7 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
     term = None
     try:
         ps.wait_step(3)
-        with client_bus(ps.endpoint) as bus:
+        with ps.bus() as bus:
             rewards, acks, terms = [], [], []
             bus.subscribe(m.TutorReward, rewards.append)
             bus.subscribe(m.TutorAck, acks.append)

@@ -3,6 +3,8 @@ against real process sets, where a kill -9 makes services send their newest step
 
 from __future__ import annotations
 
+import json
+
 from curiobot.shared import messages as m
 from curiobot.watch import RunWatch
 
@@ -33,3 +35,17 @@ def test_a_step_far_ahead_of_the_worlds_newest_is_not_counted_however_often_it_c
     assert watch.tally.steps == 10 and watch.tally.goal_step is None and watch.refused == 40
     percept(m.Percept(t=60, s=(0.5,) * 25, collision=True))  # a lagging key, within the window
     assert watch.tally.collisions == 1
+
+
+def test_ups_summary_takes_the_steps_and_the_goal_from_the_worlds_own_state(tmp_path):
+    """What the watch heard (a forged far-ahead step, a goal nobody reached) cannot overrule
+    the world's checkpoint, which the world alone writes."""
+    from curiobot.processes import _from_world
+
+    heard = {"steps": 1_001_802, "goal_reached": True, "goal_step": 403, "collisions": 14}
+    assert _from_world(dict(heard), tmp_path) == heard  # no world state: what was heard
+    (tmp_path / "world.json").write_text(json.dumps({"t": 3000, "goal_reached": False}))
+    said = _from_world(dict(heard), tmp_path)
+    assert said == {**heard, "steps": 3000, "goal_reached": False, "goal_step": None}
+    agreed = {"steps": 3000, "goal_reached": False, "goal_step": None, "collisions": 55}
+    assert _from_world(dict(agreed), tmp_path) == agreed

@@ -260,7 +260,7 @@ class Recorder:
                     del self._have[old]
 
     def _once(self, fn):  # noqa: ANN001, ANN202 (a handler)
-        """Record one message per (type, step) — per (sender, id) for tutor rewards: a repeated
+        """Record one message per (type, step) — per (user, sender, id) for tutor rewards: a repeated
         answer (a re-published step, a journal replayed after a restart, a forged copy of an
         old step) is not recorded twice. Pruned far behind the newest step; part of the
         recorder's checkpoint."""
@@ -269,7 +269,8 @@ class Recorder:
         self._floor.setdefault(name, -(2**63))  # nothing pruned yet (a tutor's reward may carry step -1)
 
         def handle(msg) -> None:  # noqa: ANN001
-            key = (msg.t, msg.sender, msg.id) if isinstance(msg, m.TutorReward | m.TutorAck) else (msg.t,)
+            tutor = isinstance(msg, m.TutorReward | m.TutorAck)
+            key = (msg.t, msg.user, msg.sender, msg.id) if tutor else (msg.t,)
             seen = self._seen[name]  # looked up each time: a checkpoint's restore replaces it
             if key in seen or msg.t <= self._floor[name]:
                 return
@@ -435,7 +436,7 @@ class Recorder:
         self._add(E.TUTOR, "scalars", t, (msg.value if math.isfinite(msg.value) else 0.0,))
         note = f" ({msg.note})" if msg.note else ""
         self._at(t)
-        self.rec.log(E.LOG, rr.TextLog(f"tutor {msg.sender}: {msg.value:+g}{note}", level="INFO"))
+        self.rec.log(E.LOG, rr.TextLog(f"tutor {_who(msg)}: {msg.value:+g}{note}", level="INFO"))
 
     def on_ack(self, ack: m.TutorAck) -> None:
         """The hub's word on a tutor reward: credited (a point at the step its credit went to)
@@ -444,7 +445,7 @@ class Recorder:
             self._add(E.TUTOR_CREDITED, "scalars", max(ack.about, 0), (ack.value,))
             return
         self._at(max(ack.t, 0))
-        self.rec.log(E.LOG, rr.TextLog(f"{E.REFUSED_PREFIX} {ack.sender} #{ack.id}: {ack.reason}", level="WARN"))
+        self.rec.log(E.LOG, rr.TextLog(f"{E.REFUSED_PREFIX} {_who(ack)} #{ack.id}: {ack.reason}", level="WARN"))
 
     @property
     def closed(self) -> bool:
@@ -488,3 +489,9 @@ def label_at(
 def _dim_name(dim: int) -> str:
     names = SENSOR_NAMES + ("translational", "rotational", "gripper")
     return names[dim] if 0 <= dim < len(names) else str(dim)
+
+
+def _who(msg: m.TutorReward | m.TutorAck) -> str:
+    """A reward's sender as the log shows it: with the user the router let send it, unless
+    that is the scripted tutor's (a person's reward named "scripted" shows as "scripted (person)")."""
+    return msg.sender if msg.user == m.TUTOR_USER else f"{msg.sender} ({msg.user})"

@@ -30,6 +30,7 @@ from curiobot.services.rewards.history import RewardHistory
 from curiobot.shared.config import RewardsConfig, WorldConfig
 from curiobot.shared.layout import normalise_motor
 from curiobot.shared.messages import (
+    TUTOR_USER,
     Learning,
     Motor,
     Percept,
@@ -56,8 +57,8 @@ class RewardsCore:
         self.judged = judged
         self._verdicts: dict[int, TutorSeen] = {}
         """step -> the tutor's verdict on it, until the step is joined."""
-        self._heard: dict[str, deque[int]] = {}
-        """sender -> the ids of its last rewards (a repeated one is taken once)."""
+        self._heard: dict[tuple[str, str], deque[int]] = {}
+        """(user, sender) -> the ids of its last rewards (a repeated one is taken once)."""
         self.histories: dict[Key, RewardHistory] = {}
         self._percepts: dict[int, Percept] = {}
         self._learning: dict[int, Learning] = {}
@@ -111,7 +112,7 @@ class RewardsCore:
         heard before from the same sender (a repeated answer) is taken once. With a judging
         tutor, the reward may be what a step's join was waiting for."""
         if msg.id > 0:
-            heard = self._heard.setdefault(msg.sender, deque(maxlen=1024))
+            heard = self._heard.setdefault((msg.user, msg.sender), deque(maxlen=1024))
             if msg.id in heard:
                 return []
             heard.append(msg.id)
@@ -154,6 +155,7 @@ class RewardsCore:
         return TutorAck(
             t=self.t,
             sender=msg.sender,
+            user=msg.user,
             id=msg.id,
             accepted=reason is None,
             reason=reason or "",
@@ -225,7 +227,9 @@ class RewardsCore:
         if not self.judged:
             return True
         v = self._verdicts.get(t)
-        return v is not None and (v.reward == 0 or v.reward in self._heard.get(v.sender, ()))
+        # the reward the verdict names is the scripted tutor's own: from its user, whoever else
+        # sends a reward under its name and id
+        return v is not None and (v.reward == 0 or v.reward in self._heard.get((TUTOR_USER, v.sender), ()))
 
     def _fiducial(self, x: float, y: float) -> RewardEvent | None:
         last, self._last_fiducial = self._last_fiducial, (x, y)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from curiobot.shared.config import TutorConfig
-from curiobot.shared.messages import Raw, TutorReward, TutorSeen
+from curiobot.shared.messages import TUTOR_USER, Raw, TutorReward, TutorSeen
 
 NEAR = 0.3
 """m: closer than this, turning is not judged (the object is in reach)."""
@@ -84,7 +84,7 @@ class ScriptedTutor:
 
     def on_tutor(self, msg: TutorReward) -> list[TutorReward | TutorSeen]:
         """Stand-in: another tutor's first reward (a person's key press) silences this one."""
-        if self.cfg.stand_in and msg.sender != self.sender and self.stood_aside_at is None:
+        if self.cfg.stand_in and (msg.user, msg.sender) != (TUTOR_USER, self.sender) and self.stood_aside_at is None:
             self.stood_aside_at = max(self._last_t, 0)
         return []
 
