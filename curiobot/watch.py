@@ -29,6 +29,10 @@ messages may run a few hundred steps ahead of another's; a far-future forgery (a
 steps, 2^40) is still refused, and unlike the services' window no run of them is followed."""
 
 
+RATE_SPAN = 1.0
+"""seconds of marks the progress line's steps/s needs at least."""
+
+
 class RunWatch:
     def __init__(
         self,
@@ -103,7 +107,9 @@ class RunWatch:
 
     @property
     def rate(self) -> float | None:
-        if len(self._marks) < 2 or self._marks[-1][0] <= self._marks[0][0]:
+        """Steps/s over the last 5 s; None over less than ``RATE_SPAN`` (a watch that has just
+        joined takes a backlog of steps in one poll: 38 steps in a millisecond is no rate)."""
+        if len(self._marks) < 2 or self._marks[-1][0] - self._marks[0][0] < RATE_SPAN:
             return None
         (t0, s0), (t1, s1) = self._marks[0], self._marks[-1]
         return (s1 - s0) / (t1 - t0)

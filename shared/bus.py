@@ -440,23 +440,32 @@ class ZenohBus:
             if count <= 10 or count % 1000 == 0:
                 log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, exc)
             return 0
-        t = msg.t
-        if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
-            if not self._moved_on(t, cls):
-                self._refuse(
-                    cls, "step_ahead", f"step {t} is more than {self.ahead} steps ahead of step {self._newest}"
-                )
-                return 0
-        if self.ahead is not None and 0 <= t < self._newest - self.ahead and cls not in UNWINDOWED:
-            # a step long handled: nothing about it may change state now (a stop at step 0, a
-            # learning or reward message naming today's regions at an old step)
-            self._refuse(cls, "step_stale", f"step {t} is more than {self.ahead} steps before step {self._newest}")
+        if not self._admit(cls, msg.t):
             return 0
-        if t > self._newest:
-            self._newest = t
         self.stats["received"] += 1
         self.inject(msg)
         return 1
+
+    def _admit(self, cls: type, t: int, replaying: bool = False) -> bool:
+        """The step window: whether a message of step ``t`` may reach the handlers (and move
+        the newest step), else refused, counted and logged. Replaying a journal applies it
+        again, so that what was refused live (a bus that journals on arrival keeps it) is
+        refused again, and cannot move the window a restarted service resumes with."""
+        why = "replayed_" if replaying else ""
+        if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
+            if not self._moved_on(t, cls):
+                detail = f"step {t} is more than {self.ahead} steps ahead of step {self._newest}"
+                self._refuse(cls, f"{why}step_ahead", detail)
+                return False
+        if self.ahead is not None and 0 <= t < self._newest - self.ahead and cls not in UNWINDOWED:
+            # a step long handled: nothing about it may change state now (a stop at step 0, a
+            # learning or reward message naming today's regions at an old step)
+            detail = f"step {t} is more than {self.ahead} steps before step {self._newest}"
+            self._refuse(cls, f"{why}step_stale", detail)
+            return False
+        if t > self._newest:
+            self._newest = t
+        return True
 
     def inject(self, msg: object) -> None:
         if self.journal is not None and not self.journal_arrivals:
@@ -474,7 +483,11 @@ class ZenohBus:
         self.publish = lambda msg: None  # type: ignore[method-assign]
         try:
             for msg in self.journal.messages():
-                self._newest = max(self._newest, getattr(msg, "t", -1))
+                t: int = getattr(msg, "t", -1)
+                if not self.journal_arrivals:  # journalled as handled: every record was admitted
+                    self._newest = max(self._newest, t)
+                elif not self._admit(type(msg), t, replaying=True):
+                    continue  # journalled as it came: what the window refused then, it refuses again
                 for h in self._handlers.get(type(msg), ()):
                     h(msg)
                 n += 1

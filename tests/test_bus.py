@@ -322,3 +322,32 @@ def test_zenoh_runs_in_one_thread_unless_the_environment_names_a_runtime(monkeyp
     monkeypatch.setenv("ZENOH_RUNTIME", "()")  # zenoh's defaults, as the README says
     zenoh_config()
     assert os.environ["ZENOH_RUNTIME"] == "()"
+
+
+@pytest.mark.integration
+def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path):
+    """The recorder journals each message as it arrives, before its window can refuse it: a
+    far-future forgery is in its journal. Replayed after a kill, it must be refused again (it
+    once moved the restarted recorder's window a million steps on, and every real step after
+    it was refused as stale: the recording lost the rest of the run)."""
+    from curiobot.shared.journal import Journal
+
+    path = tmp_path / "recorder.bin"
+    with two_sessions(port, "rep") as (rx, tx):
+        rx.journal, rx.journal_arrivals, rx.ahead = Journal(path), True, 2
+        live: list[int] = []
+        rx.subscribe(m.Motor, lambda msg: live.append(msg.t))
+        time.sleep(0.5)
+        for t in [0, 1, 2, 3, 4, 10**6, 5, 6, 7, 8, 9]:  # one key: zenoh keeps their order
+            tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
+        deadline = time.monotonic() + 10
+        while len(live) < 10 and time.monotonic() < deadline:
+            rx.process(timeout=0.1)
+        assert live == list(range(10)) and rx.stats["refused_step_ahead"] == 1
+        assert rx.journal.written == 11  # the forgery too: journalled as it came
+    with ZenohBus(Keys("rep"), zenoh_config(mode="peer", listen=[], connect=[])) as again:
+        again.journal, again.journal_arrivals, again.ahead = Journal(path), True, 2
+        replayed: list[int] = []
+        again.subscribe(m.Motor, lambda msg: replayed.append(msg.t))
+        assert again.replay() == 10 and replayed == list(range(10))
+        assert again.newest == 9 and again.stats["refused_replayed_step_ahead"] == 1

@@ -174,6 +174,8 @@ def test_a_scenario_the_world_cannot_hold_is_one_line(tmp_path, scenario, words)
         (["up", "--port", "70000"], "above 65535"),
         (["up", "--trace"], "needs --mode lockstep"),
         (["up", "--secure", "sec", "--insecure"], "not allowed with argument --secure"),
+        (["chaos", "--faults", "-1"], "count -1 must be 0 or more"),
+        (["chaos", "--scenario", "nowhere"], "nowhere"),
         (["status", "--port", "0"], "must be at least 1"),
         (["tutor", "send", "1", "--timeout", "-1"], "cannot be negative"),
         (["service", "fusion", "--robot", "a/b"], "robot id 'a/b'"),
