@@ -16,6 +16,7 @@ import json
 import os
 import queue
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -465,6 +466,41 @@ def bench_checkpoint(args: argparse.Namespace) -> dict:
     return out
 
 
+def bench_stop(args: argparse.Namespace) -> dict:
+    """Ctrl-C to a running real-time set (``make up``'s, without the live view): seconds from
+    the SIGINT to ``up``'s exit, five times, each after ``steps`` steps (default 20), and where
+    the median run's stop went (``up``'s log: the services' phases, supervisord, the watch,
+    the recording's merge), the set secured as ``up`` is by default."""
+    steps, times, parts = args.steps or 20, [], []
+    for _ in range(5):
+        with tempfile.TemporaryDirectory() as tmp:
+            run_dir = Path(tmp) / "run"
+            command = [sys.executable, "-m", "curiobot", "up", "--mode", "realtime", "--port", str(free_port())]
+            proc = subprocess.Popen(
+                [*command, "--run-dir", str(run_dir)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+            world = Checkpoint(run_dir / "world.json")
+            while proc.poll() is None and (world.load() or {"t": -1})["t"] < steps:
+                time.sleep(0.05)
+            start = time.monotonic()
+            proc.send_signal(signal.SIGINT)
+            proc.wait()
+            times.append(time.monotonic() - start)
+            said = [line for line in (run_dir / "logs" / "up.log").read_text().splitlines() if "stopped in" in line]
+            parts.append(said[-1].split("stopped in ", 1)[1] if said else "")
+    order = sorted(range(len(times)), key=times.__getitem__)
+    return {
+        "runs": len(times),
+        "stop_s_min": round(min(times), 2),
+        "stop_s_median": round(statistics.median(times), 2),
+        "stop_s_max": round(max(times), 2),
+        "median_run_inside_up": parts[order[len(order) // 2]],
+    }
+
+
 def _median_seconds(fn: Callable[[], object], repeats: int = 5) -> float:
     times = []
     for _ in range(repeats):
@@ -482,6 +518,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "zenoh": bench_zenoh,
     "curiosity": bench_curiosity,
     "checkpoint": bench_checkpoint,
+    "stop": bench_stop,
     "liveview": bench_liveview,
     "demo": bench_demo,
 }

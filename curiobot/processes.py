@@ -27,7 +27,7 @@ import urllib.parse
 from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from curiobot import tracing
 from curiobot.flags import (
@@ -372,7 +372,20 @@ def cmd_up(args: argparse.Namespace) -> int:
             _reap(viewer)
     if args.trace:
         _print_breakdown(run_dir / "trace")
-    return status
+    _exit_now(status)
+
+
+def _exit_now(status: int) -> NoReturn:
+    """End ``up`` once the set has stopped and everything is said and written: the
+    interpreter's own teardown of zenoh's and Rerun's threads and modules took 1.3-2.5 s,
+    more than the whole set's stop."""
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed terminal or pipe: nothing more to say there
+            pass
+    os._exit(status)
 
 
 def _run_set(
@@ -599,15 +612,22 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
                 status, ended = 1, "supervisord exited"
     finally:
         print("curiobot up: stopping services" + (f" ({stop.asked})" if stop.asked else ""), flush=True)
+        marks = [time.monotonic()]
         watch.poll()
         end(sup.pid, link, stop_phases(s.name for s in specs))
+        marks.append(time.monotonic())
         _reap(sup)
+        marks.append(time.monotonic())
         watch.close()  # an open zenoh session would keep the interpreter from exiting
+        marks.append(time.monotonic())
         try:
             recording = finalise(run_dir)
         except MergeFailed as exc:
             print(f"curiobot up: error: {exc}", flush=True)
             recording, status = None, 1
+        marks.append(time.monotonic())
+        parts = ", ".join(f"{w} {b - a:.2f} s" for w, a, b in zip(STOP_PARTS, marks, marks[1:]))
+        log.info("stopped in %.2f s: %s", marks[-1] - marks[0], parts)
         summary = _from_world(watch.summary(), run_dir)
         record = {"ended": ended, "status": status, **summary, "recording": str(recording) if recording else None}
         (run_dir / SUMMARY_FILE).write_text(json.dumps(record, indent=1) + "\n")
@@ -618,6 +638,10 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
             print(f"curiobot up: recording {recording}", flush=True)
         print(f"curiobot up: summary {run_dir / SUMMARY_FILE}", flush=True)
     return status
+
+
+STOP_PARTS = ("services", "supervisord", "watch", "recording")
+"""what ``up``'s stop spends its time on, in order (logged in ``logs/up.log``)."""
 
 
 def _from_world(summary: dict[str, object], run_dir: Path) -> dict[str, object]:

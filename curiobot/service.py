@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from curiobot import registry
 from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
@@ -63,7 +65,7 @@ def cmd_service(args: argparse.Namespace) -> int:
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
     try:
-        return _serve(args, spec, cfg, bus)
+        return _exit_now(_serve(args, spec, cfg, bus), bus)
     except OSError as exc:
         if exc.filename is None:  # not a file of the run directory: a bug to see whole
             raise
@@ -78,6 +80,18 @@ def cmd_service(args: argparse.Namespace) -> int:
     finally:
         if bus is not None:
             bus.close()
+
+
+def _exit_now(status: int, bus: ZenohBus | None) -> NoReturn:
+    """End the process once its node has stopped cleanly (exit hooks run, files written and
+    closed, the session closed): the interpreter's own teardown of zenoh's, Rerun's and the
+    numeric libraries' threads and modules took 0.2-0.6 s a service, most of a set's stop."""
+    if bus is not None:
+        bus.close()
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 def _serve(args: argparse.Namespace, spec: registry.ServiceSpec, cfg: RunConfig, bus: ZenohBus | None) -> int:

@@ -141,6 +141,6 @@ class RunWatch:
 
     def close(self) -> None:
         if self.bus is not None:
-            self.bus.process(timeout=0.2)
+            self.bus.process(timeout=0)  # what came before the services stopped (they have)
             self.bus.close()
             self.bus = None
