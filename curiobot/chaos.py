@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from curiobot.flags import count_int, deploy_arg, positive_int, seed_int
+from curiobot.processes import free_port
 from curiobot.registry import SPECS
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
@@ -56,8 +57,9 @@ from curiobot.supervisor import Supervisor
 KINDS = ("kill", "burst", "stop", "flood", "forge")
 WEIGHTS = (0.3, 0.15, 0.15, 0.1, 0.3)
 """how often each kind of fault is drawn."""
-TARGETS = ("world", "fusion", "motivation", "rewards", "action", "tutor", "recorder", "router")
-"""the processes a fault may strike: every service of the loop and the router."""
+TARGETS = (*(s.name for s in SPECS if s.needs_bus), *(s.name for s in SPECS if not s.needs_bus))
+"""the processes a fault may strike: every service of the set (the interactive condition with
+the scripted tutor has them all), then the router."""
 FLOODED = (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.TutorSeen)
 """the keys a flood may hit."""
 FLOOD = 1000
@@ -368,14 +370,6 @@ def _resume(pid: int) -> None:
 
 def _rerun() -> str:
     return str(Path(sys.executable).parent / "rerun")
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def register(sub: argparse._SubParsersAction) -> None:
