@@ -225,3 +225,46 @@ def test_a_detached_set_outlives_its_terminal_and_down_stops_it(tmp_path):
     assert json.loads((run_dir / "summary.json").read_text())["ended"] == "stopped"
     assert rerun_verify(run_dir / "recording.rrd").returncode == 0
     assert "stopping services (SIGTERM)" in (run_dir / "logs" / "up.out").read_text()
+
+
+def test_a_port_taken_while_the_router_is_down_stops_the_set_in_one_line(tmp_path):
+    """Any local process may take the router's port in the moment after the router dies; the
+    router then can never listen again. ``up`` notices within seconds, names who holds the
+    port, and stops the set (before, it waited with a set that could not move). The race is
+    won for certain here: supervisord is stopped while the router is killed and the port taken."""
+    import socket
+
+    from tests.procset import fast_realtime_set
+
+    ps = fast_realtime_set(tmp_path)
+    squatter = socket.socket()
+    squatter.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # past the dead router's TIME_WAITs
+    try:
+        ps.wait_step(5)
+        link = Supervisor(ps.run_dir)
+        supervisord, router = int(link.call("getPID")), ps.pid_of("router")
+        os.kill(supervisord, signal.SIGSTOP)
+        try:
+            os.kill(router, signal.SIGKILL)
+            deadline = time.monotonic() + 5
+            while True:
+                try:
+                    squatter.bind(("127.0.0.1", ps.port))
+                    break
+                except OSError:
+                    assert time.monotonic() < deadline, "the dead router's port never came free"
+                    time.sleep(0.01)
+            squatter.listen()
+        finally:
+            os.kill(supervisord, signal.SIGCONT)
+        taken = time.monotonic()
+        assert ps.wait(60) == 1, ps.output()
+        noticed = time.monotonic() - taken
+    finally:
+        squatter.close()
+        ps.kill()
+    said = [line for line in ps.output().splitlines() if "is held by another process" in line]
+    assert len(said) == 1 and f"pid {os.getpid()}" in said[0] and "the set stops" in said[0], ps.output()
+    assert noticed < 20  # HELD_FOR and the stop, not the run's remaining 14 s of wall time
+    assert json.loads((ps.run_dir / "summary.json").read_text())["ended"] == "port taken"
+    assert leftover_processes(str(ps.run_dir)) == []
