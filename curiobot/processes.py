@@ -667,6 +667,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
                 started = True
             taken = guard.check(info.get(ROUTER), time.monotonic())
             if taken:
+                log.error("%s; the set stops", taken)
                 print(f"curiobot up: error: {taken}; the set stops", flush=True)
                 status, ended = 1, "port taken"
                 break
