@@ -173,7 +173,6 @@ class Outcome:
     """faults that found their process not running (already restarting)."""
     mismatches: list[str] = field(default_factory=list)
     """how the run differs from the in-process run (empty: it ended exactly as it)."""
-    run_dir: Path | None = None
     seconds: float = 0.0
     steps_run: int = 0
     """the steps the run takes (the in-process run's: it may end at the goal before ``steps``)."""
@@ -207,7 +206,7 @@ class Outcome:
 class Chaos:
     """One chaos run: the set, its faults, the comparison."""
 
-    def __init__(  # noqa: PLR0913
+    def __init__(
         self,
         seed: int,
         faults: int,
@@ -223,7 +222,7 @@ class Chaos:
         """the reference: the in-process run with the same seed (it may end at the goal before
         ``steps``: the faults are drawn over the steps it runs)."""
         ran = int(self.inproc["steps"])
-        self.outcome = Outcome(seed, steps, schedule(seed, faults, ran), run_dir=run_dir, steps_run=ran)
+        self.outcome = Outcome(seed, steps, schedule(seed, faults, ran), steps_run=ran)
         self.world = Checkpoint(run_dir / "world.json")
         self.args = ("--steps", str(steps), "--seed", str(seed), "--scenario", scenario, "--condition", "interactive")
         self._timers: list[threading.Timer] = []

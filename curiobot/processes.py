@@ -27,7 +27,7 @@ import urllib.parse
 from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from curiobot import tracing
 from curiobot.flags import (
@@ -47,7 +47,7 @@ from curiobot.flags import (
 )
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
 from curiobot.secure import LOCAL, secure_init
-from curiobot.service import WRITE_FAILED
+from curiobot.service import WRITE_FAILED, exit_now
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
@@ -88,7 +88,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="DIR",
         help="log every session in with the credentials in DIR (made on first use as by `curiobot "
-        "secure init`; default: RUN_DIR/secure, made for the run); a set is secured either way",
+        "secure init`; default: RUN_DIR/credentials, made for the run); a set is secured either way",
     )
     access.add_argument(
         "--insecure",
@@ -372,20 +372,7 @@ def cmd_up(args: argparse.Namespace) -> int:
             _reap(viewer)
     if args.trace:
         _print_breakdown(run_dir / "trace")
-    _exit_now(status)
-
-
-def _exit_now(status: int) -> NoReturn:
-    """End ``up`` once the set has stopped and everything is said and written: the
-    interpreter's own teardown of zenoh's and Rerun's threads and modules took 1.3-2.5 s,
-    more than the whole set's stop."""
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed terminal or pipe: nothing more to say there
-            pass
-    os._exit(status)
+    exit_now(status)  # everything is said and written: no interpreter teardown to wait for
 
 
 def _run_set(

@@ -65,7 +65,7 @@ def cmd_service(args: argparse.Namespace) -> int:
     if bus is not None:
         bus.ahead = STEP_WINDOW[args.mode]
     try:
-        return _exit_now(_serve(args, spec, cfg, bus), bus)
+        return exit_now(_serve(args, spec, cfg, bus), bus)
     except OSError as exc:
         if exc.filename is None:  # not a file of the run directory: a bug to see whole
             raise
@@ -82,15 +82,19 @@ def cmd_service(args: argparse.Namespace) -> int:
             bus.close()
 
 
-def _exit_now(status: int, bus: ZenohBus | None) -> NoReturn:
-    """End the process once its node has stopped cleanly (exit hooks run, files written and
-    closed, the session closed): the interpreter's own teardown of zenoh's, Rerun's and the
-    numeric libraries' threads and modules took 0.2-0.6 s a service, most of a set's stop."""
+def exit_now(status: int, bus: ZenohBus | None = None) -> NoReturn:
+    """End the process once its work has stopped cleanly (exit hooks run, files written and
+    closed, ``bus`` closed here): the interpreter's own teardown of zenoh's, Rerun's and the
+    numeric libraries' threads and modules took 0.2-0.6 s a service and 1.3-2.5 s in ``up``,
+    most of a set's stop."""
     if bus is not None:
         bus.close()
     logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed terminal or pipe: nothing more to say there
+            pass
     os._exit(status)
 
 
