@@ -95,6 +95,8 @@ def forgeries(now: int) -> list[object]:
         m.Control(t=-(2**63), command="pause"),
         # steps long handled: a stop, and learning and rewards naming today's regions
         m.Control(t=0, command="stop"),
+        # a stop at today's step for another run (a stale one from an earlier run on the port)
+        m.Control(t=now, command="stop", run="0" * 16),
         m.Learning(t=3, region=0, error=5.0, mean_error=5.0, lp=9.0, region_count=1),
         m.Rewards(t=3, region=0, terms=(m.RewardTerm(0, "grip", 9.0),)),
         # the same far-future step over and over is no stream for a window to follow

@@ -277,13 +277,18 @@ def open_bus(
     """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
     ``discover``, and neither --connect nor --zenoh, the running set's own endpoint. A session
     to the running set's router (found, or named by --connect) logs in with the set's own
-    credentials, as ``user``, unless --secure names others."""
+    credentials, as ``user``, unless --secure names others, and belongs to its run
+    (``ZenohBus.run``)."""
     connect = args.connect
     secure = getattr(args, "secure", None)
     run_dir = getattr(args, "run_dir", None)
     found = running_set_endpoint(run_dir)
     if discover and not connect and not args.zenoh:
         connect = found
-    if secure is None and connect and connect == found:
+    ours = bool(connect) and connect == found
+    if secure is None and ours:
         secure = running_set_secure(run_dir)
-    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user)
+    bus = open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user)
+    if ours:  # its commands carry the run's token, and commands of another run stop nothing here
+        bus.run = str(running_set_run(run_dir).get("run_id", ""))
+    return bus

@@ -16,6 +16,7 @@ import importlib.util
 import json
 import logging
 import os
+import secrets
 import select
 import shlex
 import signal
@@ -354,7 +355,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     )
     (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
     run = {"scenario": cfg.scenario.source or cfg.scenario.name, "condition": cfg.condition, "seed": cfg.seed}
-    (run_dir / RUN_FILE).write_text(json.dumps({**run, "mode": args.mode, "steps": args.steps}) + "\n")
+    # run_id: the token every control message of this run carries (a stale or forged stop of
+    # another run stops nothing); not a draw of the run itself, which the seed alone decides
+    run_id = secrets.token_hex(8)
+    (run_dir / RUN_FILE).write_text(
+        json.dumps({**run, "mode": args.mode, "steps": args.steps, "run_id": run_id}) + "\n"
+    )
     _banner(args, cfg, tutor, run_dir, secure)
     viewer = None
     if live_port is not None:

@@ -276,6 +276,9 @@ class ZenohBus:
         """when each message arrived (the zenoh callback's start and end), was delivered (the
         loop's decode, journal and handlers) and each publish (start, encoded, put): ``TRACE_ENV``."""
         self._name = "observer"
+        self.run = ""
+        """the run this bus belongs to (``up``'s token, ``Control.run``): every ``Control`` it
+        publishes carries it, and one that names another run is refused (empty: no check)."""
 
     @property
     def handled_upto(self) -> int:
@@ -298,6 +301,8 @@ class ZenohBus:
     # --- pub/sub ---------------------------------------------------------------
     def publish(self, msg: object) -> None:
         cls = type(msg)
+        if self.run and isinstance(msg, m.Control):
+            msg = dataclasses.replace(msg, run=self.run)
         pub = self._publishers.get(cls)
         if pub is None:
             pub = self.session.declare_publisher(
@@ -440,7 +445,7 @@ class ZenohBus:
             if count <= 10 or count % 1000 == 0:
                 log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, exc)
             return 0
-        if not self._admit(cls, msg.t):
+        if not self._admit(cls, msg.t) or not self._this_run(msg):
             return 0
         self.stats["received"] += 1
         self.inject(msg)
@@ -486,7 +491,7 @@ class ZenohBus:
                 t: int = getattr(msg, "t", -1)
                 if not self.journal_arrivals:  # journalled as handled: every record was admitted
                     self._newest = max(self._newest, t)
-                elif not self._admit(type(msg), t, replaying=True):
+                elif not self._admit(type(msg), t, replaying=True) or not self._this_run(msg, replaying=True):
                     continue  # journalled as it came: what the window refused then, it refuses again
                 for h in self._handlers.get(type(msg), ()):
                     h(msg)
@@ -495,6 +500,16 @@ class ZenohBus:
             del self.publish  # the class's own method again
         self.stats["replayed"] = n
         return n
+
+    def _this_run(self, msg: object, replaying: bool = False) -> bool:
+        """Whether a ``Control`` is for this bus's run (any other message: yes), else refused,
+        counted and logged: a command for another run, or naming none, stops nothing here."""
+        if not isinstance(msg, m.Control) or not self.run or msg.run == self.run:
+            return True
+        why = "replayed_" if replaying else ""
+        detail = f"{msg.command} for run {msg.run or '(none)'!r}, not this run"
+        self._refuse(m.Control, f"{why}other_run", detail)
+        return False
 
     def _moved_on(self, t: int, cls: type) -> bool:
         """Whether the loop moved on while this service was away (a restart, a gap): RESYNC

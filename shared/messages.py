@@ -441,3 +441,8 @@ class Control:
     """reset, pause, resume or stop."""
     scenario: str = ""
     """the scenario to reset to (reset only; empty: the current one)."""
+    run: str = ""
+    """the run the command is for: the token ``up`` made for this run (``run.json``'s
+    ``run_id``), written by the sending bus. A service of a run refuses a command for
+    another (a stale stop from an earlier run on the same port, a forgery that does not know
+    it); empty: a run with no token (in one process)."""

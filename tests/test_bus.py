@@ -203,6 +203,24 @@ def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_windo
 
 
 @pytest.mark.integration
+def test_a_command_of_another_run_is_refused_and_a_bus_signs_its_own(port):
+    with two_sessions(port, "t5") as (rx, tx):
+        rx.run = "cafe0001"
+        got: list = []
+        rx.subscribe(m.Control, got.append)
+        time.sleep(0.5)
+        tx.publish(m.Control(t=3, command="stop"))  # names no run
+        tx.publish(m.Control(t=3, command="stop", run="0ld0run0"))  # an earlier run's
+        tx.run = "cafe0001"
+        tx.publish(m.Control(t=4, command="stop", run="0ld0run0"))  # the sender's bus writes its own
+        deadline = time.monotonic() + 10
+        while rx.stats["received"] + rx.stats["refused_other_run"] < 3 and time.monotonic() < deadline:
+            rx.process(timeout=0.1)
+        assert [(c.t, c.run) for c in got] == [(4, "cafe0001")]
+        assert rx.stats["refused_other_run"] == 2
+
+
+@pytest.mark.integration
 def test_zenoh_bus_between_two_processes(port):
     endpoint = f"tcp/127.0.0.1:{port}"
     keys = Keys("t3")

@@ -5,7 +5,8 @@ fusion or motivation, a ``percept`` with ``goal_reached`` ended the run, a futur
 took over the robot, a split on dimension 10^6 or an empty region table crashed action, a
 huge or negative step crashed the recorder or made it drop a batch; a stop at step 0 ended
 every service, learning and reward messages at old steps changed the run, and one far-future
-step sent 8 times made the window follow it (issue 33). Now each is refused
+step sent 8 times made the window follow it (issue 33), and a stop at the current step
+ended it whoever sent it, for whichever run. Now each is refused
 (by the codec's ranges or by the bus's step window), counted and logged, and the lock-step
 run goes on to the same end as the in-process run with the same seed.
 """
@@ -63,5 +64,6 @@ def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_proc
     for name in ("fusion", "motivation", "rewards", "action", "recorder"):
         assert "refused a message" in logs[name] or "dropped malformed" in logs[name], name
         assert "Traceback" not in logs[name], logs[name][-3000:]
+        assert "not this run" in logs[name], name  # a stop at today's step, for another run
     assert "not expected" not in logs["supervisord"] and "terminated by" not in logs["supervisord"]  # no crash
     assert leftover_processes(str(ps.run_dir)) == []
