@@ -32,7 +32,9 @@ import zenoh
 from curiobot import registry, tracing
 from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
+from curiobot.load_bench import bench_recorder
 from curiobot.processes import free_port
+from curiobot.proctree import cpu_by_process, process_tree
 from curiobot.runner import run
 from curiobot.services.action.bench import bench_action
 from curiobot.services.fusion.core import FusionConfig, FusionCore
@@ -381,53 +383,6 @@ def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[floa
     return (final - first) / (end - start), breakdown, cpu
 
 
-def process_tree(root: int) -> dict[int, str]:
-    """``root`` and every process below it, by pid, named: a service by its name (the
-    router too), supervisord, ``up`` for the rest (the progress line's watcher). From
-    /proc, so Linux only; {} elsewhere."""
-    proc = Path("/proc")
-    if not (proc / "self" / "stat").exists():
-        return {}
-    parents, names = {}, {}
-    for entry in proc.iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            argv = (entry / "cmdline").read_bytes().decode(errors="replace").split("\0")
-        except OSError:  # gone meanwhile
-            continue
-        pid = int(entry.name)
-        parents[pid] = int(stat[1])
-        if "service" in argv and argv.index("service") + 1 < len(argv):
-            names[pid] = argv[argv.index("service") + 1]
-        else:
-            names[pid] = "supervisord" if any("supervisord" in arg for arg in argv) else "up"
-    tree = {}
-    for pid in names:
-        at = pid
-        while at not in (root, 0, 1) and at in parents:
-            at = parents[at]
-        if at == root:
-            tree[pid] = names[pid]
-    return tree
-
-
-def cpu_by_process(tree: dict[int, str]) -> dict[str, float]:
-    """CPU seconds (user + system, all threads) of the processes of a ``process_tree``, by
-    name; one that has gone counts no more. Only their own /proc files are read, so
-    sampling a running set costs it little."""
-    tick = os.sysconf("SC_CLK_TCK")
-    out: dict[str, float] = {}
-    for pid, name in tree.items():
-        try:
-            stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        out[name] = out.get(name, 0.0) + (int(stat[11]) + int(stat[12])) / tick
-    return out
-
-
 def bench_checkpoint(args: argparse.Namespace) -> dict:
     """What a checkpoint of each core costs after ``steps`` steps of full, interactive (the
     scripted tutor): bytes and milliseconds (median of 5, pickling and writing the file by
@@ -519,6 +474,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "curiosity": bench_curiosity,
     "checkpoint": bench_checkpoint,
     "stop": bench_stop,
+    "recorder": bench_recorder,
     "liveview": bench_liveview,
     "demo": bench_demo,
 }

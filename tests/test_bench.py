@@ -93,7 +93,7 @@ def test_cpu_by_process_counts_a_process_tree_by_service_name():
     import signal
     import sys
 
-    from curiobot.bench import cpu_by_process, process_tree
+    from curiobot.proctree import cpu_by_process, process_tree
 
     burn = "import time\nend = time.process_time() + 0.3\nwhile time.process_time() < end: pass\n"
     burn += "print('burnt', flush=True); time.sleep(60)"
@@ -126,3 +126,16 @@ def test_a_stage_beside_the_critical_path_counts_zero():
     assert all(v == len(tracing.PARTS) for s, v in by_stage.items() if s != "recorder")
     found[-1] = (dict(parts), "Recorded")  # released by recorded(t): every stage is on the path
     assert all(sum(p.values()) == len(tracing.PARTS) for p in tracing._critical(found))
+
+
+@pytest.mark.integration
+def test_the_recorder_bench_reads_the_recorders_memory_every_2000_steps():
+    from tests.conftest import run_cli
+
+    done = run_cli("bench", "recorder", "--steps", "4000", "--json")
+    assert done.returncode == 0, done.stderr
+    figures = json.loads(done.stdout)
+    assert figures["steps"] == 4000
+    assert 50 < figures["recorder_mb_at_2000"] < 2000 and 50 < figures["recorder_mb_at_4000"] < 2000
+    ratio = figures["recorder_mb_at_4000"] / figures["recorder_mb_at_2000"]
+    assert figures["ratio_4000_to_2000"] == pytest.approx(ratio, abs=0.002)

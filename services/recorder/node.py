@@ -38,6 +38,8 @@ from curiobot.shared.node import Node
 log = logging.getLogger("curiobot.recorder")
 CHECKPOINT_EVERY = 2.0
 """seconds between the recorder's checkpoints (in a set that journals)."""
+QUIET_FOOTER = "warn,re_log_encoding::rrd::file_sink=error"
+"""Rerun's log filter in the recorder's process, unless RUST_LOG says otherwise."""
 SEND_EVERY = 0.5
 """seconds at most between sends of what the recorder buffered: in real time a step takes
 0.5 s, so 25 buffered steps would keep a live viewer 12 s behind."""
@@ -69,7 +71,10 @@ def recorder_node(
     saved = _resume_segments(run_dir, path, journal, bus) if fresh else None
     parts = segments(run_dir)
     part = _number(parts[-1]) + 1 if parts else 0
-    recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd", live_port)
+    # a segment goes without Rerun's footer (its index stays in memory until the file closes),
+    # and Rerun's warning of that once a segment would only worry: finalise writes the footer
+    os.environ.setdefault("RUST_LOG", QUIET_FOOTER)
+    recorder = Recorder(cfg, run_dir / f"recording.part{part}.rrd", live_port, footer=False)
     if saved is not None:
         recorder.restore_state(saved["state"])
     node = Node("recorder", bus)
@@ -161,8 +166,9 @@ class MergeFailed(Exception):
 def finalise(run_dir: Path) -> Path | None:
     """Merge the segments into ``recording.rrd`` with the rerun CLI, compacted (``rerun rrd
     optimize``: what the recorder sent a flush at a time, often a row a chunk in real time,
-    becomes a few chunks per entity, so a viewer loads the whole run at once); it also repairs
-    a killed recorder's segment, which lacks its footer. Returns the recording, or None."""
+    becomes a few chunks per entity, so a viewer loads the whole run at once) and with Rerun's
+    footer, the index every segment goes without (the recorder's memory would grow by it);
+    it also takes a killed recorder's segment, cut short. Returns the recording, or None."""
     parts = segments(run_dir)
     if not parts:
         return None

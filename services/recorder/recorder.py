@@ -132,19 +132,28 @@ def blueprint() -> rerun.blueprint.Blueprint:
     )
 
 
+LIVE_MEMORY = "256MiB"
+"""what the live view's gRPC server keeps for viewers that connect late (Rerun's default is
+1 GiB): past it the oldest data goes from the server, never from the file."""
+
+
 class Recorder:
-    def __init__(self, cfg: RunConfig, path: Path, live_port: int | None = None) -> None:
+    def __init__(self, cfg: RunConfig, path: Path, live_port: int | None = None, footer: bool = True) -> None:
         """``live_port``: also serve the stream, live, to viewers on 127.0.0.1:live_port (gRPC);
-        the file gets exactly the same data (one stream, two sinks)."""
+        the file gets exactly the same data (one stream, two sinks). ``footer``: end the file
+        with Rerun's footer, the index of every chunk, which Rerun's writer holds in memory
+        until the file closes (~3 KB a step here, the recorder's memory growing without
+        bound); a set's segments go without it, and merging them writes one
+        (``curiobot.services.recorder.node.finalise``)."""
         self.cfg = cfg
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream("curiobot", recording_id=f"{cfg.scenario.name}-{cfg.condition}-{cfg.seed}")
         if live_port is None:
-            self.rec.save(str(path), default_blueprint=blueprint())
+            self.rec.save(str(path), default_blueprint=blueprint(), write_footer=footer)
         else:
-            sinks = (rr.FileSink(str(path)), rr.GrpcServerSink("127.0.0.1", live_port))
-            self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+            live = rr.GrpcServerSink("127.0.0.1", live_port, server_memory_limit=LIVE_MEMORY)
+            self.rec.set_sinks(rr.FileSink(str(path), write_footer=footer), live, default_blueprint=blueprint())
         self._path: list[tuple[float, float]] = []
         """the newest chunk of the path (from the last point of the chunk before)."""
         self._path_chunk = 0
