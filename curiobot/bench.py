@@ -32,7 +32,7 @@ import zenoh
 from curiobot import registry, tracing
 from curiobot.activities import bench_curiosity
 from curiobot.flags import positive_int
-from curiobot.load_bench import bench_recorder
+from curiobot.load_bench import bench_flood, bench_recorder
 from curiobot.processes import free_port
 from curiobot.proctree import cpu_by_process, process_tree
 from curiobot.runner import run
@@ -475,6 +475,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "checkpoint": bench_checkpoint,
     "stop": bench_stop,
     "recorder": bench_recorder,
+    "flood": bench_flood,
     "liveview": bench_liveview,
     "demo": bench_demo,
 }

@@ -33,6 +33,7 @@ from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.bus import Bus
 from curiobot.shared.config import ConfigError, RunConfig
+from curiobot.shared.keys import flood_limits
 from curiobot.shared.node import Node, Service
 from curiobot.shared.router import run_router
 from curiobot.shared.secure import OBSERVER, access_control
@@ -186,6 +187,11 @@ CLOCKS: dict[str, Callable[[RunConfig], WorldClock]] = {
     "realtime": lambda cfg: Realtime(cfg.world.dt * cfg.world.ticks_per_step),
 }
 """the world's two clocks, by ``--mode`` (chosen here, at the entry point)."""
+LIMITED: tuple[str, ...] = ("lockstep",)
+"""the clocks under which the router limits each session's rate on the loop's keys
+(``keys.flood_limits``): in lock-step no service ever has two steps' messages to send at
+once; in real time a service that was held up sends its backlog in a burst, which a limit
+would cut, and a step's 0.5 s leave room enough (``bench flood``: every period met)."""
 
 
 def _bus(ctx: NodeContext) -> Bus:
@@ -220,9 +226,9 @@ def _world_node(service: Service | None, ctx: NodeContext) -> Runnable:
 def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
     class Router:
         def run(self) -> int:
-            return run_router(
-                ctx.zenoh_file, list(ctx.listen) if ctx.listen else None, secure=ctx.secure, acl=access_list()
-            )
+            listen = list(ctx.listen) if ctx.listen else None
+            limits = flood_limits() if ctx.mode in LIMITED else None
+            return run_router(ctx.zenoh_file, listen, secure=ctx.secure, acl=access_list(), limits=limits)
 
     return Router()
 

@@ -223,6 +223,11 @@ step as stale until the world got there)."""
 RESYNC = 8
 """refused steps in a row, each a little after the one before, after which the window follows them."""
 
+SHED_AHEAD = 10_000
+"""steps ahead of a service's newest beyond which a message is dropped as it arrives
+(``ZenohBus._shed``): further than the loop can move while a service is away (in real
+time, 83 minutes), so the window's resync rule (``RESYNC``) never needed such a run."""
+
 CLOCKS: tuple[type, ...] = (m.Raw, m.Percept)
 """the messages whose steps are the loop's clock: only a run of these (the world's readings,
 and fusion's percepts of them) can make the window follow the loop (``RESYNC``); no run of
@@ -262,6 +267,8 @@ class ZenohBus:
         """journal each message as it arrives (zenoh's thread), not as it is handled: an
         observer whose backlog must outlive a kill (the recorder) and that needs no order."""
         self._journal_lock = threading.Lock()
+        self._count_lock = threading.Lock()
+        """counts kept from zenoh's threads and the loop's (``_shed``)."""
         self._handled_upto = 0
         """which of this process's journal records (its ``written`` then) was the last to be
         delivered, when journalling on arrival: those after it wait in the inbox."""
@@ -360,6 +367,8 @@ class ZenohBus:
         """Runs on a zenoh thread: copy the bytes out and hand them over, nothing else."""
         arrived = time.perf_counter_ns() if self.trace is not None else 0
         payload = _payload_of(cls, sample)
+        if self._shed(cls, payload):
+            return
         if self.journal_arrivals and self.journal is not None and self.write_error is None:
             # journal and inbox in one order (zenoh may call back on several threads), so the
             # records after the last one delivered are exactly those still in the inbox
@@ -383,6 +392,34 @@ class ZenohBus:
                     hook(msg)
         if self.trace is not None:
             self._traced(("arrive", cls.__name__, payload, arrived, time.perf_counter_ns()))
+
+    def _shed(self, cls: type, payload: bytes) -> bool:
+        """Runs on a zenoh thread, before a message is journalled or queued: whether to drop
+        it at once, counted and logged as the loop would have — bytes that do not start as a
+        message does, or a step that the window refuses whatever happens meanwhile (long
+        past, or more than ``SHED_AHEAD`` steps ahead). A flood of them then costs each
+        service a peek (``codec.peek_t``), not a place in its inbox ahead of the loop's own
+        messages, a decode and, for the recorder, a journal record."""
+        t = codec.peek_t(payload)
+        if t is None:
+            self._malformed(cls, "not a message's encoding")
+            return True
+        newest, ahead = self._newest, self.ahead
+        if ahead is None or newest < 0 or cls in UNWINDOWED or newest - ahead <= t <= newest + SHED_AHEAD:
+            return False
+        if t < newest:
+            self._refuse(cls, "step_stale", f"step {t} is more than {ahead} steps before step {newest}")
+        else:
+            self._refuse(cls, "step_ahead", f"step {t} is more than {SHED_AHEAD} steps ahead of step {newest}")
+        return True
+
+    def _malformed(self, cls: type, why: object) -> None:
+        """Count bytes that are no message of ``cls`` and log it (the first 10, then every 1000th)."""
+        with self._count_lock:
+            self.stats["dropped_malformed"] += 1
+            count = self.stats["dropped_malformed"]
+        if count <= 10 or count % 1000 == 0:
+            log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, why)
 
     def _put(self, item: tuple[str, Any, Any, int]) -> None:
         """Into the inbox, from a zenoh thread (kind, type, payload, journal record number or 0);
@@ -440,10 +477,7 @@ class ZenohBus:
         try:
             msg = codec.decode(cls, payload)
         except codec.DecodeError as exc:
-            self.stats["dropped_malformed"] += 1
-            count = self.stats["dropped_malformed"]
-            if count <= 10 or count % 1000 == 0:
-                log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, exc)
+            self._malformed(cls, exc)
             return 0
         if not self._admit(cls, msg.t) or not self._this_run(msg):
             return 0
@@ -534,8 +568,9 @@ class ZenohBus:
         """Count a well-formed message refused for ``reason`` and log it (the first 10, then
         every 1000th of that reason): the service keeps running."""
         key = f"refused_{reason}"
-        self.stats[key] += 1
-        count = self.stats[key]
+        with self._count_lock:  # from the loop and from zenoh's threads (``_shed``)
+            self.stats[key] += 1
+            count = self.stats[key]
         if count <= 10 or count % 1000 == 0:
             log.warning("refused a message on %s (%d so far): %s", self.keys.for_type(cls), count, detail)
 

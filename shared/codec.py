@@ -72,6 +72,33 @@ def _to_plain(obj: object) -> dict[str, Any]:
     return body
 
 
+def peek_t(data: bytes) -> int | None:
+    """The step of an encoded message without decoding it (its first field, ``t``, as
+    ``encode`` writes every message), or None when the bytes do not start as a message does
+    (then no ``decode`` would take them). Costs ~0.3 µs: the bus sheds a flood by it on
+    zenoh's thread, before a message is copied, journalled or queued."""
+    if len(data) < 4:
+        return None
+    first = data[0]
+    at = 1 if 0x80 <= first <= 0x8F else 3 if first == 0xDE else 0
+    if not at or data[at : at + 2] != b"\xa1t":
+        return None
+    tag, at = data[at + 2], at + 3
+    if tag <= 0x7F:
+        return tag
+    if tag >= 0xE0:
+        return tag - 0x100
+    size = _INT_SIZES.get(tag)
+    if size is None or len(data) < at + size[0]:
+        return None
+    return int.from_bytes(data[at : at + size[0]], "big", signed=size[1])
+
+
+_INT_SIZES = {0xCC: (1, False), 0xCD: (2, False), 0xCE: (4, False), 0xCF: (8, False)}
+_INT_SIZES |= {0xD0: (1, True), 0xD1: (2, True), 0xD2: (4, True), 0xD3: (8, True)}
+"""msgpack's integer tags: (bytes, signed)."""
+
+
 class _Invalid(Exception):
     """Raised by the field checkers; carries the path so the success path builds no strings."""
 

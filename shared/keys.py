@@ -28,6 +28,16 @@ TOPICS: dict[str, type] = {
     "control": m.Control,
 }
 SUFFIX_OF: dict[type, str] = {cls: suffix for suffix, cls in TOPICS.items()}
+PER_STEP: tuple[str, ...] = ("world/raw", "percept", "learning", "rewards", "motor", "recorded", "tutor/seen")
+"""topics whose publisher puts one message a step: in lock-step never two within
+``STEP_LIMIT``'s interval (a set here makes at most ~300 steps a second; a repeated answer
+follows a re-published raw, 0.5 s on), so the router of a lock-step set passes at most
+``STEP_LIMIT`` messages a second on each from each session (``flood_limits``)."""
+STEP_LIMIT = 1000.0
+"""messages a second a session may put on a ``PER_STEP`` topic; the router drops the rest.
+``bench flood``: 10,000 a second on percepts for 10 s cost a lock-step set 0.64 s at 1,000
+(2.29 s at 2,000; without a limit the set froze for the whole flood and ~6 s after). A set
+whose loop runs faster (services composed in one process) needs a higher one."""
 BY_USER: tuple[str, ...] = ("tutor/reward",)
 """topics whose every key ends with the publishing user (``tutor/reward/person``): in a
 secured set only that user may put there, so the key says who sent a message, not a field."""
@@ -87,3 +97,12 @@ class Keys:
 
     def all_topics(self) -> list[str]:
         return [self.topic(s) for s in TOPICS]
+
+
+def flood_limits() -> dict[str, float]:
+    """Per key expression, the most messages a second the router takes from one session
+    (zenoh's downsampling on ingress: a message sooner than 1/limit after the last one
+    passed is dropped): a flood on a loop key, from a leaked login or on an open set, reaches
+    the services at that rate, not at the flooder's. The tutor's keys are not limited: the
+    hub acknowledges several rewards at once."""
+    return {f"{PREFIX}/*/{suffix}": STEP_LIMIT for suffix in PER_STEP}

@@ -28,14 +28,20 @@ def run_router(
     listen: list[str] | None = None,
     secure: Path | str | None = None,
     acl: Mapping[str, Any] | None = None,
+    limits: Mapping[str, float] | None = None,
 ) -> int:
     """Route until SIGTERM or SIGINT. With ``secure`` (a directory of ``curiobot secure
     init``) every session must log in, ``acl`` says who may publish what, and ``tls/``
-    endpoints serve the deployment's router certificate."""
+    endpoints serve the deployment's router certificate. ``limits``: per key expression, the
+    most messages a second taken from each session (``keys.flood_limits``)."""
     try:
         conf = zenoh_config(config or DEPLOY / "zenoh" / "router.json5", listen=listen)
     except FileNotFoundError as exc:
         raise ConfigError(str(exc)) from None
+    if limits:
+        rules = [{"key_expr": key, "freq": hz} for key, hz in limits.items()]
+        shed = {"id": "flood-limits", "flows": ["ingress"], "messages": ["put"], "rules": rules}
+        conf.insert_json5("downsampling", json.dumps([shed]))
     endpoints = listen or json.loads(conf.get_json("listen/endpoints"))
     if secure is not None:
         secure_router(conf, Path(secure), acl or {}, endpoints)

@@ -203,6 +203,36 @@ def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_windo
 
 
 @pytest.mark.integration
+def test_a_flood_is_dropped_as_it_arrives_and_only_the_loops_message_waits_in_the_inbox(port):
+    """Bytes that are no message, steps far ahead and steps long past are counted and
+    dropped on zenoh's thread, before the inbox: the loop's next message is the only one
+    waiting (a flood once queued ahead of it and froze a lock-step set)."""
+    from curiobot.shared.bus import SHED_AHEAD
+
+    def motor(t: int) -> m.Motor:
+        return m.Motor(t=t, translational=0.1, rotational=0.0)
+
+    with two_sessions(port, "t6") as (rx, tx):
+        rx.ahead = 2
+        got: list[int] = []
+        rx.subscribe(m.Motor, lambda msg: got.append(msg.t))
+        time.sleep(0.5)
+        tx.publish(motor(50))
+        _collect(rx, 1)
+        for n in range(300):
+            tx.publish_raw(m.Motor, b"\x00flood" + n.to_bytes(4, "big"))
+            tx.publish(motor(50 + SHED_AHEAD + 1 + n))
+            tx.publish(motor(n % 40))
+        tx.publish(motor(51))
+        deadline = time.monotonic() + 10
+        while rx.stats["refused_step_stale"] < 300 and time.monotonic() < deadline:
+            time.sleep(0.05)  # counted as they arrive: nothing here takes them from the inbox
+        assert rx.stats["dropped_malformed"] == 300 and rx.stats["refused_step_ahead"] == 300
+        assert rx.stats["refused_step_stale"] == 300
+        assert rx.process(timeout=1.0) == 1 and got == [50, 51]
+
+
+@pytest.mark.integration
 def test_a_command_of_another_run_is_refused_and_a_bus_signs_its_own(port):
     with two_sessions(port, "t5") as (rx, tx):
         rx.run = "cafe0001"
@@ -356,13 +386,15 @@ def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path)
         live: list[int] = []
         rx.subscribe(m.Motor, lambda msg: live.append(msg.t))
         time.sleep(0.5)
-        for t in [0, 1, 2, 3, 4, 10**6, 5, 6, 7, 8, 9]:  # one key: zenoh keeps their order
+        for t in [0, 1, 2, 3, 4, 5000, 10**6, 5, 6, 7, 8, 9]:  # one key: zenoh keeps their order
             tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
         deadline = time.monotonic() + 10
         while len(live) < 10 and time.monotonic() < deadline:
             rx.process(timeout=0.1)
-        assert live == list(range(10)) and rx.stats["refused_step_ahead"] == 1
-        assert rx.journal.written == 11  # the forgery too: journalled as it came
+        assert live == list(range(10)) and rx.stats["refused_step_ahead"] == 2
+        # the forgery within SHED_AHEAD too: journalled as it came; the one beyond it was
+        # dropped as it arrived, before the journal
+        assert rx.journal.written == 11
     with ZenohBus(Keys("rep"), zenoh_config(mode="peer", listen=[], connect=[])) as again:
         again.journal, again.journal_arrivals, again.ahead = Journal(path), True, 2
         replayed: list[int] = []

@@ -182,3 +182,23 @@ def test_a_region_table_with_a_wrong_length_or_negative_count_per_bin_is_refused
         bad = {**body, "regions": [{**region, "bin_seen": seen}]}
         with pytest.raises(codec.DecodeError, match=words):
             codec.decode(m.RegionTable, msgpack.packb(bad))
+
+
+@pytest.mark.parametrize(
+    "t", [0, 1, 127, 128, 255, 256, 65_535, 65_536, 2**32 - 1, 2**32, 2**62, -1, -32, -33, -(2**63)]
+)
+def test_the_step_is_read_without_decoding_at_every_width_msgpack_gives_it(t):
+    for msg in EXAMPLES:
+        data = codec.encode(dataclasses.replace(msg, t=t))
+        assert codec.peek_t(data) == t, type(msg).__name__
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.binary(max_size=300), cls=st.sampled_from(list(TOPICS.values())))
+def test_bytes_whose_step_cannot_be_read_are_no_message(data, cls):
+    """The bus drops bytes as they arrive when ``peek_t`` finds no step: none of them may decode."""
+    try:
+        out = codec.decode(cls, data)
+    except codec.DecodeError:
+        return
+    assert codec.peek_t(data) == out.t

@@ -67,3 +67,42 @@ def test_absurd_well_formed_messages_are_refused_and_the_run_ends_as_in_one_proc
         assert "not this run" in logs[name], name  # a stop at today's step, for another run
     assert "not expected" not in logs["supervisord"] and "terminated by" not in logs["supervisord"]  # no crash
     assert leftover_processes(str(ps.run_dir)) == []
+
+
+def test_a_flood_on_a_loop_key_keeps_the_loop_moving_and_the_run_ends_as_in_one_process(tmp_path):
+    """10,000 well-formed percepts a second from the future, sent for 10 s with fusion's own
+    login (a leaked one): the router takes at most ``keys.STEP_LIMIT`` a second from the
+    flooding session, every service drops what it takes as it arrives, and the lock-step
+    loop goes on meanwhile (without the limit the router's queues to the services filled
+    within 2-4 s, the loop froze until seconds after the flood, and the flooder itself was
+    held to 2,500-5,000 a second). The run ends as the in-process run does."""
+    import subprocess
+    import sys
+
+    from curiobot.load_bench import FLOODED_KEY
+
+    args = ("--steps", "4000", "--seed", "4", "--scenario", "full", "--condition", "extrinsic")
+    ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
+    try:
+        ps.wait_step(200)
+        flooder = [sys.executable, "-m", "curiobot.load_bench", ps.endpoint, str(ps.secure), "fusion", FLOODED_KEY]
+        flood = subprocess.Popen([*flooder, "10000", "10"], stdout=subprocess.PIPE, text=True)
+        time.sleep(5.0)  # the flooder has connected (~0.5 s), and the flood has gone on for seconds
+        before = ps.step()
+        time.sleep(4.0)
+        during = ps.step() - before
+        assert flood.wait(30) == 0
+        assert int(flood.stdout.read()) >= 80_000  # the flood was not slowed down: the router drops it
+        assert during >= 100, f"{during} steps in 4 s of the flood"
+        assert ps.wait(180) == 0, ps.output()
+    finally:
+        ps.kill()
+    inproc = json.loads(run_cli("run", *args, "--json").stdout)
+    world = json.loads((ps.run_dir / "world.json").read_text())
+    assert world["t"] == 4000 and [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
+    summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
+    assert summary["steps"] == 4000 and summary["collisions"] == inproc["collisions"]
+    logs = {p.stem: p.read_text() for p in (ps.run_dir / "logs").glob("*.log")}
+    for name in ("motivation", "rewards", "action", "recorder"):
+        assert "steps ahead of step" in logs[name], name
+    assert leftover_processes(str(ps.run_dir)) == []
