@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from curiobot import registry
 from curiobot.processes import free_port
 from curiobot.proctree import cpu_by_process, process_tree, resident_mb
 from curiobot.services.world.node import Checkpoint
@@ -33,6 +34,8 @@ from curiobot.shared.keys import TOPICS
 from curiobot.shared.layout import SENSOR_DIM
 from curiobot.shared.secure import OBSERVER
 
+RECORDER = next(s.name for s in registry.SPECS if s.serves_live)
+"""the service that writes the recording."""
 EVERY = 2_000
 """steps between the memory figures of ``bench recorder``."""
 
@@ -52,7 +55,7 @@ def bench_recorder(args: argparse.Namespace) -> dict:
             snap = world.load()
             t = snap["t"] if snap else -1
             if recorder is None or resident_mb(recorder) is None:  # found once it runs (again, after a restart)
-                recorder = next((pid for pid, name in process_tree(up.pid).items() if name == "recorder"), None)
+                recorder = {name: pid for pid, name in process_tree(up.pid).items()}.get(RECORDER)
             rss = resident_mb(recorder) if recorder is not None else None
             if rss is not None and t >= EVERY:
                 marks.setdefault(t // EVERY * EVERY, rss)  # the first sight of each 2,000 steps
