@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -180,6 +181,17 @@ def deploy_arg(folder: str):  # noqa: ANN201 (an argparse type)
 
 def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
+
+
+def positive_float(text: str) -> float:
+    """A finite number above 0 (seconds, rates)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number above 0")
+    return value
 
 
 def seed_int(text: str) -> int:

@@ -15,8 +15,18 @@ import sys
 from pathlib import Path
 
 from curiobot.experiment import events, plots, tables
-from curiobot.experiment.matrix import RESULT_FIELDS, TIMING_FIELDS, Job, run_matrix, write_rows
-from curiobot.flags import add_config_flag, positive_int, seed_int
+from curiobot.experiment.matrix import (
+    RESULT_FIELDS,
+    TIMING_FIELDS,
+    ClusterLost,
+    Job,
+    SchedulerError,
+    Trace,
+    code_fingerprint,
+    run_matrix,
+    write_rows,
+)
+from curiobot.flags import add_config_flag, positive_float, positive_int, seed_int
 from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
 
 
@@ -66,8 +76,29 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="the condition the gripping and path plots follow (default: intrinsic, as the paper's figures)",
     )
+    p.add_argument(
+        "--worker-timeout",
+        type=positive_float,
+        default=60.0,
+        metavar="SECONDS",
+        help="--scheduler: how long the cluster may be without a worker, at the start or later, before the "
+        "experiment stops with what it has (default 60)",
+    )
+    p.add_argument(
+        "--resume",
+        metavar="OUT",
+        default=None,
+        help="finish the interrupted experiment in OUT: its matrix and settings as it recorded them, only the "
+        "runs not yet in OUT/runs.jsonl run (where and how fast, from this command's --jobs or --scheduler)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_experiment)
+
+
+RUNS_FILE = "runs.jsonl"
+"""each finished run as it finishes: its name, results row and trace (``--resume`` reads it)."""
+MATRIX_ARGS = ("scenarios", "conditions", "seeds", "first_seed", "config", "set", "plot_condition", "record")
+"""what an experiment is (experiment.json's ``arguments``): a resume takes these from there."""
 
 
 def variants(sets: list[tuple[str, list[object]]] | None) -> list[tuple[tuple[str, object], ...]]:
@@ -81,6 +112,9 @@ def variants(sets: list[tuple[str, list[object]]] | None) -> list[tuple[tuple[st
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
+    done: dict[str, tuple[dict, Trace | None]] = {}
+    if args.resume is not None:
+        args, done = _resume(args)
     cells_of_sweep = variants(args.set)
     for v in cells_of_sweep:  # a bad config file or setting fails here, once, with one line
         load_run_config(args.config, settings=dict(v))
@@ -113,8 +147,38 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             "is not worth much (--seeds 20 for the results pages)",
             file=sys.stderr,
         )
-    results = run_matrix(jobs, args.jobs, progress=not args.quiet, scheduler=args.scheduler)
-    rows = [row for row, _ in results]
+    jobs = [job.resolved() for job in jobs]  # every run's whole configuration, resolved here, sent as data
+    made_by = json.loads(json.dumps(provenance(args), default=str))  # as the file will hold it
+    if done and made_by["configuration"] != json.loads((out / "experiment.json").read_text())["configuration"]:
+        raise ConfigError(f"--resume {out}: its runs were made with another configuration than its files give now")
+    (out / "experiment.json").write_text(json.dumps(made_by, indent=1) + "\n")
+    todo = [job for job in jobs if job.name not in done]
+    results = dict(done)
+    torn = bool(done) and not (out / RUNS_FILE).read_bytes().endswith(b"\n")  # stopped in the middle of a line
+    with open(out / RUNS_FILE, "a" if done else "w") as journal:
+        journal.write("\n" if torn else "")
+
+        def keep(i: int, row: dict, trace: Trace | None) -> None:  # as each run finishes: an interruption loses no run
+            results[todo[i].name] = (row, trace)
+            line = {"run": todo[i].name, "row": row, "trace": trace.to_json() if trace else None}
+            journal.write(json.dumps(line) + "\n")
+            journal.flush()
+
+        if done:
+            print(f"curiobot experiment: resuming {out}: {len(done)} runs done, {len(todo)} to go", file=sys.stderr)
+        try:
+            if todo:
+                run_matrix(todo, args.jobs, not args.quiet, args.scheduler, keep, args.worker_timeout)
+        except SchedulerError as exc:
+            finished = len(results)
+            if finished == len(done) and not isinstance(exc, ClusterLost):
+                raise  # nothing ran: nothing to resume
+            raise SchedulerError(
+                f"{exc}; the {finished} runs finished are kept in {out / RUNS_FILE}: "
+                f"curiobot experiment --resume {out} runs the other {len(jobs) - finished}"
+            ) from None
+    results_in_order = [results[job.name] for job in jobs]
+    rows = [row for row, _ in results_in_order]
     for name, fields in (("results.csv", RESULT_FIELDS), ("timings.csv", TIMING_FIELDS)):
         write_rows(out / name, rows, fields)
     names = tuple(Job("", "", 0, settings=v).variant for v in cells_of_sweep)
@@ -124,7 +188,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     (out / "summary.md").write_text(summary)
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
     made += [p for p in (plots.plot_goal_room(shown_rows, labels, out), plots.plot_tradeoff_of(rows, out)) if p]
-    gripping = [trace for job, (_, trace) in zip(jobs, results) if trace is not None and job.scenario == "gripping"]
+    gripping = [
+        trace for job, (_, trace) in zip(jobs, results_in_order) if trace is not None and job.scenario == "gripping"
+    ]
     if gripping:
         made.append(
             plots.plot_closing(
@@ -137,7 +203,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         made.append(plots.plot_grip_lp(events.triggered_average(gripping), out, title))
         summary += f"\n### Fig. 2: learning progress around grips ({shown})\n\n{events.verdict(found)}\n"
         (out / "summary.md").write_text(summary)
-    for job, (_, trace) in zip(jobs, results):
+    for job, (_, trace) in zip(jobs, results_in_order):
         if trace is None or job.seed != args.first_seed:
             continue
         title = f"{job.scenario}, {job.condition}, seed {job.seed}"
@@ -147,12 +213,36 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             scen = load_run_config(scenario="full").scenario
             made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
     (out / "cells.json").write_text(json.dumps(tables.cells(shown_rows, args.scenarios, labels), indent=1))
-    (out / "experiment.json").write_text(json.dumps(provenance(args), indent=1, default=str) + "\n")
     print(summary)
     for p in made:
         print(f"plot: {p}")
     print(f"results: {out / 'results.csv'}")
     return 0
+
+
+def _resume(args: argparse.Namespace) -> tuple[argparse.Namespace, dict[str, tuple[dict, Trace | None]]]:
+    """The interrupted experiment in ``args.resume``: its own arguments (this command's say
+    only where and how to run) and the runs it finished, by name. One-line errors when it is
+    not one, or its code is not this one."""
+    out = Path(args.resume)
+    try:
+        record = json.loads((out / "experiment.json").read_text())
+        arguments = record["arguments"]
+        lines = (out / RUNS_FILE).read_text().splitlines()
+    except (OSError, ValueError, KeyError) as exc:
+        raise ConfigError(f"--resume {out}: not an experiment's folder ({exc})") from None
+    if record.get("code") != code_fingerprint():
+        raise ConfigError(f"--resume {out}: its runs were made by other curiobot code (files {record.get('code')})")
+    done = {}
+    for line in lines:
+        try:
+            run = json.loads(line)
+        except ValueError:  # the line being written when it stopped
+            continue
+        done[run["run"]] = (run["row"], Trace.from_json(run["trace"]) if run["trace"] else None)
+    merged = argparse.Namespace(**{**vars(args), **{k: arguments[k] for k in MATRIX_ARGS}, "out": str(out)})
+    merged.set = [(k, list(v)) for k, v in merged.set or ()]
+    return merged, done
 
 
 MIN_SEEDS = 10
@@ -187,6 +277,10 @@ def provenance(args: argparse.Namespace) -> dict[str, object]:
 
     return {
         "version": importlib.metadata.version("curiobot"),
+        "code": code_fingerprint(),
+        # the files by absolute path: a resume may start from another directory
+        "arguments": {k: getattr(args, k) for k in MATRIX_ARGS}
+        | {"config": [str(Path(c).resolve()) for c in args.config or ()]},
         "python": platform.python_version(),
         "dependencies": dependency_versions(),
         "commit": git("rev-parse", "HEAD") or None,

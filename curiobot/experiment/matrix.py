@@ -10,20 +10,27 @@ plots (learning progress per region, gripper closing, the path) and an .rrd.
 from __future__ import annotations
 
 import csv
+import dataclasses
+import functools
+import hashlib
 import importlib.metadata
 import multiprocessing as mp
 import os
+import platform
 import sys
 import time
+import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import curiobot
 from curiobot.experiment.model import model_error
 from curiobot.runner import run
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.shared import messages as m
-from curiobot.shared.config import ConfigError, load_run_config, toml_value
+from curiobot.shared.config import ConfigError, RunConfig, load_run_config, toml_value
 
 RESULT_FIELDS = (
     "scenario",
@@ -71,11 +78,27 @@ class Job:
     """overlays stacked on deploy/curiobot.toml."""
     settings: tuple[tuple[str, Any], ...] = ()
     """``--set`` values of this cell, ("section.name", value), over every file."""
+    cfg: RunConfig | None = None
+    """the run's whole configuration, resolved where the experiment was started
+    (``resolved``): a worker elsewhere runs exactly this, whatever files it has or where
+    it runs from. None: ``run_job`` resolves it from ``config`` and ``settings``."""
 
     @property
     def variant(self) -> str:
         """The settings as results.csv spells them: ``motivation.theta=15;...`` ("" for none)."""
         return ";".join(f"{k}={toml_value(v)}" for k, v in self.settings)
+
+    @property
+    def name(self) -> str:
+        """``scenario-condition-seed[-settings]``: the run's name in runs.jsonl and on a Dask dashboard."""
+        return f"{self.scenario}-{self.condition}-{self.seed}" + (f"-{self.variant}" if self.settings else "")
+
+    def resolved(self) -> Job:
+        """This job with its configuration resolved here (one-line ConfigError if it cannot be)."""
+        cfg = load_run_config(
+            self.config, scenario=self.scenario, condition=self.condition, seed=self.seed, settings=dict(self.settings)
+        )
+        return dataclasses.replace(self, cfg=cfg)
 
 
 @dataclass
@@ -106,11 +129,29 @@ class Trace:
         if msg.gripper == "close":
             self.closes.append(msg.t)
 
+    def to_json(self) -> dict[str, Any]:
+        """As plain JSON (runs.jsonl keeps it, so a resumed experiment plots every run)."""
+        lp = [[r, b, points] for (r, b), points in self.lp.items()]
+        return {"lp": lp, "closes": self.closes, "grips": self.grips, "path": self.path}
 
-def run_job(job: Job) -> tuple[dict, Trace | None]:
-    cfg = load_run_config(
-        job.config, scenario=job.scenario, condition=job.condition, seed=job.seed, settings=dict(job.settings)
-    )
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Trace:
+        lp = {(int(r), int(b)): [(int(t), float(v)) for t, v in points] for r, b, points in data["lp"]}
+        path = [(float(x), float(y)) for x, y in data["path"]]
+        return cls(lp, [int(t) for t in data["closes"]], [int(t) for t in data["grips"]], path)
+
+
+def run_job(job: Job, fingerprint: str | None = None) -> tuple[dict, Trace | None]:
+    """One run of the matrix: its results row and, if asked, its trace. ``fingerprint``: the
+    code the experiment was started with (``code_fingerprint``); a worker whose own differs
+    refuses the run, naming itself."""
+    if fingerprint is not None and code_fingerprint() != fingerprint:
+        raise WrongCode(
+            f"{_where()} runs other curiobot code than the experiment (its files hash to "
+            f"{code_fingerprint()[:12]}, the experiment's to {fingerprint[:12]}): install the same curiobot there"
+        )
+    cfg = job.cfg or job.resolved().cfg
+    assert cfg is not None
     trace = Trace() if job.trace else None
     observers = [trace.attach] if trace else []
     recorder = None
@@ -131,28 +172,48 @@ def run_job(job: Job) -> tuple[dict, Trace | None]:
     return row, trace
 
 
+Result = tuple[dict, Trace | None]
+OnResult = Callable[[int, dict, Trace | None], None]
+
+
 def run_matrix(
-    jobs: list[Job], workers: int | None = None, progress: bool = True, scheduler: str | None = None
-) -> list[tuple[dict, Trace | None]]:
+    jobs: list[Job],
+    workers: int | None = None,
+    progress: bool = True,
+    scheduler: str | None = None,
+    on_result: OnResult | None = None,
+    worker_timeout: float = 60.0,
+) -> list[Result]:
     """All jobs, in parallel, results in job order: in local worker processes, or on the
-    Dask distributed cluster whose scheduler is at ``scheduler``."""
+    Dask distributed cluster whose scheduler is at ``scheduler``. ``on_result(i, row,
+    trace)`` is called as each run finishes, in whatever order they do (the experiment
+    keeps each at once). On Dask, no worker for ``worker_timeout`` seconds, at the start or
+    later, is a ``SchedulerError``."""
     bar = Progress(len(jobs), enabled=progress)
+    results: list[Result | None] = [None] * len(jobs)
+
+    def finished(i: int, result: Result) -> None:
+        results[i] = result
+        if on_result is not None:
+            on_result(i, *result)
+        bar.tick()
+
     if scheduler is not None:
-        return _on_dask(jobs, scheduler, bar)
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        out = []
-        for job in jobs:
-            out.append(run_job(job))
-            bar.tick()
-        return out
-    ctx = mp.get_context("spawn")  # no state inherited from the parent: each run starts clean
-    with ctx.Pool(workers) as pool:
-        results = []
-        for res in pool.imap(run_job, jobs, chunksize=1):
-            results.append(res)
-            bar.tick()
-    return results
+        _on_dask(jobs, scheduler, finished, worker_timeout)
+    elif (workers or os.cpu_count() or 1) == 1:
+        for i, job in enumerate(jobs):
+            finished(i, run_job(job))
+    else:
+        ctx = mp.get_context("spawn")  # no state inherited from the parent: each run starts clean
+        with ctx.Pool(workers or os.cpu_count()) as pool:
+            for i, result in pool.imap_unordered(_indexed, list(enumerate(jobs)), chunksize=1):
+                finished(i, result)
+    assert all(r is not None for r in results)
+    return [r for r in results if r is not None]
+
+
+def _indexed(item: tuple[int, Job]) -> tuple[int, Result]:
+    return item[0], run_job(item[1])
 
 
 class Progress:
@@ -186,13 +247,55 @@ class SchedulerError(ConfigError):
     """The Dask cluster cannot take the runs; the message is one line for the user."""
 
 
-def _worker_version() -> str:
-    return importlib.metadata.version("curiobot")
+class ClusterLost(SchedulerError):
+    """Every worker went; the runs that finished are kept (``--resume``)."""
 
 
-def _on_dask(jobs: list[Job], address: str, bar: Progress) -> list[tuple[dict, Trace | None]]:
-    """The jobs as Dask tasks, one per run (each is a pure function of its job: the results
-    are the same whichever worker runs which); results in job order."""
+class WrongCode(RuntimeError):
+    """A worker whose curiobot differs from the experiment's refused a run."""
+
+
+@functools.cache
+def code_fingerprint() -> str:
+    """A hash of the package's files as installed here — its code, its ``deploy/`` defaults,
+    scenarios and worlds (compiled files left out): two machines agree on it only if they
+    would run the same thing. The version string would not tell a worker whose installed
+    defaults were edited from the client."""
+    root = Path(curiobot.__file__).resolve().parent
+    digest = hashlib.sha256()
+    for folder, dirs, files in sorted(os.walk(root, followlinks=True)):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.endswith(".egg-info"))
+        for name in sorted(files):
+            path = Path(folder) / name
+            if path.suffix in COMPILED:
+                continue
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+POLL = 0.2
+"""seconds between looks at a Dask experiment's runs (and whether the cluster has workers)."""
+COMPILED = (".pyc", ".so", ".pyd", ".o")
+"""file kinds a build makes (the C kernel compiled on each machine): not part of the fingerprint."""
+
+
+def _where() -> str:
+    """This worker's Dask address, or the host's name outside one."""
+    try:
+        import distributed
+
+        return f"worker {distributed.get_worker().address}"
+    except (ImportError, ValueError):
+        return f"host {platform.node()}"
+
+
+def _worker_code() -> tuple[str, str]:
+    return importlib.metadata.version("curiobot"), code_fingerprint()
+
+
+def _on_dask(jobs: list[Job], address: str, finished: Callable[[int, Result], None], worker_timeout: float) -> None:
+    """The jobs as Dask tasks, one per run, named after it (each is a pure function of its
+    job: the results are the same whichever worker runs which); ``finished`` as each ends."""
     try:
         import distributed  # heavy optional: only --scheduler needs it (pip install 'curiobot[dask]')
     except ImportError:
@@ -203,19 +306,48 @@ def _on_dask(jobs: list[Job], address: str, bar: Progress) -> list[tuple[dict, T
         raise SchedulerError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     with client:
         try:
-            versions = client.run(_worker_version)
+            client.wait_for_workers(1, timeout=worker_timeout)
+        except (TimeoutError, distributed.TimeoutError):
+            raise SchedulerError(
+                f"no Dask worker joined the scheduler at {address} within {worker_timeout:g} s"
+            ) from None
+        try:
+            found = client.run(_worker_code)
         except Exception as exc:  # a worker without curiobot cannot even unpickle the question
             raise SchedulerError(f"the Dask workers at {address} cannot run curiobot: {exc}") from None
-        if not versions:
-            raise SchedulerError(f"the Dask scheduler at {address} has no worker")
-        ours = _worker_version()
-        wrong = sorted(f"{w} has {v}" for w, v in versions.items() if v != ours)
+        ours = _worker_code()
+        wrong = sorted(f"{w} (curiobot {v}, files {h[:12]})" for w, (v, h) in found.items() if (v, h) != ours)
         if wrong:
-            raise SchedulerError(f"workers must run curiobot {ours}: {'; '.join(wrong)}")
-        # pure=False: a task per job even when two jobs are equal; retries=0: a run that
-        # fails is an error to see, not to hide
-        futures = client.map(run_job, jobs, pure=False)
-        for _ in distributed.as_completed(futures, loop=client.loop):
-            bar.tick()
-        results: list[tuple[dict, Trace | None]] = client.gather(futures)
-    return results
+            raise SchedulerError(
+                f"workers must run this curiobot ({ours[0]}, files {ours[1][:12]}); other code on {'; '.join(wrong)}"
+            )
+        # one task a run, named after it (unique to this experiment); a worker that joins
+        # later is checked by the task itself; retries=0: a run that fails is an error to see
+        token = uuid.uuid4().hex[:8]
+        keys = [f"{job.name}-{token}" for job in jobs]
+        futures = client.map(run_job, jobs, [ours[1]] * len(jobs), key=keys)
+        index = {f.key: i for i, f in enumerate(futures)}
+        pending, alone_since = set(futures), None
+        try:
+            while pending:
+                done = {f for f in pending if f.done()}  # the client's own thread keeps their state
+                pending -= done
+                if not done:
+                    time.sleep(POLL)
+                for f in done:
+                    if f.status != "finished":
+                        raise SchedulerError(f"run {jobs[index[f.key]].name} failed on the cluster: {f.exception()}")
+                    finished(index[f.key], f.result())
+                    f.release()
+                if client.nthreads():
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = time.monotonic()
+                elif time.monotonic() - alone_since > worker_timeout:
+                    left = len(pending)
+                    raise ClusterLost(
+                        f"every Dask worker of {address} was lost: none for {worker_timeout:g} s, {left} runs not done"
+                    )
+        finally:
+            if pending:
+                client.cancel(list(pending))
