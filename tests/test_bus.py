@@ -288,6 +288,7 @@ def test_the_motivation_node_drops_counts_and_logs_garbage_and_keeps_learning(tm
             for junk in (b"\x00\x01garbage", b"", codec.encode(m.Motor(t=0, translational=0.0, rotational=0.0))):
                 bus.publish_raw(m.Percept, junk)  # the last one: a valid message of the wrong type
                 bus.publish_raw(m.Motor, junk[:3])
+                time.sleep(0.01)  # a lock-step router takes one message a ms a key from a session (keys.STEP_LIMIT)
             s = tuple([0.5] * 25)
             bus.publish(m.Percept(t=0, s=s))
             bus.publish(m.Motor(t=0, translational=0.1, rotational=0.0, gripper="none"))

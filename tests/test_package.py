@@ -25,10 +25,10 @@ ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration
 
 
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def build_wheel(tmp_path_factory: pytest.TempPathFactory, env: dict[str, str] | None = None) -> tuple[Path, str]:
+    """A wheel built from a copy of the checkout's sources (symlinks kept, so the build
+    leaves nothing in the checkout), and the build's log."""
     out = tmp_path_factory.mktemp("dist")
-    # from a copy of the checkout's sources (symlinks kept), so the build leaves nothing in it
     src = tmp_path_factory.mktemp("src") / "curiobot"
     junk = shutil.ignore_patterns(".venv", ".git", "runs", "build", "out", "*.egg-info", "__pycache__", "*.so", "docs")
     shutil.copytree(ROOT, src, symlinks=True, ignore=junk)
@@ -37,17 +37,23 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
         capture_output=True,
         text=True,
         timeout=300,
+        env={**os.environ, **(env or {})},
     )
     assert build.returncode == 0, build.stderr[-3000:]
     log = build.stdout + build.stderr
     # setuptools prints its deprecations and package-discovery problems in !!-framed boxes
     assert "Deprecat" not in log and "\n!!" not in log and "!!\n" not in log, log[-3000:]
     (found,) = out.glob("curiobot-*.whl")
-    return found
+    return found, log
 
 
 @pytest.fixture(scope="module")
-def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_wheel(tmp_path_factory)[0]
+
+
+def install(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh virtual environment with only ``wheel`` installed (see the module's docstring)."""
     env = tmp_path_factory.mktemp("venv") / "v"
     subprocess.run([sys.executable, "-m", "venv", str(env)], check=True, timeout=120)
     py = env / "bin" / "python"
@@ -66,6 +72,11 @@ def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return env
 
 
+@pytest.fixture(scope="module")
+def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return install(wheel, tmp_path_factory)
+
+
 def _run(venv: Path, cwd: Path, *cmd: str) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["PATH"] = f"{venv / 'bin'}:{env.get('PATH', '')}"
@@ -79,7 +90,9 @@ def test_the_wheel_holds_one_top_level_package_with_its_data_and_kernel(wheel: P
     for data in ("deploy/curiobot.toml", "deploy/scenarios/reach_goal.toml", "deploy/worlds/two_rooms.toml"):
         assert f"curiobot/{data}" in names
     assert "curiobot/deploy/zenoh/local.json5" in names
-    assert any(n.startswith("curiobot/services/world/_raykernel") and n.endswith(".so") for n in names)
+    # the kernel is built against the stable ABI: one wheel for every CPython from 3.11 on
+    assert "curiobot/services/world/_raykernel.abi3.so" in names
+    assert wheel.name.endswith("-cp311-abi3-linux_x86_64.whl"), wheel.name
     assert "curiobot/shared/messages.py" in names and "curiobot/services/motivation/learner.py" in names
     assert "curiobot/py.typed" in names  # type checkers read the package's annotations
 
@@ -129,3 +142,18 @@ def test_a_file_of_ones_own_overrides_the_package_data(venv: Path, tmp_path: Pat
     ok = _run(venv, tmp_path, "curiobot", "run", "--scenario", "short.toml", "--steps", "20", "--json")
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["steps"] == 20
+
+
+def test_without_a_compiler_the_wheel_builds_and_runs_the_same_with_numpy(
+    venv: Path, tmp_path_factory: pytest.TempPathFactory, tmp_path: Path
+):
+    plain, log = build_wheel(tmp_path_factory, env={"CC": str(tmp_path / "no-compiler")})
+    assert "C ray-casting kernel was not built" in log and "casts its rays with numpy" in log
+    assert not any(n.endswith(".so") for n in zipfile.ZipFile(plain).namelist())
+    fallback = install(plain, tmp_path_factory)
+    args = ("curiobot", "run", "--scenario", "gripping", "--steps", "300", "--json")
+    runs = [_run(env, tmp_path, *args) for env in (fallback, venv)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr
+    volatile = ("steps_per_second", "wall_seconds")
+    numpy_run, kernel_run = ({k: v for k, v in json.loads(r.stdout).items() if k not in volatile} for r in runs)
+    assert numpy_run == kernel_run

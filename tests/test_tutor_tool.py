@@ -189,6 +189,9 @@ def test_the_screen_shows_the_robot_credits_the_step_on_screen_and_shows_the_end
             term.wait_for("connected", pump=pump)
             term.wait_for("heading", pump=pump)
             term.wait_for("object seen at distance", timeout=30, pump=pump)
+            # a real-time world steps whether or not the others have started: under load the
+            # first steps go by before motivation and action answer
+            term.wait_for("last command (step", timeout=30, pump=pump)
             term.read()
             screen = term.shown()
             assert "pose x" in screen and "heading" in screen and "bumpers" in screen

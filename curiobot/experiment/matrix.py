@@ -282,7 +282,7 @@ COMPILED = (".pyc", ".so", ".pyd", ".o")
 def _where() -> str:
     """This worker's Dask address, or the host's name outside one."""
     try:
-        import distributed
+        import distributed  # heavy optional: only a run on a Dask worker has one to name
 
         return f"worker {distributed.get_worker().address}"
     except (ImportError, ValueError):
