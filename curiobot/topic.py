@@ -18,11 +18,12 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 from curiobot.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, seconds
 from curiobot.shared.config import ConfigError
-from curiobot.shared.keys import PREFIX, TOPICS
+from curiobot.shared.keys import BY_USER, PREFIX, TOPICS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,13 +52,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         add_run_dir_flag(q)
 
 
-def topic_of(key: str, robot: str) -> tuple[str, type]:
-    """(suffix, message type) of a key given as its suffix or in full."""
+def topic_of(key: str, robot: str) -> tuple[str, type, str | None]:
+    """(suffix, message type, user) of a key given as its suffix or in full; a key under
+    ``keys.BY_USER`` may end with one user (``tutor/reward/person``: that user's only)."""
     root = f"{PREFIX}/{robot}/"
     suffix = key[len(root) :] if key.startswith(root) else key.strip("/")
+    user = None
+    head, _, last = suffix.rpartition("/")
+    if head in BY_USER and last:
+        suffix, user = head, last
     if suffix not in TOPICS:
-        raise ConfigError(f"unknown key {key!r} (keys: {', '.join(TOPICS)})")
-    return suffix, TOPICS[suffix]
+        per_user = ", ".join(f"{t}/<user>" for t in BY_USER)
+        raise ConfigError(f"unknown key {key!r} (keys: {', '.join(TOPICS)}; also {per_user})")
+    return suffix, TOPICS[suffix], user
+
+
+def _of_user(user: str | None, handler: Callable[[Any], None]) -> Callable[[Any], None]:
+    """``handler`` for the messages of ``user`` alone (every message when None)."""
+    if user is None:
+        return handler
+    return lambda msg: handler(msg) if msg.user == user else None
 
 
 def plain(msg: object) -> dict[str, Any]:
@@ -106,7 +120,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_echo(args: argparse.Namespace) -> int:
     robot = args.robot or "p2dx"
-    _, cls = topic_of(args.key, robot)
+    _, cls, user = topic_of(args.key, robot)
     printed = 0
     deadline = time.monotonic() + args.timeout if args.timeout else math.inf
 
@@ -118,7 +132,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
         printed += 1
 
     with open_bus(args, robot, discover=True) as bus:
-        bus.subscribe(cls, show)
+        bus.subscribe(cls, _of_user(user, show))
         while (not args.count or printed < args.count) and time.monotonic() < deadline:
             bus.process(timeout=0.1)
     return 0
@@ -126,14 +140,15 @@ def cmd_echo(args: argparse.Namespace) -> int:
 
 def cmd_hz(args: argparse.Namespace) -> int:
     robot = args.robot or "p2dx"
-    suffix, cls = topic_of(args.key, robot)
+    suffix, cls, user = topic_of(args.key, robot)
     marks: list[tuple[float, int]] = []
     with open_bus(args, robot, discover=True) as bus:
-        bus.subscribe(cls, lambda msg: marks.append((time.monotonic(), msg.t)))
+        bus.subscribe(cls, _of_user(user, lambda msg: marks.append((time.monotonic(), msg.t))))
         _listen(bus, args.window)
     rate = _rate([t for t, _ in marks])
     steps = (marks[0][1], marks[-1][1]) if marks else None
-    out = {"key": f"{PREFIX}/{robot}/{suffix}", "messages": len(marks), "window": args.window, "rate": rate}
+    key = f"{PREFIX}/{robot}/{suffix}" + (f"/{user}" if user else "")
+    out = {"key": key, "messages": len(marks), "window": args.window, "rate": rate}
     out["steps"] = list(steps) if steps else None
     if args.json:
         print(json.dumps(out))

@@ -17,7 +17,7 @@ from curiobot import tracing
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
 from curiobot.shared import messages as m
-from tests.conftest import ROOT, free_port, run_cli
+from tests.conftest import CURIOBOT, ROOT, free_port, run_cli
 from tests.procset import (
     ProcessSet,
     fast_realtime_set,
@@ -389,6 +389,19 @@ def test_topic_list_echo_and_hz_look_into_a_running_set(tmp_path):
         assert hz["messages"] >= 2 and hz["rate"] > 0 and hz["steps"][1] > hz["steps"][0]
         bad = run_cli("topic", "echo", "bogus", *where, timeout=30)
         assert bad.returncode == 2 and "unknown key 'bogus'" in bad.stderr
+        # a key of one user: the person's rewards, as the person's login put them there
+        mine = subprocess.Popen(
+            [*CURIOBOT, "topic", "echo", "tutor/reward/person", "--count", "1", "--timeout", "30", *where],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        with ps.bus(m.PERSON_USER) as person:
+            while mine.poll() is None:
+                person.publish(m.TutorReward(t=ps.step(), value=1.0, sender="pat", id=int(time.monotonic() * 1000)))
+                time.sleep(0.3)
+        (reward,) = [json.loads(line) for line in mine.stdout.read().splitlines()]
+        assert reward["_type"] == "TutorReward" and reward["user"] == m.PERSON_USER and reward["sender"] == "pat"
     finally:
         run_cli("down", "--run-dir", str(ps.run_dir))
         ps.wait(30)
