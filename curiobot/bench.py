@@ -24,10 +24,9 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import zenoh
 
 from curiobot import registry, tracing
 from curiobot.activities import bench_curiosity
@@ -49,6 +48,12 @@ from curiobot.shared.bus import zenoh_config
 from curiobot.shared.config import DEPLOY, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
+from curiobot.shared.lazy import lazy_import
+
+if TYPE_CHECKING:
+    import zenoh
+else:
+    zenoh = lazy_import("zenoh")  # the process set's (curiobot[set])
 
 
 def bench_world(args: argparse.Namespace) -> dict:

@@ -54,6 +54,7 @@ from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
+from curiobot.shared.lazy import require
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
 from curiobot.watch import RunWatch
@@ -314,6 +315,7 @@ class _OutputThatMayClose:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
+    require("zenoh", "supervisor", "rerun")  # the set, and its recorder
     sys.stdout = _OutputThatMayClose(sys.stdout)
     stop = StopRequest()
     # The default process set is the one a person can tutor: the interactive condition.

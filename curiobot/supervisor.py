@@ -30,7 +30,12 @@ import xmlrpc.client
 from pathlib import Path
 from typing import Any
 
-from supervisor.xmlrpc import SupervisorTransport, UnixStreamHTTPConnection
+from curiobot.shared.lazy import require
+
+try:
+    from supervisor.xmlrpc import SupervisorTransport, UnixStreamHTTPConnection
+except ModuleNotFoundError:  # the process set's (curiobot[set]): a Supervisor says so when made
+    SupervisorTransport = UnixStreamHTTPConnection = object
 
 log = logging.getLogger("curiobot.up")
 UP_PID_FILE = "up.pid"
@@ -76,6 +81,7 @@ class Supervisor:
     """Calls to one set's supervisord, each on its own connection (see the module's docstring)."""
 
     def __init__(self, run_dir: Path, timeout: float = 5.0) -> None:
+        require("supervisor")
         self.path = socket_for(run_dir)
         self.timeout = timeout
         self.failures = 0

@@ -18,16 +18,20 @@ import time
 from collections import Counter, deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
-
-import zenoh
+from typing import TYPE_CHECKING, Any, Protocol
 
 from . import codec
 from . import messages as m
 from .config import DEPLOY, ConfigError
 from .journal import Journal
 from .keys import TOPICS, USER_TYPES, Keys
+from .lazy import lazy_import
 from .secure import CREDENTIALS, login_refused, secure_client
+
+if TYPE_CHECKING:
+    import zenoh
+else:
+    zenoh = lazy_import("zenoh")  # the process set's (curiobot[set]): LocalBus and the library need none of it
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]

@@ -12,13 +12,17 @@ import signal
 import threading
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
-
-import zenoh
+from typing import TYPE_CHECKING, Any
 
 from .bus import zenoh_config
 from .config import DEPLOY, ConfigError
+from .lazy import lazy_import
 from .secure import secure_router
+
+if TYPE_CHECKING:
+    import zenoh
+else:
+    zenoh = lazy_import("zenoh")  # the process set's (curiobot[set]): LocalBus and the library need none of it
 
 log = logging.getLogger("curiobot.router")
 

@@ -157,3 +157,55 @@ def test_without_a_compiler_the_wheel_builds_and_runs_the_same_with_numpy(
     volatile = ("steps_per_second", "wall_seconds")
     numpy_run, kernel_run = ({k: v for k, v in json.loads(r.stdout).items() if k not in volatile} for r in runs)
     assert numpy_run == kernel_run
+
+
+ABSENT = (
+    "import sys\n"
+    "EXTRAS = {'zenoh', 'supervisor', 'prompt_toolkit', 'rerun', 'rerun_bindings', 'matplotlib', 'distributed'}\n"
+    "class Absent:\n"
+    "    @staticmethod\n"
+    "    def find_spec(name, path=None, target=None):\n"
+    "        if name.split('.')[0] in EXTRAS:\n"
+    "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+    "sys.meta_path.insert(0, Absent)\n"
+)
+"""keeps the extras' modules out of an environment that is lent the dev environment's packages."""
+
+
+@pytest.fixture(scope="module")
+def base_venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The wheel with its base dependencies only: the extras' packages are not importable."""
+    env = install(wheel, tmp_path_factory)
+    (site,) = (env / "lib").glob("python3*/site-packages")
+    (site / "_absent_extras.py").write_text(ABSENT)
+    (site / "zz-absent-extras.pth").write_text("import _absent_extras\n")
+    return env
+
+
+def test_the_base_install_runs_the_learner_the_loop_and_the_environment_and_names_a_missing_extra(
+    base_venv: Path, tmp_path: Path
+):
+    absent = _run(base_venv, tmp_path, "python", "-c", "import zenoh")
+    assert absent.returncode != 0 and "No module named 'zenoh'" in absent.stderr  # the extras really are out
+    library = (
+        "from curiobot.services.motivation.learner import Learner; import numpy as np; "
+        "learner = Learner(4, 1); "
+        "print(learner.observe(np.full(4, 0.5), np.full(1, 0.5)).region)"
+    )
+    gym = (
+        "import gymnasium, curiobot; env = gymnasium.make('curiobot/Pioneer-v0'); env.reset(seed=0); "
+        "print(env.step(env.action_space.sample())[0].shape)"
+    )
+    for code in (library, gym):
+        done = _run(base_venv, tmp_path, "python", "-c", code)
+        assert done.returncode == 0, done.stderr
+    run = _run(base_venv, tmp_path, "curiobot", "run", "--scenario", "reach_goal", "--steps", "50", "--json")
+    assert run.returncode == 0 and json.loads(run.stdout)["steps"] == 50, run.stderr
+    experiment = ("curiobot", "experiment", "--scenarios", "reach_goal", "--conditions", "random", "--seeds", "1")
+    swept = _run(base_venv, tmp_path, *experiment, "--out", "out", "--jobs", "1", "--quiet")
+    assert swept.returncode == 0, swept.stderr
+    assert (tmp_path / "out" / "results.csv").exists() and "no plots: matplotlib is not installed" in swept.stderr
+    for command, extra in ((("up", "--steps", "10"), "set"), (("report", "x.rrd"), "viz")):
+        refused = _run(base_venv, tmp_path, "curiobot", *command)
+        assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+        assert f"pip install 'curiobot[{extra}]'" in refused.stderr

@@ -28,6 +28,7 @@ from curiobot.experiment.matrix import (
 )
 from curiobot.flags import add_config_flag, positive_float, positive_int, seed_int
 from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
+from curiobot.shared.lazy import installed
 
 
 def _names(allowed: list[str] | tuple[str, ...], what: str):
@@ -186,6 +187,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     labels = [tables.label(c, v) for c in args.conditions for v in names]
     summary = tables.markdown(shown_rows, args.scenarios, args.conditions, command=_command(args), variants=names)
     (out / "summary.md").write_text(summary)
+    (out / "cells.json").write_text(json.dumps(tables.cells(shown_rows, args.scenarios, labels), indent=1))
+    if not installed("matplotlib"):
+        print(
+            "curiobot experiment: no plots: matplotlib is not installed (pip install 'curiobot[viz]')", file=sys.stderr
+        )
+        print(summary)
+        print(f"results: {out / 'results.csv'}")
+        return 0
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
     made += [p for p in (plots.plot_goal_room(shown_rows, labels, out), plots.plot_tradeoff_of(rows, out)) if p]
     gripping = [
@@ -212,7 +221,6 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if job.scenario == "full":
             scen = load_run_config(scenario="full").scenario
             made.append(plots.plot_path(trace, scen.world, scen.goal, out, f"A path in the full scenario ({title})"))
-    (out / "cells.json").write_text(json.dumps(tables.cells(shown_rows, args.scenarios, labels), indent=1))
     print(summary)
     for p in made:
         print(f"plot: {p}")

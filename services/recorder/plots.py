@@ -8,10 +8,12 @@ import numpy as np
 
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import Recording, splits_at
+from curiobot.shared.lazy import require
 
 
 def pyplot():  # noqa: ANN201 (matplotlib.pyplot)
-    """matplotlib's pyplot on the Agg backend, on first use."""
+    """matplotlib's pyplot on the Agg backend, on first use (``MissingExtra`` without curiobot[viz])."""
+    require("matplotlib")
     import matplotlib  # heavy (~0.3 s) and only for plots: not at module level
 
     matplotlib.use("Agg")

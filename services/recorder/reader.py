@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from curiobot.services.recorder import entities as E
+from curiobot.shared.lazy import require
 
 _COMPONENTS = ("scalars", "positions", "text", "strips")
 
@@ -35,6 +36,7 @@ class Recording:
 
 
 def load(path: str | Path) -> Recording:
+    require("rerun")  # curiobot[viz]
     from rerun.chunk import RrdReader  # heavy (~0.3 s): only reading a recording needs rerun
 
     path = Path(path)

@@ -16,13 +16,17 @@ from __future__ import annotations
 import asyncio
 import math
 import time
+from typing import TYPE_CHECKING
 
-from prompt_toolkit.application import Application
-from prompt_toolkit.buffer import Buffer
-from prompt_toolkit.filters import Condition
-from prompt_toolkit.key_binding import KeyBindings
-from prompt_toolkit.layout import HSplit, Layout, Window
-from prompt_toolkit.layout.controls import BufferControl, FormattedTextControl
+from curiobot.shared.lazy import installed, require
+
+if installed("prompt_toolkit") or TYPE_CHECKING:  # the process set's (curiobot[set]): TutorScreen says so when made
+    from prompt_toolkit.application import Application
+    from prompt_toolkit.buffer import Buffer
+    from prompt_toolkit.filters import Condition
+    from prompt_toolkit.key_binding import KeyBindings
+    from prompt_toolkit.layout import HSplit, Layout, Window
+    from prompt_toolkit.layout.controls import BufferControl, FormattedTextControl
 
 from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry, side
 from curiobot.shared.bins import MotorBins
@@ -41,6 +45,7 @@ class TutorScreen:
     ) -> None:
         """``allowed``: which of v, w and the gripper the run's scenario lets the robot use
         (bins are named by those only)."""
+        require("prompt_toolkit")
         self.client, self.bound = client, bound
         self.bins = bins or MotorBins(offset=0)
         self.allowed = allowed
