@@ -188,6 +188,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     summary = tables.markdown(shown_rows, args.scenarios, args.conditions, command=_command(args), variants=names)
     (out / "summary.md").write_text(summary)
     (out / "cells.json").write_text(json.dumps(tables.cells(shown_rows, args.scenarios, labels), indent=1))
+    gripping = [
+        trace for job, (_, trace) in zip(jobs, results_in_order) if trace is not None and job.scenario == "gripping"
+    ]
+    if gripping:  # Fig. 2's figures are data: written with or without the plots
+        found = events.lp_around_grips(gripping)
+        (out / "fig2.json").write_text(json.dumps({"condition": shown, **found}, indent=1) + "\n")
+        summary += f"\n### Fig. 2: learning progress around grips ({shown})\n\n{events.verdict(found)}\n"
+        (out / "summary.md").write_text(summary)
     if not installed("matplotlib"):
         print(
             "curiobot experiment: no plots: matplotlib is not installed (pip install 'curiobot[viz]')", file=sys.stderr
@@ -197,21 +205,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         return 0
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
     made += [p for p in (plots.plot_goal_room(shown_rows, labels, out), plots.plot_tradeoff_of(rows, out)) if p]
-    gripping = [
-        trace for job, (_, trace) in zip(jobs, results_in_order) if trace is not None and job.scenario == "gripping"
-    ]
     if gripping:
-        made.append(
-            plots.plot_closing(
-                gripping, out, f"Closing the gripper over the run (gripping, {shown}, {len(gripping)} seeds)"
-            )
-        )
-        found = events.lp_around_grips(gripping)
-        (out / "fig2.json").write_text(json.dumps({"condition": shown, **found}, indent=1) + "\n")
+        title = f"Closing the gripper over the run (gripping, {shown}, {len(gripping)} seeds)"
+        made.append(plots.plot_closing(gripping, out, title))
         title = f"LP of the grip's cell around grips (gripping, {shown}, {len(gripping)} seeds)"
         made.append(plots.plot_grip_lp(events.triggered_average(gripping), out, title))
-        summary += f"\n### Fig. 2: learning progress around grips ({shown})\n\n{events.verdict(found)}\n"
-        (out / "summary.md").write_text(summary)
     for job, (_, trace) in zip(jobs, results_in_order):
         if trace is None or job.seed != args.first_seed:
             continue
