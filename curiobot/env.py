@@ -26,12 +26,16 @@ the same commands give the same trajectory as the in-process loop (tested). The 
 the randomised ``PioneerReachRandom-v0`` and ``PioneerFullRandom-v0``, where the seed moves
 the start and the object (``RANDOMISED``). ``settings={"section.name": value}`` passes any
 setting through ``gymnasium.make``. ``render_mode="rgb_array"`` draws the arena, the path so
-far, the robot and the object.
+far, the robot and the object; ``"human"`` sends that frame to a Rerun viewer at every reset
+and step.
 """
 
 from __future__ import annotations
 
 import math
+import socket
+import urllib.parse
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -47,6 +51,7 @@ from curiobot.services.world.core import WorldCore
 from curiobot.shared.config import RunConfig, Scenario, WorldConfig, load_run_config
 from curiobot.shared.events import goal_reached
 from curiobot.shared.layout import MOTOR_NAMES, SENSOR_DIM, SENSOR_NAMES, denormalise_motor
+from curiobot.shared.lazy import lazy_import
 from curiobot.shared.messages import Learning, Percept, Raw
 from curiobot.shared.worlds import OBSTACLE, footprint, load_arena
 
@@ -78,14 +83,15 @@ class PioneerEnv(gymnasium.Env):
     ``scenario``: ``full``, ``reach_goal`` or ``gripping`` (deploy/scenarios, or a scenario
     file); ``config``: overlays stacked on deploy/curiobot.toml, as ``--config`` takes them;
     ``settings``: ``{"section.name": value}`` on top, as ``--set`` takes them (e.g.
-    ``{"world.start_jitter": 0.5}``); ``render_mode``: None or ``"rgb_array"``; ``reward``:
+    ``{"world.start_jitter": 0.5}``); ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (each
+    frame to a Rerun viewer at ``viewer``, by default ``VIEWER``); ``reward``:
     ``"extrinsic"`` (eq. 1's extrinsic events) or ``"none"`` (always 0). Observations,
     actions, rewards and episode ends are as the module says; ``sensor_names`` and
     ``motor_names`` name the observation's and the action's dimensions. A ValueError names a
     bad ``render_mode``, ``reward`` or setting.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
     sensor_names: tuple[str, ...] = SENSOR_NAMES
     """the observation's 25 dimensions, in order (``curiobot.shared.layout``)."""
     motor_names: tuple[str, ...] = MOTOR_NAMES
@@ -98,9 +104,19 @@ class PioneerEnv(gymnasium.Env):
         render_mode: str | None = None,
         reward: str = "extrinsic",
         settings: Mapping[str, Any] | None = None,
+        viewer: str | None = None,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode {render_mode!r}: only 'rgb_array' (or None)")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode {render_mode!r}: one of {', '.join(self.metadata['render_modes'])} (or None)"
+            )
+        if viewer is not None and render_mode != "human":
+            raise ValueError("viewer is for render_mode='human'")
+        self.viewer = viewer
+        """``render_mode="human"``: the Rerun viewer's gRPC address each frame goes to (None:
+        ``VIEWER``, where a viewer started with ``rerun`` listens). Frames sent while no
+        viewer listens there are dropped, as Rerun drops them."""
+        self._rec: Any = None
         if reward not in REWARDS:
             raise ValueError(f"reward {reward!r}: one of {', '.join(REWARDS)}")
         self.config, self.scenario_name, self.render_mode, self.reward_kind = config, scenario, render_mode, reward
@@ -135,6 +151,7 @@ class PioneerEnv(gymnasium.Env):
         self._path = [(raw.pose[0], raw.pose[1])]
         percept = self._percept(raw)
         self._score(percept)  # the first fiducial reading is the baseline of its progress
+        self._show(raw.t)
         return self._obs(percept), self._info(raw, percept)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -151,14 +168,48 @@ class PioneerEnv(gymnasium.Env):
         self._succeeded |= goal_reached(raw, sc.goal_event)
         terminated = bool(sc.end_at_goal and goal_reached(raw, sc.goal_event))
         truncated = bool(raw.t >= sc.step_limit and not terminated)
+        self._show(raw.t)
         return self._obs(percept), reward, terminated, truncated, self._info(raw, percept)
 
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"`` an RGB image (height x width x 3, uint8) of the
-        arena, the path so far and the robot; else None."""
-        if self.render_mode != "rgb_array":
-            return None
-        return draw(self._arena, self._path, self._world, self.cfg)
+        arena, the path so far and the robot; with ``"human"`` the same image goes to a
+        Rerun viewer at every reset and step (needs curiobot[viz]), and this returns None;
+        else None."""
+        if self.render_mode == "rgb_array":
+            return draw(self._arena, self._path, self._world, self.cfg)
+        if self.render_mode == "human" and self._world is not None:
+            self._show(self._world.t)
+        return None
+
+    def close(self) -> None:
+        """Send the last frames to the viewer and let it go."""
+        if self._rec:
+            self._rec.flush()
+            self._rec.disconnect()
+            self._rec = None
+        super().close()
+
+    def _show(self, t: int) -> None:
+        if self.render_mode != "human":
+            return
+        rr = lazy_import("rerun")
+        if self._rec is None:
+            viewer = self.viewer or VIEWER
+            if not _listening(viewer):  # said once; the env runs on (Rerun would try for seconds at each flush)
+                warnings.warn(
+                    f"no Rerun viewer at {viewer}: render_mode='human' shows nothing (start one with `rerun`, "
+                    "or pass viewer=ADDRESS)",
+                    stacklevel=3,
+                )
+                self._rec = False
+                return
+            self._rec = rr.RecordingStream("curiobot-env", recording_id=f"{self.scenario_name}-{id(self):x}")
+            self._rec.connect_grpc(viewer)
+        if self._rec is False:
+            return
+        self._rec.set_time("step", sequence=t)
+        self._rec.log("env/frame", rr.Image(draw(self._arena, self._path, self._world, self.cfg)))
 
     # --- the pieces ---------------------------------------------------------------
     def _percept(self, raw: Raw) -> Percept:
@@ -189,6 +240,18 @@ class PioneerEnv(gymnasium.Env):
         }
 
 
+def _listening(url: str) -> bool:
+    """Whether something accepts connections where ``url`` (a Rerun gRPC address) points."""
+    where = urllib.parse.urlparse(url.removeprefix("rerun+"))
+    try:
+        with socket.create_connection((where.hostname or "127.0.0.1", where.port or 9876), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+VIEWER = "rerun+http://127.0.0.1:9876/proxy"
+"""where ``render_mode="human"`` sends its frames by default: Rerun's viewer started with ``rerun``."""
 WIDTH = 480
 """width of a rendered frame, pixels (the height follows the arena's aspect)."""
 COLOURS = {"floor": (245, 245, 245), "wall": (77, 77, 77), "obstacle": (44, 160, 44), "path": (31, 119, 180)}

@@ -118,7 +118,64 @@ def test_rewards_come_from_the_hub_and_rgb_array_draws_the_world():
 
 
 def test_bad_arguments_say_what_is_wrong():
-    with pytest.raises(ValueError, match="render_mode 'human'"):
-        PioneerEnv(render_mode="human")
+    with pytest.raises(ValueError, match="render_mode 'window'"):
+        PioneerEnv(render_mode="window")
+    with pytest.raises(ValueError, match="viewer is for render_mode='human'"):
+        PioneerEnv(render_mode="rgb_array", viewer="rerun+http://127.0.0.1:9876/proxy")
     with pytest.raises(ValueError, match="reward 'lp'"):
         PioneerEnv(reward="lp")
+
+
+@pytest.mark.integration
+def test_human_mode_sends_every_frame_to_a_rerun_viewer(tmp_path):
+    """A viewer stand-in: the rerun CLI hosting the gRPC server an SDK connects to and saving
+    what comes, with no window."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from rerun.chunk import RrdReader
+
+    from tests.conftest import free_port
+
+    port, saved = free_port(), tmp_path / "frames.rrd"
+    rerun = str(Path(sys.executable).parent / "rerun")
+    server = subprocess.Popen([rerun, "--save", str(saved), "--bind", "127.0.0.1", "--port", str(port)])
+    try:
+        from curiobot.env import _listening
+
+        deadline = time.monotonic() + 60
+        while not _listening(f"rerun+http://127.0.0.1:{port}/proxy"):
+            assert time.monotonic() < deadline and server.poll() is None, "the rerun server did not start"
+            time.sleep(0.1)
+        env = gymnasium.make(
+            ENV_ID, scenario="reach_goal", render_mode="human", viewer=f"rerun+http://127.0.0.1:{port}/proxy"
+        )
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step(np.array([1.0, 0.5, 0.5], dtype=np.float32))
+        assert env.render() is None
+        env.close()
+    finally:
+        server.send_signal(signal.SIGINT)
+        server.wait(timeout=30)
+    steps = set()
+    for chunk in RrdReader(saved).stream():
+        if str(chunk.entity_path).lstrip("/") == "env/frame":
+            batch = chunk.to_record_batch()
+            if "step" in batch.schema.names:
+                steps.update(batch.column("step").to_pylist())
+    assert steps == set(range(6))  # reset's frame and each step's
+
+
+def test_human_mode_without_a_viewer_says_so_once_and_runs_on(recwarn):
+    from tests.conftest import free_port
+
+    env = PioneerEnv(scenario="reach_goal", render_mode="human", viewer=f"rerun+http://127.0.0.1:{free_port()}/proxy")
+    env.reset(seed=0)
+    env.step(np.array([1.0, 0.5, 0.5], dtype=np.float32))
+    env.close()
+    said = [str(w.message) for w in recwarn if "no Rerun viewer" in str(w.message)]
+    assert len(said) == 1 and "start one with `rerun`" in said[0]
