@@ -632,3 +632,17 @@ def test_with_corner_sonars_what_a_corner_sees_in_the_bodys_way_bounds_the_speed
             s[i] = 0.3 / world.sonar_range  # 30 cm along a 50° beam: beside the body, not in its way
             assert corner_clearance(tuple(s), ahead, world) == float("inf")
             assert safe_translational(v, tuple(s), corners, world) == v
+
+
+def test_an_input_of_a_step_already_answered_changes_nothing_and_gets_the_same_answer():
+    """Issue 33: a learning or reward message about a step action has answered (a repeat, or
+    a forgery inside the bus's window) is not taken into the mirror."""
+    cfg = load_run_config(scenario="gripping", condition="extrinsic")
+    core = ActionCore(cfg.action, cfg.world, cfg.scenario, condition("extrinsic", cfg.rewards), 0)
+    answered = _drive(core, 5)[-1]
+    lp, terms = dict(core.mirror.lp), dict(core.mirror.terms)
+    for t in (3, 4):
+        forged = Learning(t=t, region=0, error=9.0, mean_error=9.0, lp=9.0, region_count=1)
+        said = core.on_learning(forged) + core.on_rewards(Rewards(t=t, region=0, terms=(RewardTerm(0, "grip", 9.0),)))
+        assert said == ([answered, answered] if t == 4 else [])
+    assert core.mirror.lp == lp and core.mirror.terms == terms

@@ -265,3 +265,16 @@ def test_a_reward_under_the_scripted_tutors_name_from_another_user_does_not_pass
 def test_without_a_judging_tutor_the_hub_does_not_wait():
     core = RewardsCore(RewardsConfig())
     assert step(core, 1, region=0).t == 1
+
+
+def test_an_input_of_a_step_already_joined_changes_nothing():
+    """Issue 33: a percept and a learning message of an old step (a forgery inside the bus's
+    window) make no second answer for it and change neither its exemplar nor the histories."""
+    core = RewardsCore(RewardsConfig())
+    for t in range(4):
+        step(core, t, region=0)
+    s_before, histories = dict(core._s), {k: h.copy() for k, h in core.histories.items()}
+    assert core.on_percept(Percept(t=2, s=(0.9,) * 25, grip=True)) == []
+    assert core.on_learning(learning(2, region=0)) == []
+    assert core._s == s_before and core.histories.keys() == histories.keys()
+    assert all(core.histories[k].events == h.events for k, h in histories.items())

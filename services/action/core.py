@@ -57,12 +57,20 @@ class ActionCore:
         return self._join(msg.t, "percept", msg)
 
     def on_learning(self, msg: Learning) -> list[Motor]:
-        self.mirror.on_learning(msg)
+        if not self._answered(msg.t):
+            self.mirror.on_learning(msg)
         return self._join(msg.t, "learning", msg)
 
     def on_rewards(self, msg: Rewards) -> list[Motor]:
-        self.mirror.on_rewards(msg)
+        if not self._answered(msg.t):
+            self.mirror.on_rewards(msg)
         return self._join(msg.t, "rewards", msg)
+
+    def _answered(self, t: int) -> bool:
+        """Whether step t is one this core has answered: every input of it came before the
+        answer (one key keeps its order), so another one is a repeat or a forgery and changes
+        nothing (``_join`` repeats the answer)."""
+        return self._last is not None and t <= self._last.t
 
     def on_regions(self, table: RegionTable) -> list[Motor]:
         self.mirror.load(table)

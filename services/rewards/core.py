@@ -85,13 +85,22 @@ class RewardsCore:
 
     # --- inputs --------------------------------------------------------------------
     def on_percept(self, msg: Percept) -> list[Rewards | TutorAck]:
+        if self._answered(msg.t):
+            return self._join(msg.t)
         self._percepts[msg.t] = msg
         self._s[msg.t] = msg.s
         return self._join(msg.t)
 
     def on_learning(self, msg: Learning) -> list[Rewards | TutorAck]:
-        self._learning[msg.t] = msg
+        if not self._answered(msg.t):
+            self._learning[msg.t] = msg
         return self._join(msg.t)
+
+    def _answered(self, t: int) -> bool:
+        """Whether step t is one this hub has joined: its percept and learning came before
+        (one key keeps its order), so another one is a repeat or a forgery and changes
+        nothing (``_join`` repeats the answer, or says nothing for an older step)."""
+        return self._last is not None and t <= self._last.t
 
     def on_motor(self, msg: Motor) -> list[Rewards | TutorAck]:
         """M(t), to know the exemplar SM(t) a later tutor reward may be about."""
@@ -191,10 +200,9 @@ class RewardsCore:
     # --- the step ------------------------------------------------------------------
     def _join(self, t: int) -> list[Rewards | TutorAck]:
         if self._last is not None and t == self._last.t:
-            # A re-published input of the step already done: repeat the answer.
-            self._percepts.pop(t, None)
-            self._learning.pop(t, None)
-            return [self._last]
+            return [self._last]  # a re-published input of the step already done: repeat the answer
+        if self._last is not None and t < self._last.t:
+            return []  # a step long done
         if t not in self._percepts or t not in self._learning or not self._judged_up_to(t):
             return []
         percept, learning = self._percepts.pop(t), self._learning.pop(t)
