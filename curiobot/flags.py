@@ -194,6 +194,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def nonnegative_float(text: str) -> float:
+    """A finite number, 0 or more (weights)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number, 0 or more")
+    return value
+
+
 def seed_int(text: str) -> int:
     return _whole_number(text, 0, "seed {} must be 0 or more")
 
@@ -284,13 +295,18 @@ def running_set_run(run_dir: str | Path | None) -> dict[str, Any]:
 
 
 def open_bus(
-    args: argparse.Namespace, robot: str, wait: float = 0.0, discover: bool = False, user: str = OBSERVER
+    args: argparse.Namespace,
+    robot: str,
+    wait: float = 0.0,
+    discover: bool = False,
+    user: str = OBSERVER,
+    ahead: int | None = None,
 ) -> ZenohBus:
     """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
     ``discover``, and neither --connect nor --zenoh, the running set's own endpoint. A session
     to the running set's router (found, or named by --connect) logs in with the set's own
     credentials, as ``user``, unless --secure names others, and belongs to its run
-    (``ZenohBus.run``)."""
+    (``ZenohBus.run``); ``ahead``: its step window."""
     connect = args.connect
     secure = getattr(args, "secure", None)
     run_dir = getattr(args, "run_dir", None)
@@ -300,7 +316,6 @@ def open_bus(
     ours = bool(connect) and connect == found
     if secure is None and ours:
         secure = running_set_secure(run_dir)
-    bus = open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user)
-    if ours:  # its commands carry the run's token, and commands of another run stop nothing here
-        bus.run = str(running_set_run(run_dir).get("run_id", ""))
-    return bus
+    # a session of the running set's own carries its run's token: commands of another run stop nothing here
+    run = str(running_set_run(run_dir).get("run_id", "")) if ours else ""
+    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user, ahead=ahead, run=run)

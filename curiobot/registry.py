@@ -20,7 +20,7 @@ import numpy as np
 from curiobot.services.action.conditions import condition
 from curiobot.services.action.core import ActionCore
 from curiobot.services.action.node import action_node
-from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.fusion.core import FusionCore
 from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.node import motivation_node
 from curiobot.services.motivation.progress import progress_for
@@ -32,7 +32,7 @@ from curiobot.services.world.node import Lockstep, Realtime, WorldClock, WorldNo
 from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.bus import Bus
-from curiobot.shared.config import ConfigError, RunConfig
+from curiobot.shared.config import ConfigError, FusionConfig, RunConfig
 from curiobot.shared.keys import flood_limits
 from curiobot.shared.node import Node, Service
 from curiobot.shared.router import run_router
@@ -128,7 +128,7 @@ def _world(cfg: RunConfig, seeds: Seeds) -> Service:
 
 
 def _fusion(cfg: RunConfig, seeds: Seeds) -> Service:
-    core = FusionCore(FusionConfig(cfg.world, cfg.scenario.goal_event))
+    core = FusionCore(FusionConfig.of(cfg))
     return Service("fusion", core, {m.Raw: core.on_raw})
 
 

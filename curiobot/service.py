@@ -61,9 +61,8 @@ def cmd_service(args: argparse.Namespace) -> int:
     )
     spec = registry.spec(args.name)
     cfg = run_config(args)
-    bus = open_bus(args, args.robot or cfg.robot, wait=20.0, user=spec.name) if spec.needs_bus else None
-    if bus is not None:
-        bus.ahead = STEP_WINDOW[args.mode]
+    robot, window = args.robot or cfg.robot, STEP_WINDOW[args.mode]
+    bus = open_bus(args, robot, wait=20.0, user=spec.name, ahead=window) if spec.needs_bus else None
     try:
         return exit_now(_serve(args, spec, cfg, bus), bus)
     except OSError as exc:

@@ -93,6 +93,21 @@ class Bus(Protocol):
     def close(self) -> None:
         """Release everything; the bus is unusable afterwards."""
 
+    @property
+    def newest(self) -> int:
+        """The newest step this bus has delivered, its step window's anchor (-1: none, or no window)."""
+        ...
+
+    @property
+    def handled_upto(self) -> int | None:
+        """The journal's ``written`` as of the last record delivered, when the bus journals on
+        arrival (else None: every journalled record has been handled)."""
+        ...
+
+    def resume_clock(self, t: int) -> None:
+        """A restarted service's newest step from its checkpoint (a bus without a step window
+        ignores it)."""
+
 
 class LocalBus:
     """In-process, single-threaded, deterministic FIFO delivery.
@@ -175,6 +190,17 @@ class LocalBus:
         self._queue.clear()
         self._alive.clear()
 
+    @property
+    def newest(self) -> int:
+        return -1  # no step window: every message is delivered in order
+
+    @property
+    def handled_upto(self) -> int | None:
+        return None  # no journal of its own
+
+    def resume_clock(self, t: int) -> None:
+        pass
+
 
 ZENOH_RUNTIME = (
     "(rx: (handover: app), acc: (handover: app), net: (handover: app), tx: (handover: app), app: (worker_threads: 1))"
@@ -246,8 +272,16 @@ class ZenohBus:
     """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
 
     def __init__(
-        self, keys: Keys | None = None, config: Any = None, *, inbox: int = 4096, user: str = "observer"
+        self,
+        keys: Keys | None = None,
+        config: Any = None,
+        *,
+        inbox: int = 4096,
+        user: str = "observer",
+        ahead: int | None = None,
+        run: str = "",
     ) -> None:
+        """``ahead``: the step window (see the attribute); ``run``: the run this bus belongs to."""
         self._zenoh = zenoh
         self.keys = keys or Keys()
         self.user = user
@@ -276,9 +310,9 @@ class ZenohBus:
         self._handled_upto = 0
         """which of this process's journal records (its ``written`` then) was the last to be
         delivered, when journalling on arrival: those after it wait in the inbox."""
-        self.ahead: int | None = None
+        self.ahead = ahead
         """refuse a message whose step is more than this many steps ahead of the newest step
-        this bus has delivered (None: no window; a service sets it, see ``STEP_WINDOW``)."""
+        this bus has delivered (None: no window; a service's, see ``STEP_WINDOW``)."""
         self._newest = -1
         self._ahead_runs: dict[type, list[int]] = {}
         self._polled: list[tuple[type, Any]] = []
@@ -287,7 +321,7 @@ class ZenohBus:
         """when each message arrived (the zenoh callback's start and end), was delivered (the
         loop's decode, journal and handlers) and each publish (start, encoded, put): ``TRACE_ENV``."""
         self._name = "observer"
-        self.run = ""
+        self.run = run
         """the run this bus belongs to (``up``'s token, ``Control.run``): every ``Control`` it
         publishes carries it, and one that names another run is refused (empty: no check)."""
 
@@ -694,11 +728,14 @@ def open_zenoh_bus(
     inbox: int = 200_000,
     secure: Path | str | None = None,
     user: str = "observer",
+    ahead: int | None = None,
+    run: str = "",
 ) -> ZenohBus:
     """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
     may start before its router); an unreachable router is then a one-line ConfigError.
     With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``user``; a
-    router that is there but refuses the login is a one-line ConfigError at once."""
+    router that is there but refuses the login is a one-line ConfigError at once. ``ahead``
+    and ``run``: the bus's step window and run (``ZenohBus``)."""
     deadline = time.monotonic() + wait
     refused_since: float | None = None
     while True:
@@ -710,7 +747,7 @@ def open_zenoh_bus(
         if secure is not None:
             secure_client(conf, Path(secure), user, endpoints)
         try:
-            return ZenohBus(Keys(robot), conf, inbox=inbox, user=user)
+            return ZenohBus(Keys(robot), conf, inbox=inbox, user=user, ahead=ahead, run=run)
         except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
             where = ", ".join(endpoints) or str(zenoh_file or DEFAULT_ZENOH_CONFIG)
             now = time.monotonic()

@@ -27,11 +27,14 @@ from __future__ import annotations
 import logging
 import pickle
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .files import replace_atomically
 from .journal import Journal
 from .node import Node
+
+if TYPE_CHECKING:
+    from .bus import Bus
 
 log = logging.getLogger("curiobot.checkpoint")
 MAGIC = b"curiobot core checkpoint 1\n"
@@ -46,13 +49,13 @@ def _kind(core: Any) -> str:
     return f"{cls.__module__}.{cls.__qualname__}"
 
 
-def position(journal: Journal | None, bus: object = None) -> dict[str, int]:
+def position(journal: Journal | None, bus: Bus | None = None) -> dict[str, int]:
     """What a checkpoint records beside a core: the journal generation and how many of its
     records the core has handled (all of them, unless the bus journals on arrival: then
     those up to the last it delivered), and the bus's newest step (its step window's anchor)."""
-    out = {"newest": getattr(bus, "newest", -1)}
+    out = {"newest": bus.newest if bus is not None else -1}
     if journal is not None:
-        upto = getattr(bus, "handled_upto", None)
+        upto = bus.handled_upto if bus is not None else None
         records = journal.count if upto is None else journal.handled(upto)
         out |= {"journal_generation": journal.generation, "journal_records": records}
     return out
@@ -64,7 +67,7 @@ def new_generation(journal: Journal, saved: dict[str, Any]) -> None:
     journal.reset(journal.generation + 1, keep_after=int(saved["journal_records"]))
 
 
-def resume_position(saved: dict[str, Any], journal: Journal | None, bus: object = None) -> int:
+def resume_position(saved: dict[str, Any], journal: Journal | None, bus: Bus | None = None) -> int:
     """The other half: tell ``journal`` which of its records the checkpoint holds (the same
     generation: killed before the new one began) and restore the bus's step window, so it
     holds from the first message on; returns the newest step. CheckpointError, before
@@ -77,7 +80,7 @@ def resume_position(saved: dict[str, Any], journal: Journal | None, bus: object 
             )
         journal.skip = records if generation == journal.generation else 0
     newest = int(saved.get("newest", -1))
-    if hasattr(bus, "resume_clock"):  # ZenohBus
+    if bus is not None:
         bus.resume_clock(newest)
     return newest
 
@@ -90,7 +93,7 @@ def _state(core: Any) -> dict[str, Any]:
     return state
 
 
-def save(core: Any, path: Path, journal: Journal, bus: object = None, **extra: Any) -> None:
+def save(core: Any, path: Path, journal: Journal, bus: Bus | None = None, **extra: Any) -> None:
     """Snapshot ``core`` with its ``position`` (and ``extra``, read back by ``read``), then
     start a new journal generation (a full disk keeps the last good checkpoint and its journal)."""
     saved = {"core": _kind(core), "state": _state(core), **position(journal, bus), **extra}
@@ -120,7 +123,7 @@ def read(path: Path, core: Any) -> dict[str, Any]:
     return dict(saved)
 
 
-def restore(core: Any, saved: dict[str, Any], journal: Journal, bus: object = None) -> int:
+def restore(core: Any, saved: dict[str, Any], journal: Journal, bus: Bus | None = None) -> int:
     """Put a checkpoint ``read`` back into ``core`` and its position (``resume_position``);
     returns the newest step."""
     newest = resume_position(saved, journal, bus)
@@ -132,7 +135,7 @@ def restore(core: Any, saved: dict[str, Any], journal: Journal, bus: object = No
     return newest
 
 
-def load(core: Any, path: Path, journal: Journal, bus: object = None) -> int:
+def load(core: Any, path: Path, journal: Journal, bus: Bus | None = None) -> int:
     """Restore ``core`` from ``path`` and its position (``resume_position``); returns the
     newest step. CheckpointError if the file is not this core's."""
     return restore(core, read(path, core), journal, bus)

@@ -409,6 +409,20 @@ class RunConfig:
     """the [tutor] section."""
 
 
+@dataclass(frozen=True)
+class FusionConfig:
+    """What fusion needs to know of the world and the scenario (no section of its own)."""
+
+    world: WorldConfig
+    goal_event: str = "grip"
+    """'grip' (the object is gripped) or 'beam' (the object breaks a gripper beam)."""
+
+    @classmethod
+    def of(cls, cfg: RunConfig) -> FusionConfig:
+        """A run's: its world and its scenario's goal event."""
+        return cls(cfg.world, cfg.scenario.goal_event)
+
+
 def from_dict(cls: Any, data: dict[str, Any], where: str) -> Any:
     """Build a config dataclass from a TOML table, rejecting unknown keys and bad types."""
     hints = typing.get_type_hints(cls)

@@ -180,7 +180,8 @@ def test_safety_filter_bounds_forward_and_backward_speed():
 
 
 def test_safety_filter_in_closed_loop_never_approaches_a_wall_faster_than_its_bound():
-    from curiobot.services.fusion.core import FusionConfig, FusionCore
+    from curiobot.services.fusion.core import FusionCore
+    from curiobot.shared.config import FusionConfig
 
     world = world_with(walls=[(3.0, -3.0, 3.0, 3.0)])
     fusion = FusionCore(FusionConfig(world.cfg))

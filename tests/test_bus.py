@@ -396,8 +396,8 @@ def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path)
         # the forgery within SHED_AHEAD too: journalled as it came; the one beyond it was
         # dropped as it arrived, before the journal
         assert rx.journal.written == 11
-    with ZenohBus(Keys("rep"), zenoh_config(mode="peer", listen=[], connect=[])) as again:
-        again.journal, again.journal_arrivals, again.ahead = Journal(path), True, 2
+    with ZenohBus(Keys("rep"), zenoh_config(mode="peer", listen=[], connect=[]), ahead=2) as again:
+        again.journal, again.journal_arrivals = Journal(path), True
         replayed: list[int] = []
         again.subscribe(m.Motor, lambda msg: replayed.append(msg.t))
         assert again.replay() == 10 and replayed == list(range(10))

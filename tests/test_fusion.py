@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.fusion.core import FusionCore
 from curiobot.services.world.core import WorldCore
-from curiobot.shared.config import WorldConfig, load_run_config
+from curiobot.shared.config import FusionConfig, WorldConfig, load_run_config
 from curiobot.shared.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
 from curiobot.shared.messages import Blob, Fiducial, Raw
 

@@ -2,23 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from curiobot.shared.config import WorldConfig
+from curiobot.shared.config import FusionConfig
 from curiobot.shared.events import goal_reached
 from curiobot.shared.messages import Percept, Raw
 
 _PRIORITY = ("wall", "obstacle", "goal")
 """what a collision is 'with' when several things touch: the goal only if alone."""
-
-
-@dataclass(frozen=True)
-class FusionConfig:
-    """What fusion needs to know of the world and the scenario."""
-
-    world: WorldConfig
-    goal_event: str = "grip"
-    """'grip' (the object is gripped) or 'beam' (the object breaks a gripper beam)."""
 
 
 class FusionCore:
