@@ -35,6 +35,7 @@ nav:
   - The paper and curiobot: paper.md
   - Research log: research-log.md
   - Benchmarks: benchmarks.md
+  - Changing curiobot: contributing.md
 markdown_extensions:
   - tables
   - admonition

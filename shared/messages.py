@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import reward_kinds
 from .layout import GRIPPER_COMMANDS, SENSOR_DIM, SM_DIM
 
 MAX_STEP = 2**30
@@ -44,7 +45,8 @@ INT_BOUNDS: dict[str, tuple[int, int]] = {
 UNSET_STEP = {"min": -1, "max": MAX_STEP}
 """metadata of a step field that may be -1: the sender does not know the step yet."""
 
-REWARD_KINDS = ("collision", "grip", "fiducial", "tutor")
+REWARD_KINDS = reward_kinds.NAMES
+"""the kinds a reward event or term may name: the table's (``shared/reward_kinds.py``)."""
 CONTROL_COMMANDS = ("reset", "pause", "resume", "stop")
 TUTOR_USER = "tutor"
 """the user the scripted tutor logs in as (its service's name)."""
@@ -291,7 +293,7 @@ class RewardEvent:
     """An extrinsic reward earned during step t (before weighting)."""
 
     kind: str = choice(*REWARD_KINDS)
-    """collision, grip, fiducial or tutor."""
+    """one of ``REWARD_KINDS`` (collision, grip, fiducial or tutor)."""
     value: float = 0.0
     """the reward before its weight alpha (e.g. -1 for a collision)."""
 
@@ -303,7 +305,7 @@ class RewardTerm:
     region: int
     """the leaf region whose history the reward went to."""
     kind: str = choice(*REWARD_KINDS)
-    """collision, grip, fiducial or tutor."""
+    """one of ``REWARD_KINDS`` (collision, grip, fiducial or tutor)."""
     value: float = 0.0
     """eq. 2's discounted sum of that history at step t."""
     bin: int = 0

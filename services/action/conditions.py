@@ -1,7 +1,8 @@
 """The reward settings (conditions): what a region is worth to action selection.
 
-Eq. 1 over the kinds a condition admits: intrinsic (LP only), extrinsic (+ collision,
-grip, fiducial), interactive (+ tutor). The baselines: max_error (IAC's MAX: the
+Eq. 1 over the kinds a condition admits (``shared/reward_kinds.py``): intrinsic (LP only),
+extrinsic (+ the extrinsic kinds: collision, grip, fiducial), interactive (+ every kind: the
+tutor's too). The baselines: max_error (IAC's MAX: the
 region with the highest mean error) and random (no greedy choice at all).
 """
 
@@ -14,6 +15,7 @@ from functools import cached_property
 from typing import Protocol
 
 from curiobot.services.action.mirror import RegionMirror
+from curiobot.shared import reward_kinds
 from curiobot.shared.config import RewardsConfig
 
 
@@ -31,7 +33,8 @@ class RewardSum:
     @cached_property
     def alphas(self) -> tuple[tuple[str, float], ...]:
         """(kind, alpha_kind) of the admitted kinds (looked up once, not per value)."""
-        return tuple((kind, float(getattr(self.rewards, f"alpha_{kind}"))) for kind in self.kinds)
+        weight = {k.name: k for k in reward_kinds.KINDS}
+        return tuple((kind, weight[kind].alpha(self.rewards)) for kind in self.kinds)
 
     def value(self, mirror: RegionMirror, rid: int, b: int, t: int) -> float:
         cell = (rid, b)
@@ -88,11 +91,11 @@ class Valuation(Protocol):
 
 def condition(name: str, rewards: RewardsConfig) -> Valuation:
     """The valuation of a condition name (chosen once, at the entry point)."""
-    extrinsic = ("collision", "grip", "fiducial")
+    extrinsic, every = reward_kinds.extrinsic(), tuple(k.name for k in reward_kinds.KINDS)
     table: dict[str, Callable[[], Valuation]] = {
         "intrinsic": lambda: RewardSum("intrinsic", (), rewards),
         "extrinsic": lambda: RewardSum("extrinsic", extrinsic, rewards),
-        "interactive": lambda: RewardSum("interactive", extrinsic + ("tutor",), rewards),
+        "interactive": lambda: RewardSum("interactive", every, rewards),
         "max_error": MaxError,
         "random": RandomActions,
     }

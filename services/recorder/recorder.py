@@ -21,6 +21,7 @@ import numpy as np
 
 from curiobot.services.recorder import entities as E
 from curiobot.shared import messages as m
+from curiobot.shared import reward_kinds
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.config import RunConfig
 from curiobot.shared.layout import (
@@ -94,13 +95,6 @@ BODY_OUTLINE = np.array([(REAR_X, -HALF_W), (FRONT_X, -HALF_W), (FRONT_X, HALF_W
 """the body's corners in the robot frame."""
 Y_UP = (1.0, -1.0, 1.0)
 """Rerun's 2D view draws y down (image convention); the world is drawn y up, as in `report`."""
-REWARD_COLOURS = {
-    "fiducial": [60, 110, 220],
-    "grip": [40, 170, 70],
-    "collision": [200, 40, 40],
-    "tutor": [250, 190, 60],
-}
-"""one colour per reward kind in the Rewards view (the tutor's credited reward lighter than its sent one)."""
 PATH_OLD, PATH_LAST, PATH_NEW = np.array([190, 215, 250]), np.array([105, 140, 220]), np.array([20, 70, 190])
 """the path's colours: older chunks, the chunk before the newest, the newest."""
 
@@ -147,6 +141,8 @@ class Recorder:
         (``curiobot.services.recorder.node.finalise``)."""
         self.cfg = cfg
         self.path = path
+        self._colours = reward_kinds.colours()
+        """each reward kind's colour in the Rewards view (the tutor's credited reward lighter than its sent one)."""
         path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream("curiobot", recording_id=f"{cfg.scenario.name}-{cfg.condition}-{cfg.seed}")
         if live_port is None:
@@ -431,7 +427,7 @@ class Recorder:
             entity = f"{E.REWARD_EVENTS}/{ev.kind}"
             if entity not in self._styled:
                 self._styled.add(entity)
-                colour = REWARD_COLOURS.get(ev.kind, [150, 150, 150])
+                colour = self._colours.get(ev.kind, (150, 150, 150))
                 self.rec.log(entity, rr.SeriesPoints(names=[ev.kind], colors=[colour], marker_sizes=[3.0]), static=True)
             self._add(entity, "scalars", msg.t, (ev.value,))
 

@@ -2,13 +2,12 @@
 
 Per step t it joins ``percept(t)`` (the events) with ``learning(t)`` (the region and
 motor bin of SM(t-1), and any split) and returns ``rewards(t)``: the events earned,
-the (region, bin) they went to and the eq.-2 terms that changed. Kinds: collision (a
-penalty; touching the goal object is not penalised), grip, fiducial progress and
-tutor. Fiducial progress reads the paper's "differences of the successive x and y
-distances" one of two ways (``fiducial_reward``): the decrease of the distance
-sqrt(x² + y²) between successive sightings (default: zero for a rotation on the
-spot), or the decrease of |x| plus the decrease of |y| (``xy``, the first reading:
-it pulls a rotating robot toward a bearing of ±90°, the edge of the finder's view).
+the (region, bin) they went to and the eq.-2 terms that changed. The kinds and the rules
+that earn them are the table of ``shared/reward_kinds.py``: collision (a penalty; touching
+the goal object is not penalised), grip, fiducial progress (the decrease of the distance
+sqrt(x² + y²) between successive sightings by default, or of |x| plus |y| with
+``fiducial_reward = "xy"``, the first reading: it pulls a rotating robot toward a bearing of
+±90°, the edge of the finder's view) and tutor.
 
 Tutor rewards are checked when they arrive. One that names the step it judged
 (``about``) is credited to that step's (region, bin) — to the child holding the
@@ -27,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from curiobot.services.rewards.history import RewardHistory
+from curiobot.shared import reward_kinds
 from curiobot.shared.config import RewardsConfig, WorldConfig
 from curiobot.shared.layout import normalise_motor
 from curiobot.shared.messages import (
@@ -42,6 +42,7 @@ from curiobot.shared.messages import (
     TutorReward,
     TutorSeen,
 )
+from curiobot.shared.reward_kinds import TUTOR
 
 Key = tuple[int, int, str]
 """(region, motor bin, reward kind)."""
@@ -70,7 +71,8 @@ class RewardsCore:
         """tutor rewards about a step the hub has not reached yet."""
         self._credited: list[tuple[int, int, int, float]] = []
         """(about, region, bin, value) credited between steps, reported in the next rewards."""
-        self._last_fiducial: tuple[float, float] | None = None
+        self.rules = [(k.name, k.rule(cfg)) for k in reward_kinds.KINDS if k.rule is not None]
+        """(kind, rule) of every kind a percept earns (``shared/reward_kinds.py``), in the table's order."""
         self._last: Rewards | None = None
         self.t = -1
         self.region = -1
@@ -179,9 +181,9 @@ class RewardsCore:
         if where is None or where[0] < 0:
             return self._ack(msg, f"step {msg.about} taught the robot nothing (no region to credit)")
         region, b = self._leaf_now(msg.about, where[0]), where[1]
-        self._history(region, b, "tutor").add(msg.about, msg.value)
+        self._history(region, b, TUTOR).add(msg.about, msg.value)
         self._credited.append((msg.about, region, b, msg.value))
-        self.totals["tutor"] = self.totals.get("tutor", 0.0) + msg.value
+        self.totals[TUTOR] = self.totals.get(TUTOR, 0.0) + msg.value
         return self._ack(msg, None, region, msg.about, b)
 
     def _leaf_now(self, step: int, region: int) -> int:
@@ -239,38 +241,24 @@ class RewardsCore:
         # sends a reward under its name and id
         return v is not None and (v.reward == 0 or v.reward in self._heard.get((TUTOR_USER, v.sender), ()))
 
-    def _fiducial(self, x: float, y: float) -> RewardEvent | None:
-        last, self._last_fiducial = self._last_fiducial, (x, y)
-        if last is None:
-            return None
-        px, py = last
-        if self.cfg.fiducial_reward == "xy":
-            return RewardEvent("fiducial", (abs(px) - abs(x)) + (abs(py) - abs(y)))
-        return RewardEvent("fiducial", math.hypot(px, py) - math.hypot(x, y))
-
     def step(self, percept: Percept, learning: Learning, tutor: Sequence[float] = ()) -> Rewards:
         """Step t's rewards: its events (``tutor``: the values of tutor rewards that named no
         step, credited here), credited to the region of SM(t-1), and the terms that changed."""
         t, region, b = percept.t, learning.region, learning.bin
-        cfg = self.cfg
         self._remember(t, region, b)
         events: list[RewardEvent] = []
-        if percept.collision and percept.collided_with != "goal":
-            events.append(RewardEvent("collision", cfg.collision_penalty))
-        if percept.grip:
-            events.append(RewardEvent("grip", cfg.grip_reward))
-        if percept.fiducial_seen:
-            fiducial = self._fiducial(percept.fiducial_x, percept.fiducial_y)
-            if fiducial is not None:
-                events.append(fiducial)
-        events.extend(RewardEvent("tutor", v) for v in tutor)
+        for kind, rule in self.rules:
+            value = rule(percept)
+            if value is not None:
+                events.append(RewardEvent(kind, value))
+        events.extend(RewardEvent(TUTOR, v) for v in tutor)
         changed: set[tuple[int, int, str]] = set()
         if region >= 0:
             for ev in events:
                 self._history(region, b, ev.kind).add(t, ev.value)
                 changed.add((region, b, ev.kind))
                 self.totals[ev.kind] = self.totals.get(ev.kind, 0.0) + ev.value
-        changed |= {(r, cb, "tutor") for _, r, cb, _ in self._credited}
+        changed |= {(r, cb, TUTOR) for _, r, cb, _ in self._credited}
         self._credited.clear()
         if learning.split is not None:
             self._splits[learning.split.parent] = learning.split
