@@ -117,6 +117,10 @@ class ServiceSpec:
     router's access-control list lets its user put there and nowhere else."""
     answers_on: tuple[str, ...] = ()
     """the key suffixes it answers queries on (declares a queryable, replies)."""
+    chain: tuple[str, ...] = ()
+    """on a lock-step step's critical path: the key suffixes of step t whose later arrival
+    starts its answer (its first ``publishes``; the loop's driver answers step t + 1), as
+    ``curiobot.tracing`` splits a step; empty: beside the path."""
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)
@@ -246,8 +250,18 @@ SPECS: tuple[ServiceSpec, ...] = (
         waits_for_peers=True,
         journals=False,
         publishes=("world/raw", "control"),
+        chain=("motor", "recorded"),
     ),
-    ServiceSpec("fusion", _generic, _fusion, seeded=True, in_loop=True, checkpoints=True, publishes=("percept",)),
+    ServiceSpec(
+        "fusion",
+        _generic,
+        _fusion,
+        seeded=True,
+        in_loop=True,
+        checkpoints=True,
+        publishes=("percept",),
+        chain=("world/raw",),
+    ),
     ServiceSpec(
         "motivation",
         lambda s, ctx: motivation_node(_core(s), _bus(ctx), ctx.run_dir),
@@ -256,9 +270,17 @@ SPECS: tuple[ServiceSpec, ...] = (
         in_loop=True,
         publishes=("learning", "regions"),
         answers_on=("regions",),
+        chain=("percept",),
     ),
     ServiceSpec(
-        "rewards", _generic, _rewards, seeded=True, in_loop=True, checkpoints=True, publishes=("rewards", "tutor/ack")
+        "rewards",
+        _generic,
+        _rewards,
+        seeded=True,
+        in_loop=True,
+        checkpoints=True,
+        publishes=("rewards", "tutor/ack"),
+        chain=("learning",),
     ),
     ServiceSpec(
         "action",
@@ -269,6 +291,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         in_loop=True,
         checkpoints=True,
         publishes=("motor",),
+        chain=("rewards",),
     ),
     ServiceSpec(
         "tutor",
@@ -293,6 +316,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         journals_arrivals=True,
         acks_steps=True,
         publishes=("recorded",),
+        chain=("motor",),
     ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}

@@ -30,18 +30,23 @@ import json
 import statistics
 from pathlib import Path
 
-CHAIN = (
-    ("fusion", ("Raw",), "Percept", 0),
-    ("motivation", ("Percept",), "Learning", 0),
-    ("rewards", ("Learning",), "Rewards", 0),
-    ("action", ("Rewards",), "Motor", 0),
-    ("recorder", ("Motor",), "Recorded", 0),
-    ("world", ("Motor", "Recorded"), "Raw", 1),
+from curiobot import registry
+from curiobot.shared.keys import TOPICS
+
+
+def _type(suffix: str) -> str:
+    return TOPICS[suffix].__name__
+
+
+CHAIN: tuple[tuple[str, tuple[str, ...], str, int], ...] = tuple(
+    (s.name, tuple(_type(k) for k in s.chain), _type(s.publishes[0]), int(s.drives_loop))
+    for s in sorted((s for s in registry.SPECS if s.chain), key=lambda s: s.drives_loop)
 )
 """(service, what of step t starts its stage (the later to arrive), what it answers, and that
-answer's step after t): the world answers raw(t+1) on the later of motor(t) and recorded(t)."""
-PRODUCER = {"Raw": "world", "Percept": "fusion", "Learning": "motivation", "Rewards": "rewards"}
-PRODUCER |= {"Motor": "action", "Recorded": "recorder"}
+answer's step after t), from the registry's ``chain``s in its order, the loop's driver last:
+the world answers raw(t+1) on the later of motor(t) and recorded(t)."""
+PRODUCER = {_type(k): s.name for s in registry.SPECS for k in s.publishes}
+"""message type -> the service that publishes it."""
 PARTS = ("transport", "callback", "queue", "handle", "encode", "put")
 
 Events = dict[tuple[str, str, int], list[int]]

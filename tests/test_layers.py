@@ -16,7 +16,16 @@ ROOT = Path(__file__).resolve().parent.parent
 FLOORS = {"curiobot.shared": ROOT / "shared", "curiobot.services": ROOT / "services", "curiobot": ROOT / "curiobot"}
 """import name -> folder: shared/ and services/ are top-level folders imported as
 curiobot.shared and curiobot.services (through the symlinks in curiobot/)."""
-HEAVY = {"matplotlib", "matplotlib.pyplot", "matplotlib.collections", "scipy.spatial", "rerun.chunk", "distributed"}
+HEAVY = {
+    "matplotlib",
+    "matplotlib.pyplot",
+    "matplotlib.collections",
+    "scipy.spatial",
+    "rerun.chunk",
+    "distributed",
+    "torch",
+    "stable_baselines3",
+}
 """heavy optional dependencies that may be imported inside a function (each with a reason)."""
 
 
@@ -185,9 +194,17 @@ def test_only_the_registry_lists_the_services():
             continue
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
-            if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
-                strings = {e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)}
-                if len(strings & set(names)) >= 3:
+            if isinstance(node, (ast.Tuple, ast.List, ast.Set, ast.Dict)):
+                # a list of names, a table of rows that each name one (tracing's chain once), or a
+                # map to them (its keys may be other things' names: the benches')
+                parts = node.values if isinstance(node, ast.Dict) else [node]
+                strings = {
+                    e.value
+                    for part in parts
+                    for e in ast.walk(part)
+                    if isinstance(e, ast.Constant) and isinstance(e.value, str) and e.value in names
+                }
+                if len(strings) >= 3:
                     offenders.append(f"{name}:{node.lineno} lists services")
             if isinstance(node, ast.Compare) and any(
                 isinstance(c, ast.Constant) and c.value in names for c in node.comparators
