@@ -59,7 +59,7 @@ def load(folder: Path) -> dict[str, Events]:
     for path in sorted(Path(folder).glob("*.trace")):
         service = path.name.rsplit("-", 1)[0]
         events = out.setdefault(service, {})
-        for line in path.read_text().splitlines():
+        for line in filter(None, path.read_text().splitlines()):  # a quiet service's trace may be empty
             kind, name, t, *times = json.loads(line)
             events.setdefault((kind, name, t), times)
     return out

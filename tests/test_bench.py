@@ -42,7 +42,7 @@ def test_the_checkpoint_bench_measures_every_checkpointed_core():
 
 def test_the_step_breakdown_splits_each_stage_into_parts_that_add_up(tmp_path: Path):
     """A synthetic trace: each stage's parts are where its times say, and they add up to the step."""
-    events: dict[str, list[list]] = {name: [] for name in tracing.PRODUCER.values()}
+    events: dict[str, list[list]] = {name: [] for name, *_ in tracing.CHAIN}
     clock = 0
 
     def at(us: int) -> int:  # the clock after ``us`` microseconds more (traces are in ns)
