@@ -28,6 +28,7 @@ from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
 from curiobot.shared.layout import denormalise_motor, normalise_motor
 from curiobot.shared.messages import Learning, Motor, Percept, RegionTable, Rewards
+from curiobot.shared.steps import StepJoin
 
 
 class ActionCore:
@@ -45,8 +46,8 @@ class ActionCore:
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
         self.mirror = RegionMirror(bins=bins, prior=prior, horizon=cfg.horizon if valuation.greedy else 0.0)
-        self._inputs: dict[int, dict[str, Any]] = {}
-        self._last: Motor | None = None
+        self.steps: StepJoin[Motor] = StepJoin(("percept", "learning", "rewards"))
+        """step t's three inputs, joined, and the last command (``shared/steps.py``)."""
         # the command being held (``[action] hold``): its normalised action, whether eq. 3 chose it
         self._held: tuple[np.ndarray, bool] | None = None
         self._hold_left = 0
@@ -67,33 +68,26 @@ class ActionCore:
         return self._join(msg.t, "rewards", msg)
 
     def _answered(self, t: int) -> bool:
-        """Whether step t is one this core has answered: every input of it came before the
-        answer (one key keeps its order), so another one is a repeat or a forgery and changes
-        nothing (``_join`` repeats the answer)."""
-        return self._last is not None and t <= self._last.t
+        """Whether step t is one this core has answered: another input of it is a repeat or
+        a forgery and changes nothing (``_join`` repeats the answer; ``shared/steps.py``)."""
+        return self.steps.answered(t)
 
     def on_regions(self, table: RegionTable) -> list[Motor]:
         self.mirror.load(table)
         return []
 
     def _join(self, t: int, kind: str, msg: Any) -> list[Motor]:
-        if self._last is not None and t == self._last.t:
-            return [self._last]  # a re-published input: repeat the command
-        if self._last is not None and t < self._last.t:
-            return []
-        got = self._inputs.setdefault(t, {})
-        repeated = kind in got
-        got[kind] = msg
-        if len(got) < 3:
+        steps = self.steps
+        if steps.answered(t):
+            return steps.again(t)  # a re-published input: repeat the command
+        got, repeated = steps.add(t, kind, msg)
+        if got is None:
             # An input of step t again: the world re-published raw(t), so step t is stuck, maybe
             # because a restarted service never got motor(t-1). Say it again (all take it once).
-            last = self._last
+            last = steps.latest
             return [last] if repeated and last is not None and last.t == t - 1 else []
-        for old in [k for k in self._inputs if k <= t]:
-            del self._inputs[old]
         percept = got["percept"]
-        self._last = self.decide(t, percept.s, blocked=percept.collision)
-        return [self._last]
+        return steps.said(t, [self.decide(t, percept.s, blocked=percept.collision)])
 
     def decide(self, t: int, s: tuple[float, ...], blocked: bool = False) -> Motor:
         """motor(t) at S(t); ``blocked``: the robot collided in the step that led to S(t)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from curiobot.shared.config import FusionConfig
 from curiobot.shared.events import goal_reached
 from curiobot.shared.messages import Percept, Raw
+from curiobot.shared.steps import Answers
 
 _PRIORITY = ("wall", "obstacle", "goal")
 """what a collision is 'with' when several things touch: the goal only if alone."""
@@ -21,16 +22,15 @@ class FusionCore:
         self.reset()
 
     def reset(self) -> None:
-        self._last: Percept | None = None
+        self.answers: Answers[Percept] = Answers()
+        """the last raw fused and its percept (``shared/steps.py``)."""
 
     def on_raw(self, raw: Raw) -> list[Percept]:
-        last = self._last
-        if last is not None and raw.t == last.t:
-            return [last]  # a re-published raw(t): repeat the answer
-        if last is not None and 0 < raw.t < last.t:
-            return []  # stale
-        self._last = self.fuse(raw)
-        return [self._last]
+        if raw.t == 0 and self.answers.t > 0:
+            self.reset()  # step 0 after later ones: a new episode (the world was reset)
+        if self.answers.answered(raw.t):
+            return self.answers.again(raw.t)  # a re-published raw(t): repeat the answer; older: stale
+        return self.answers.said(raw.t, [self.fuse(raw)])
 
     def fuse(self, raw: Raw) -> Percept:
         k = self._sonar_scale

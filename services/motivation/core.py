@@ -17,6 +17,7 @@ from curiobot.shared.bins import motor_bins
 from curiobot.shared.config import MotivationConfig, WorldConfig
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM, normalise_motor
 from curiobot.shared.messages import Learning, Motor, Percept, RegionTable
+from curiobot.shared.steps import Answers
 
 
 class MotivationCore:
@@ -26,7 +27,8 @@ class MotivationCore:
         self._prev_s: tuple[float, ...] | None = None
         self._prev_t = -1
         self._motors: dict[int, tuple[float, float, float]] = {}
-        self._last: Learning | None = None
+        self.answers: Answers[Learning] = Answers()
+        """the last percept learnt from and its learning (``shared/steps.py``)."""
         self._pending: Percept | None = None
 
     def on_motor(self, msg: Motor) -> list[Learning]:
@@ -43,10 +45,8 @@ class MotivationCore:
 
     def on_percept(self, msg: Percept) -> list[Learning]:
         """Learn {SM(t-1), S(t)}; over a network motor(t-1) may arrive after percept(t): wait for it."""
-        if self._last is not None and msg.t == self._last.t:
-            return [self._last]  # a re-published percept: repeat the answer, learn nothing twice
-        if self._last is not None and msg.t < self._last.t:
-            return []
+        if self.answers.answered(msg.t):  # a re-published percept: repeat the answer, learn nothing twice
+            return self.answers.again(msg.t)
         out: list[Learning] = []
         if self._pending is not None and self._pending.t < msg.t:
             out += self._learn(self._pending)  # its motor never came (real time): no exemplar
@@ -79,8 +79,7 @@ class MotivationCore:
                 t=msg.t, region=-1, error=0.0, mean_error=0.0, lp=0.0, region_count=self.learner.region_count
             )
         self._prev_s, self._prev_t = msg.s, msg.t
-        self._last = out
-        return [out]
+        return self.answers.said(msg.t, [out])
 
     def snapshot(self) -> dict[str, object]:
         """What the core holds beside its learner (the step being joined), as JSON: with the
@@ -93,7 +92,7 @@ class MotivationCore:
             "prev_s": None if self._prev_s is None else list(self._prev_s),
             "prev_t": self._prev_t,
             "motors": [[t, list(v)] for t, v in self._motors.items()],
-            "last": enc(self._last),
+            "last": enc(self.answers.latest),
             "pending": enc(self._pending),
         }
 
@@ -103,9 +102,12 @@ class MotivationCore:
         self._prev_s = None if prev_s is None else tuple(prev_s)  # type: ignore[arg-type]
         self._prev_t = int(snap["prev_t"])  # type: ignore[call-overload]
         self._motors = {int(t): (float(v[0]), float(v[1]), float(v[2])) for t, v in motors}
-        self._last = None if last is None else codec.decode(Learning, bytes.fromhex(str(last)))
+        self.answers = Answers()
+        if last is not None:
+            learning = codec.decode(Learning, bytes.fromhex(str(last)))
+            self.answers.said(learning.t, [learning])
         self._pending = None if pending is None else codec.decode(Percept, bytes.fromhex(str(pending)))
 
     def region_table(self) -> RegionTable:
-        t = self._last.t if self._last is not None else -1
+        t = self.answers.t
         return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()), bins=self.learner.bins.count)

@@ -43,6 +43,7 @@ from curiobot.shared.messages import (
     TutorSeen,
 )
 from curiobot.shared.reward_kinds import TUTOR
+from curiobot.shared.steps import Answers
 
 Key = tuple[int, int, str]
 """(region, motor bin, reward kind)."""
@@ -73,7 +74,8 @@ class RewardsCore:
         """(about, region, bin, value) credited between steps, reported in the next rewards."""
         self.rules = [(k.name, k.rule(cfg)) for k in reward_kinds.KINDS if k.rule is not None]
         """(kind, rule) of every kind a percept earns (``shared/reward_kinds.py``), in the table's order."""
-        self._last: Rewards | None = None
+        self.answers: Answers[Rewards] = Answers()
+        """the last step joined and its rewards (``shared/steps.py``)."""
         self.t = -1
         self.region = -1
         self.bin = 0
@@ -102,7 +104,7 @@ class RewardsCore:
         """Whether step t is one this hub has joined: its percept and learning came before
         (one key keeps its order), so another one is a repeat or a forgery and changes
         nothing (``_join`` repeats the answer, or says nothing for an older step)."""
-        return self._last is not None and t <= self._last.t
+        return self.answers.answered(t)
 
     def on_motor(self, msg: Motor) -> list[Rewards | TutorAck]:
         """M(t), to know the exemplar SM(t) a later tutor reward may be about."""
@@ -113,7 +115,7 @@ class RewardsCore:
         return []
 
     def on_tutor_seen(self, msg: TutorSeen) -> list[Rewards | TutorAck]:
-        if not self.judged or (self._last is not None and msg.t <= self._last.t):
+        if not self.judged or self.answers.answered(msg.t):
             return []
         self._verdicts[msg.t] = msg
         return self._join_pending()
@@ -201,10 +203,8 @@ class RewardsCore:
 
     # --- the step ------------------------------------------------------------------
     def _join(self, t: int) -> list[Rewards | TutorAck]:
-        if self._last is not None and t == self._last.t:
-            return [self._last]  # a re-published input of the step already done: repeat the answer
-        if self._last is not None and t < self._last.t:
-            return []  # a step long done
+        if self.answers.answered(t):  # a re-published input of the step just done: its answer; older: nothing
+            return list(self.answers.again(t))
         if t not in self._percepts or t not in self._learning or not self._judged_up_to(t):
             return []
         percept, learning = self._percepts.pop(t), self._learning.pop(t)
@@ -215,7 +215,7 @@ class RewardsCore:
                 del store[old]
         arrived, self._tutor = self._tutor, []
         out = self.step(percept, learning, [r.value for r in arrived])
-        self._last = out
+        self.answers.said(t, [out])
         acks = [self._credited_on_arrival(r, out) for r in arrived]
         acks += [self._credit(w) for w in self._waiting if w.about <= t]
         self._waiting = [w for w in self._waiting if w.about > t]
@@ -230,7 +230,7 @@ class RewardsCore:
     def _join_pending(self) -> list[Rewards | TutorAck]:
         """Join the oldest step whose percept and learning are both in (the verdict may have
         been all it lacked)."""
-        ready = [t for t in self._percepts if t in self._learning and (self._last is None or t > self._last.t)]
+        ready = [t for t in self._percepts if t in self._learning and not self.answers.answered(t)]
         return self._join(min(ready)) if ready else []
 
     def _judged_up_to(self, t: int) -> bool:

@@ -32,6 +32,7 @@ import numpy as np
 
 from curiobot.shared.config import TutorConfig
 from curiobot.shared.messages import TUTOR_USER, Raw, TutorReward, TutorSeen
+from curiobot.shared.steps import Answers
 
 NEAR = 0.3
 """m: closer than this, turning is not judged (the object is in reach)."""
@@ -63,8 +64,8 @@ class ScriptedTutor:
         self.cfg, self.sender = cfg, sender
         self.rng = np.random.default_rng(seed)
         self._seen: deque[Seen] = deque(maxlen=cfg.delay + 2)
-        self._last_t = -1
-        self._last_out: list[TutorReward | TutorSeen] = []
+        self.answers: Answers[TutorReward | TutorSeen] = Answers()
+        """the last step judged and what was said of it (``shared/steps.py``)."""
         self.stood_aside_at: int | None = None
         """stand-in: the step at which someone else's first reward came (silent from then on)."""
 
@@ -75,17 +76,15 @@ class ScriptedTutor:
         reward's id is its step + 1, so a restarted tutor sends no id twice for two rewards."""
         if self.stood_aside_at is not None:
             return []
-        if raw.t <= self._last_t:
-            return list(self._last_out) if raw.t == self._last_t else []
-        self._last_t = raw.t
+        if self.answers.answered(raw.t):
+            return self.answers.again(raw.t)
         rewards = self._judge_step(raw)
-        self._last_out = [*rewards, TutorSeen(raw.t, self.sender, rewards[0].id if rewards else 0)]
-        return list(self._last_out)
+        return self.answers.said(raw.t, [*rewards, TutorSeen(raw.t, self.sender, rewards[0].id if rewards else 0)])
 
     def on_tutor(self, msg: TutorReward) -> list[TutorReward | TutorSeen]:
         """Stand-in: another tutor's first reward (a person's key press) silences this one."""
         if self.cfg.stand_in and (msg.user, msg.sender) != (TUTOR_USER, self.sender) and self.stood_aside_at is None:
-            self.stood_aside_at = max(self._last_t, 0)
+            self.stood_aside_at = max(self.answers.t, 0)
         return []
 
     def _judge_step(self, raw: Raw) -> list[TutorReward]:
