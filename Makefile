@@ -18,7 +18,7 @@ help:  ## list the targets
 $(STAMP): pyproject.toml constraints.txt setup.py services/world/_raykernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all,dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all,rl,dev]"
 	touch $(STAMP)
 
 up: $(STAMP)  ## start the process set (gripping, real time, interactive, live view); ARGS='--scenario full', '--no-view'

@@ -30,13 +30,14 @@ import numpy as np
 
 from curiobot import registry, tracing
 from curiobot.activities import bench_curiosity
-from curiobot.flags import positive_int
+from curiobot.exploration import bench_exploration
+from curiobot.flags import nonnegative_float, positive_int, seed_int
 from curiobot.load_bench import bench_flood, bench_recorder
 from curiobot.processes import free_port
 from curiobot.proctree import cpu_by_process, process_tree
 from curiobot.runner import run
 from curiobot.services.action.bench import bench_action
-from curiobot.services.fusion.core import FusionConfig, FusionCore
+from curiobot.services.fusion.core import FusionCore
 from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.core import WorldCore
@@ -45,10 +46,10 @@ from curiobot.session_bench import bench_demo, bench_liveview
 from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import zenoh_config
-from curiobot.shared.config import DEPLOY, load_run_config
+from curiobot.shared.config import DEPLOY, FusionConfig, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
-from curiobot.shared.lazy import lazy_import
+from curiobot.shared.lazy import installed, lazy_import
 
 if TYPE_CHECKING:
     import zenoh
@@ -483,6 +484,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "flood": bench_flood,
     "liveview": bench_liveview,
     "demo": bench_demo,
+    "exploration": bench_exploration,
 }
 
 
@@ -498,6 +500,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=[*BENCHES, "all"], help="what to measure")
     p.add_argument("--steps", type=positive_int, default=None, help="steps to measure over (bench-specific default)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument("--seeds", type=positive_int, default=None, help="exploration: seeds a cell (10)")
+    p.add_argument("--first-seed", type=seed_int, default=None, help="exploration: the first seed (0)")
+    p.add_argument("--weight", type=nonnegative_float, default=None, help="exploration: the bonuses' weight (1.0)")
+    p.add_argument("--workers", type=positive_int, default=None, help="exploration: processes (2)")
     p.set_defaults(func=cmd_bench)
 
 
@@ -506,6 +512,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.name == "all" and shutil.which("chromium") is None:
         names.remove("liveview")  # the one that needs a browser: `bench all` runs on a bare machine
         print("bench liveview: left out (no chromium on PATH; Debian: apt-get install chromium)", file=sys.stderr)
+    if args.name == "all" and not installed("stable_baselines3"):
+        names.remove("exploration")  # PPO's: curiobot[rl]
+        print("bench exploration: left out (no stable-baselines3: pip install 'curiobot[rl]')", file=sys.stderr)
     results = {}
     for name in names:
         results[name] = BENCHES[name](args)

@@ -22,11 +22,14 @@ EXTRAS: dict[str, tuple[str, str]] = {
     "rerun": ("rerun-sdk", "viz"),
     "matplotlib": ("matplotlib", "viz"),
     "distributed": ("distributed", "dask"),
+    "stable_baselines3": ("stable-baselines3", "rl"),
+    "torch": ("torch", "rl"),
 }
 """the optional dependencies by import name: (distribution, the extra that installs it).
 The base install is the learner, the in-process loop and the Gymnasium environment; the
 process set (``curiobot[set]``), the recordings and plots (``curiobot[viz]``) and Dask
-(``curiobot[dask]``) are extras, and ``curiobot[all]`` is all of them."""
+(``curiobot[dask]``) are extras, and ``curiobot[all]`` is all of them; PPO for ``bench
+exploration`` is ``curiobot[rl]`` (torch), apart."""
 
 
 class MissingExtra(ConfigError):
