@@ -13,7 +13,7 @@ import sys
 
 from curiobot import bench, chaos, processes, report, secure, service, topic, tutor
 from curiobot.experiment import command as experiment
-from curiobot.experiment import compare, pool, tradeoff
+from curiobot.experiment import compare, model, pool, tradeoff
 from curiobot.flags import Parser, add_run_flags, run_config
 from curiobot.runner import run
 from curiobot.shared.config import ConfigError
@@ -39,7 +39,21 @@ def build_parser() -> Parser:
     add_run_flags(p)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=cmd_run)
-    for module in (bench, service, processes, report, tutor, topic, experiment, pool, compare, tradeoff, secure, chaos):
+    for module in (
+        bench,
+        service,
+        processes,
+        report,
+        tutor,
+        topic,
+        experiment,
+        pool,
+        compare,
+        tradeoff,
+        model,
+        secure,
+        chaos,
+    ):
         module.register(sub)
     return parser
 

@@ -148,8 +148,15 @@ class RunResult:
 TIMING_FIELDS = ("wall_seconds", "steps_per_second")
 
 
-def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[LocalBus], None], ...] = ()) -> RunResult:
-    """Run the loop for ``steps`` world steps (default: the scenario's limit)."""
+def run(
+    cfg: RunConfig,
+    steps: int | None = None,
+    observers: tuple[Callable[[LocalBus], None], ...] = (),
+    probes: tuple[Callable[[LocalBus, dict[str, Service]], None], ...] = (),
+) -> RunResult:
+    """Run the loop for ``steps`` world steps (default: the scenario's limit). ``observers``
+    subscribe to the run's messages; ``probes`` too, and are given its services (to read a
+    core as the run goes: the experiment's model probe judges the learner at fixed steps)."""
     budget = cfg.scenario.step_limit if steps is None else steps
     bus = LocalBus(Keys(cfg.robot))
     seeds = seeds_for(cfg)
@@ -165,6 +172,8 @@ def run(cfg: RunConfig, steps: int | None = None, observers: tuple[Callable[[Loc
     bus.subscribe(m.TutorReward, tally.on_tutor)
     for observe in observers:
         observe(bus)
+    for probe in probes:
+        probe(bus, services)
     for service in services.values():
         bind(bus, service, skip=tuple(service.inputs) if service is world else ())
     ends_at_goal = cfg.scenario.end_at_goal

@@ -11,6 +11,8 @@ import pytest
 from curiobot.experiment.matrix import RESULT_FIELDS
 from curiobot.experiment.stats import bootstrap_ci, cell, median_difference, steps_to_goal, success_difference
 from curiobot.experiment.tables import label
+from curiobot.shared.layout import INDEX
+from curiobot.shared.worlds import load_arena
 from tests.conftest import run_cli
 
 
@@ -253,20 +255,65 @@ def test_a_sweeps_labels_read_without_toml_quotes():
     assert label("random", 'x.y="a\\"b"') == 'random [x.y="a\\"b"]'  # a quote inside stays spelt
 
 
-def test_the_learnt_model_is_judged_on_one_test_set_over_the_whole_floor():
+FULL_SET_SHA256 = "1ed2c2a88f3636826d47981e614e01c6ab6e9926de5c033182a02f89a0697c07"
+"""the digest of full's test set, v2 (``curiobot model-set``): a change of the world, of fusion
+or of the procedure changes it — then bump ``TEST_VERSION`` and say so."""
+
+
+def test_the_learnt_model_is_judged_on_one_test_set_that_covers_the_world():
     from curiobot.experiment import model
     from curiobot.services.motivation.learner import Learner
     from curiobot.shared.config import load_run_config
     from curiobot.shared.layout import SENSOR_DIM, SM_DIM
 
     cfg = load_run_config(scenario="full", seed=3)
-    sms, targets = model.test_set(cfg)
-    assert sms.shape == (model.TEST_SIZE, SM_DIM) and targets.shape == (model.TEST_SIZE, SENSOR_DIM)
+    ts = model.test_set(cfg)
+    assert ts.digest() == FULL_SET_SHA256  # regenerated bit for bit
+    assert ts.counts() == {name: model.PER_STRATUM for name in model.strata_of(load_arena("two_rooms"))}
+    assert ts.sm.shape == (7 * model.PER_STRATUM, SM_DIM) and ts.s.shape == (7 * model.PER_STRATUM, SENSOR_DIM)
+    beam, fid = INDEX["gripper_beam"], INDEX["fiducial_x"]
+    rows = dict(zip(("sm", "s"), (ts.sm, ts.s)))
+    between = [i for i, name in enumerate(ts.strata) if name == "between the paddles"]
+    assert all(rows["sm"][i, beam] >= 0.5 for i in between)  # the object between the paddles
+    seen = [i for i, name in enumerate(ts.strata) if name == "object seen"]
+    assert all(rows["sm"][i, fid] < 1.0 for i in seen)  # the fiducial in view
     model._cache.clear()
-    again, _ = model.test_set(load_run_config(scenario="full", seed=9, condition="random"))
-    assert np.array_equal(sms, again)  # one set for every run of the scenario, whatever its seed
+    again = model.test_set(load_run_config(scenario="full", seed=9, condition="random"))
+    assert again.digest() == ts.digest()  # one set for every run of the scenario, whatever its seed
     naive = Learner(SM_DIM, SENSOR_DIM, cfg.motivation)
     taught = Learner(SM_DIM, SENSOR_DIM, cfg.motivation)
-    for sm, s in zip(sms, targets):
+    for sm, s in zip(ts.sm, ts.s):
         taught.observe(sm, s)
     assert model.model_error(taught, cfg) < 0.01 < model.model_error(naive, cfg)
+
+
+def test_the_model_is_judged_at_fixed_steps_as_if_the_run_had_stopped_there():
+    from curiobot.experiment import model
+    from curiobot.experiment.matrix import Job, run_job
+    from curiobot.runner import run
+    from curiobot.shared.config import load_run_config
+
+    cfg = load_run_config(scenario="gripping", condition="intrinsic", seed=2)  # a limit of 3,000 steps
+    row, _ = run_job(Job("gripping", "intrinsic", 2, cfg=cfg))
+    for k in (1000, 2500):
+        learner = run(cfg, steps=k).services["motivation"].core.learner
+        assert row[f"model_error_{k}"] == model.model_error(learner, cfg)
+    assert row["model_error_1000"] != row["model_error_2500"]
+    assert row["model_error_5000"] is None and row["model_error_10000"] is None  # beyond the limit
+    ends_early = model.ModelProbe(cfg)
+    ends_early.errors[1000] = 0.5
+    assert ends_early.columns(0.25) == {
+        "model_error_1000": 0.5,
+        "model_error_2500": 0.25,  # the run ended before it: its model as it ended
+        "model_error_5000": None,
+        "model_error_10000": None,
+    }
+
+
+def test_model_set_prints_the_strata_and_the_digest_and_writes_the_set(tmp_path):
+    out = run_cli("model-set", "--scenario", "full", "--out", str(tmp_path / "set.npz"))
+    assert out.returncode == 0 and FULL_SET_SHA256 in out.stdout and "doorway" in out.stdout
+    saved = np.load(tmp_path / "set.npz")
+    assert saved["sm"].shape == (420, 28) and list(saved["strata"]).count("grip") == 60
+    bad = run_cli("model-set", "--scenario", "nope")
+    assert bad.returncode == 2 and "unknown scenario 'nope'" in bad.stderr

@@ -205,6 +205,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         return 0
     made = [plots.plot_steps_to_goal(shown_rows, args.scenarios, labels, out)]
     made += [p for p in (plots.plot_goal_room(shown_rows, labels, out), plots.plot_tradeoff_of(rows, out)) if p]
+    made += [p for p in (plots.plot_model_error(shown_rows, args.scenarios, labels, out),) if p]
     if gripping:
         title = f"Closing the gripper over the run (gripping, {shown}, {len(gripping)} seeds)"
         made.append(plots.plot_closing(gripping, out, title))

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import curiobot
-from curiobot.experiment.model import model_error
+from curiobot.experiment.model import MODEL_STEPS, ModelProbe, model_error
 from curiobot.runner import run
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.shared import messages as m
@@ -53,6 +53,7 @@ RESULT_FIELDS = (
     "goal_room_step",
     "near_obstacle_steps",
     "model_error",
+    *(f"model_error_{k}" for k in MODEL_STEPS),
 )
 """the columns of results.csv: everything a run decides, nothing a machine does (the same
 command gives the same bytes, locally or on a Dask cluster); wall times go to timings.csv."""
@@ -158,7 +159,8 @@ def run_job(job: Job, fingerprint: str | None = None) -> tuple[dict, Trace | Non
     if job.record_dir:
         recorder = Recorder(cfg, Path(job.record_dir) / f"{job.scenario}-{job.condition}-s{job.seed}.rrd")
         observers.append(recorder.attach)
-    result = run(cfg, observers=tuple(observers))
+    probe = ModelProbe(cfg)
+    result = run(cfg, observers=tuple(observers), probes=(probe.attach,))
     if recorder is not None:
         recorder.close()
     s = result.summary()
@@ -167,6 +169,7 @@ def run_job(job: Job, fingerprint: str | None = None) -> tuple[dict, Trace | Non
     motivation = result.services.get("motivation")
     if motivation is not None:  # the learnt model, judged on the scenario's test set
         row["model_error"] = model_error(motivation.core.learner, cfg)
+        row |= probe.columns(row["model_error"])
     row["settings"] = job.variant
     row["wall_seconds"] = s["wall_seconds"]
     return row, trace

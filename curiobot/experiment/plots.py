@@ -1,4 +1,5 @@
-"""Experiment plots: steps to goal per condition, the paper's Fig. 2 and Fig. 4, goal-room entry, exploration against stalls."""
+"""Experiment plots: steps to goal per condition, the paper's Fig. 2 and Fig. 4, goal-room entry,
+exploration against stalls, the learnt model's error against steps."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 
 from curiobot.experiment import tables
 from curiobot.experiment.matrix import Trace
+from curiobot.experiment.model import MODEL_STEPS
 from curiobot.experiment.stats import bootstrap_ci, steps_to_goal
 from curiobot.services.recorder.plots import pyplot, save_figure
 from curiobot.shared.worlds import load_arena
@@ -33,6 +35,35 @@ def plot_steps_to_goal(rows: list[dict], scenarios: list[str], conditions: list[
         ax.set(title=scen, ylabel="steps to goal")
         ax.legend(fontsize=7, loc="upper right")
     return save_figure(fig, out / "steps_to_goal.png")
+
+
+def plot_model_error(rows: list[dict], scenarios: list[str], labels: list[str], out: Path) -> Path | None:
+    """The learnt model's error on the scenario's test set against steps (``model_error_<step>``),
+    a line per cell (``labelled`` rows): the mean with its bootstrap 95 % interval. None when no
+    run has the columns (a results table from before them)."""
+    steps = [k for k in MODEL_STEPS if any(r.get(f"model_error_{k}") is not None for r in rows)]
+    if not steps:
+        return None
+    plt = pyplot()
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.8 * len(scenarios), 4), squeeze=False)
+    for ax, scen in zip(axes[0], scenarios):
+        for label in labels:
+            cell = [r for r in rows if r["scenario"] == scen and r["condition"] == label]
+            xs, means, los, his = [], [], [], []
+            for k in steps:
+                values = np.array([r[f"model_error_{k}"] for r in cell if r.get(f"model_error_{k}") is not None])
+                if len(values):
+                    lo, hi = bootstrap_ci(values, stat=np.mean)
+                    xs.append(k)
+                    means.append(float(values.mean()))
+                    los.append(lo)
+                    his.append(hi)
+            if xs:
+                (line,) = ax.plot(xs, means, "o-", ms=3, label=f"{label} ({len(cell)})")
+                ax.fill_between(xs, los, his, color=line.get_color(), alpha=0.15)
+        ax.set(title=scen, xlabel="step", ylabel="test-set error (mean, 95% CI)")
+        ax.legend(fontsize=7)
+    return save_figure(fig, out / "model_error.png")
 
 
 def plot_goal_room(rows: list[dict], labels: list[str], out: Path) -> Path | None:

@@ -22,10 +22,11 @@ from pathlib import Path
 
 from curiobot.experiment import plots, tables
 from curiobot.experiment.matrix import RESULT_FIELDS, write_rows
+from curiobot.experiment.model import MODEL_STEPS
 
 INTS: tuple[str, ...] = ("seed", "goal_step", "steps", "step_limit", "collisions", "grips", "regions", "splits")
 INTS += ("motor_splits", "stalled_steps", "stalled_on_goal", "goal_room_step", "near_obstacle_steps")
-FLOATS = ("greedy_fraction", "min_goal_distance", "model_error")
+FLOATS = ("greedy_fraction", "min_goal_distance", "model_error", *(f"model_error_{k}" for k in MODEL_STEPS))
 
 
 class PoolError(Exception):

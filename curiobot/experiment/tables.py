@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from curiobot.experiment.stats import cell, field_difference, median_difference, success_difference
+from curiobot.experiment.model import MODEL_STEPS
+from curiobot.experiment.stats import bootstrap_ci, cell, field_difference, median_difference, success_difference
 
 PAPER = {
     "reach_goal": {"intrinsic": "~100", "extrinsic": "~40", "interactive": "~20"},
@@ -74,8 +75,39 @@ def markdown(
                 f"{k['median']:.0f} [{k['ci_low']:.0f}, {k['ci_high']:.0f}] | {k['q1']:.0f}–{k['q3']:.0f} | "
                 f"{splits:.1f} ({motor:.1f}) | {_exploration(sel)} | {PAPER.get(s, {}).get(c, '')} |"
             )
+        lines += [""] + _model_table(rows, s, [label(c, v) for c in conditions for v in variants])
         lines += [""] + _answers(rows, s, conditions, variants) + [""]
     return "\n".join(lines)
+
+
+def _model_table(rows: list[dict], scenario: str, labels: list[str]) -> list[str]:
+    """The learnt model's test-set error at each of ``MODEL_STEPS`` (mean [bootstrap 95% CI]),
+    a line per cell; nothing for results from before the columns."""
+    keys = [
+        k for k in MODEL_STEPS if any(r.get(f"model_error_{k}") is not None for r in rows if r["scenario"] == scenario)
+    ]
+    if not keys:
+        return []
+    lines = [
+        "The learnt model's error on the scenario's test set (`curiobot model-set`), mean [95% CI]:",
+        "",
+        "| condition | " + " | ".join(f"step {k:,}" for k in keys) + " |",
+        "|---|" + "---:|" * len(keys),
+    ]
+    for c in labels:
+        sel = [r for r in rows if r["scenario"] == scenario and r["condition"] == c]
+        if not sel:
+            continue
+        cells = []
+        for k in keys:
+            v = np.array(_numbers(sel, f"model_error_{k}"))
+            if len(v):
+                lo, hi = bootstrap_ci(v, stat=np.mean)
+                cells.append(f"{v.mean():.4f} [{lo:.4f}, {hi:.4f}]")
+            else:
+                cells.append("—")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _numbers(sel: list[dict], key: str) -> list[float]:
@@ -173,6 +205,10 @@ def _exploration_differences(a: list[dict], b: list[dict]) -> str:
             np.median,
             False,
             ".5f",
+        ),
+        *(
+            (f"the learnt model's test error at step {k:,}, mean", f"model_error_{k}", np.mean, False, ".5f")
+            for k in MODEL_STEPS
         ),
     ):
         d, lo, hi = field_difference(a, b, key, stat, censor_at_limit=censor)
