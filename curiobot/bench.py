@@ -49,7 +49,7 @@ from curiobot.shared.bus import zenoh_config
 from curiobot.shared.config import DEPLOY, FusionConfig, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
-from curiobot.shared.lazy import installed, lazy_import
+from curiobot.shared.lazy import lazy_import
 
 if TYPE_CHECKING:
     import zenoh
@@ -512,9 +512,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.name == "all" and shutil.which("chromium") is None:
         names.remove("liveview")  # the one that needs a browser: `bench all` runs on a bare machine
         print("bench liveview: left out (no chromium on PATH; Debian: apt-get install chromium)", file=sys.stderr)
-    if args.name == "all" and not installed("stable_baselines3"):
-        names.remove("exploration")  # PPO's: curiobot[rl]
-        print("bench exploration: left out (no stable-baselines3: pip install 'curiobot[rl]')", file=sys.stderr)
+    if args.name == "all":
+        names.remove("exploration")  # research, not speed: 60 PPO runs, half an hour here
+        print("bench exploration: left out of all (60 PPO runs, ~30 min): curiobot bench exploration", file=sys.stderr)
     results = {}
     for name in names:
         results[name] = BENCHES[name](args)
