@@ -269,6 +269,10 @@ class ActionConfig:
     reverse_creep: bool = True
     """the creep speed allowed backward as well as forward at any clearance (the calibration so
     far); false: forward only, the backward bound falling to 0 at the rear margin."""
+    reverse_creep_where: str = one_of("always", "always", "object")
+    """with ``reverse_creep``, where the creep speed is allowed backward: "always" (at any
+    clearance) or "object" (only while the goal object's fiducial is seen ahead, so the robot
+    may back off the object to come at it again but not creep back into a wall)."""
     forward_creep: str = one_of("always", "always", "object")
     """where the creep speed is allowed forward: "always" (the calibration so far: at any
     clearance, so the robot can reach the goal object, which the sonars see as an obstacle) or

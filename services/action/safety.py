@@ -93,8 +93,10 @@ def forward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -
 
 
 def backward_bound(s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
-    """The bound towards the rear sonars (the creep speed only with ``[action] reverse_creep``)."""
-    return bound(s, False, cfg, world, creep=cfg.reverse_creep)
+    """The bound towards the rear sonars (the creep speed only with ``[action] reverse_creep``,
+    and with ``reverse_creep_where = "object"`` only while the goal object is ahead)."""
+    creep = cfg.reverse_creep and (cfg.reverse_creep_where == "always" or object_ahead(s, world))
+    return bound(s, False, cfg, world, creep=creep)
 
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: ActionConfig, world: WorldConfig) -> float:
