@@ -15,7 +15,7 @@ from curiobot.services.action.select import MotorSpace, select_exact, select_sam
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, ConfigError, WorldConfig, load_run_config
 from curiobot.shared.layout import FRONT_SONARS as FRONT
-from curiobot.shared.layout import INDEX
+from curiobot.shared.layout import INDEX, REAR_SONARS
 from curiobot.shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 
@@ -615,6 +615,22 @@ def test_with_forward_creep_on_the_object_the_robot_creeps_only_towards_the_obje
     assert safe_translational(0.3, tuple(far), strict, world) == safe_translational(0.3, tuple(far), always, world)
     with pytest.raises(ConfigError, match="forward_creep"):
         ActionConfig(forward_creep="never")
+
+
+def test_with_reverse_creep_on_the_object_the_robot_backs_off_only_the_object():
+    world = WorldConfig()
+    behind = [1.0] * 25
+    for i in REAR_SONARS:
+        behind[i] = 0.01  # 5 cm behind: inside the margin
+    always, strict = ActionConfig(), ActionConfig(reverse_creep_where="object")
+    assert safe_translational(-0.3, tuple(behind), always, world) == -always.creep_speed
+    assert safe_translational(-0.3, tuple(behind), strict, world) == 0.0  # no creep back into the wall
+    facing = _seen(list(behind), 0.3, 0.05, world)  # the object just ahead: it may back off it
+    assert safe_translational(-0.3, tuple(facing), strict, world) == -strict.creep_speed
+    off = ActionConfig(reverse_creep=False, reverse_creep_where="object")
+    assert safe_translational(-0.3, tuple(facing), off, world) == 0.0  # reverse_creep = false wins
+    with pytest.raises(ConfigError, match="reverse_creep_where"):
+        ActionConfig(reverse_creep_where="never")
 
 
 def test_with_corner_sonars_what_a_corner_sees_in_the_bodys_way_bounds_the_speed():
