@@ -183,26 +183,25 @@ def positive_int(text: str) -> int:
     return _whole_number(text, 1, "{} must be at least 1")
 
 
-def positive_float(text: str) -> float:
-    """A finite number above 0 (seconds, rates)."""
+def _finite(text: str, zero: bool) -> float:
+    """A finite number above 0, or 0 or more (``zero``), else the one-line reason."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"{text} must be a finite number above 0")
+    if not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number{', 0 or more' if zero else ' above 0'}")
     return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number above 0 (seconds, rates)."""
+    return _finite(text, zero=False)
 
 
 def nonnegative_float(text: str) -> float:
     """A finite number, 0 or more (weights)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"{text} must be a finite number, 0 or more")
-    return value
+    return _finite(text, zero=True)
 
 
 def seed_int(text: str) -> int:
