@@ -69,7 +69,10 @@ def test_an_unknown_safety_mode_or_no_creep_speed_is_a_config_error():
         ActionConfig(creep_speed=0.0)
 
 
-@pytest.mark.parametrize("overlay", sorted(p.name for p in (ROOT / "deploy" / "overlays").glob("*.toml")))
+@pytest.mark.parametrize(
+    "overlay",
+    sorted(str(p.relative_to(ROOT / "deploy" / "overlays")) for p in (ROOT / "deploy" / "overlays").rglob("*.toml")),
+)
 def test_every_shipped_overlay_loads_and_changes_something(overlay):
     assert load_run_config(str(ROOT / "deploy" / "overlays" / overlay)) != load_run_config()
 
