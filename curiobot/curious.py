@@ -174,12 +174,14 @@ class IntrinsicBonus(gymnasium.Wrapper, gymnasium.utils.RecordConstructorArgs):
         extrinsic: bool = True,
         normalise: bool = True,
         gamma: float = 0.99,
+        **own: Any,
     ) -> None:
         """``weight``: of the bonus beside the env's reward; ``extrinsic``: keep the env's own
         reward; ``normalise``: divide the bonus by the running std of its discounted sum over
-        ``gamma``. ValueError for a space it cannot encode or a setting out of range."""
-        gymnasium.utils.RecordConstructorArgs.__init__(  # so gymnasium can rebuild it (the first call counts)
-            self, seed=seed, weight=weight, extrinsic=extrinsic, normalise=normalise, gamma=gamma
+        ``gamma``; ``own``: a subclass's own arguments, recorded with these so gymnasium can
+        rebuild the wrapper. ValueError for a space it cannot encode or a setting out of range."""
+        gymnasium.utils.RecordConstructorArgs.__init__(
+            self, seed=seed, weight=weight, extrinsic=extrinsic, normalise=normalise, gamma=gamma, **own
         )
         gymnasium.Wrapper.__init__(self, env)
         if not np.isfinite(weight) or weight < 0:
@@ -257,11 +259,8 @@ class CuriosityWrapper(IntrinsicBonus):
     ) -> None:
         """``cfg``: the learner's settings (``DEFAULT_MOTIVATION`` by default;
         ``MotivationConfig()`` is IAC as published); the rest as ``IntrinsicBonus``."""
-        gymnasium.utils.RecordConstructorArgs.__init__(
-            self, cfg=cfg, seed=seed, weight=weight, extrinsic=extrinsic, normalise=normalise, gamma=gamma
-        )
         self.cfg = cfg or DEFAULT_MOTIVATION
-        super().__init__(env, seed, weight, extrinsic, normalise, gamma)
+        super().__init__(env, seed, weight, extrinsic, normalise, gamma, cfg=cfg)
 
     def fresh(self, seed: int) -> None:
         """A new learner seeded ``seed`` (and new normalisers)."""
@@ -291,11 +290,8 @@ class CountBonus(IntrinsicBonus):
     ) -> None:
         if bins < 1:
             raise ValueError(f"bins {bins} must be at least 1")
-        gymnasium.utils.RecordConstructorArgs.__init__(
-            self, bins=bins, seed=seed, weight=weight, extrinsic=extrinsic, normalise=normalise, gamma=gamma
-        )
         self.bins = bins
-        super().__init__(env, seed, weight, extrinsic, normalise, gamma)
+        super().__init__(env, seed, weight, extrinsic, normalise, gamma, bins=bins)
 
     def fresh(self, seed: int) -> None:
         """No visits counted (and new normalisers)."""

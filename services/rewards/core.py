@@ -204,7 +204,7 @@ class RewardsCore:
     # --- the step ------------------------------------------------------------------
     def _join(self, t: int) -> list[Rewards | TutorAck]:
         if self.answers.answered(t):  # a re-published input of the step just done: its answer; older: nothing
-            return list(self.answers.again(t))
+            return [*self.answers.again(t)]  # (a list of the wider type)
         if t not in self._percepts or t not in self._learning or not self._judged_up_to(t):
             return []
         percept, learning = self._percepts.pop(t), self._learning.pop(t)
