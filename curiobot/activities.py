@@ -12,14 +12,13 @@ pieces as on the robot, without the robot.
 error of the learnable map at the end; ``compare`` sets curiosity (a given LP measure)
 against a uniform-random chooser with the same number of samples. ``curiobot bench
 curiosity`` prints both for the paper's signed LP, the robust LP and the trend LP, for
-the signed and trend LP measured on leave-one-out errors (``[motivation] lp_errors = "loo"``),
+the signed and trend LP measured on leave-one-out errors (``[motivation.errors] kind = "loo"``),
 with held histories, and with an expert per (leaf, bin) (``[motivation] expert = "cell"``).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +29,7 @@ from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.select import MotorSpace, select_exact
 from curiobot.services.motivation.learner import Learner
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import MotivationConfig, RewardsConfig
+from curiobot.shared.config import MotivationConfig, RewardsConfig, configured
 from curiobot.shared.messages import Learning
 
 ACTIVITIES = ("noise", "mastered", "learnable")
@@ -136,7 +135,7 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
     steps = args.steps or 3000
     base = MotivationConfig(split_threshold=100)
     out: dict = {}
-    # (progress, lp_errors, split_histories, expert): the three measures on arrival errors as
+    # (progress, errors, split_histories, expert): the three measures on arrival errors as
     # they were chosen (IAC's copied histories), two on leave-one-out errors, signed and trend
     # LP with held histories (the default since), and trend and signed LP with an expert per
     # (leaf, bin) (expert = "cell", chosen on seeds 100-119), and trend LP with held histories
@@ -153,7 +152,7 @@ def bench_curiosity(args: argparse.Namespace) -> dict:
         ("paper", "arrival", "held", "cell"),
         ("trend", "arrival", "held", "cell"),
     ):
-        cfg = dataclasses.replace(base, progress=progress, lp_errors=errors, split_histories=histories, expert=expert)
+        cfg = configured(base, {"progress": progress, "errors": errors, "split_histories": histories, "expert": expert})
         name = (
             progress
             + ("" if errors == "arrival" else f"_{errors}")

@@ -58,13 +58,13 @@ import numpy as np
 from gymnasium import spaces
 
 from curiobot.services.motivation import Learner
-from curiobot.shared.config import MotivationConfig
+from curiobot.shared.config import MotivationConfig, TrendProgress
 
 DEFAULT_WEIGHT = 1.0
 """the normalised bonus's weight beside the env's reward (``weight``): chosen with ``curiobot
 bench exploration --first-seed 100 --seeds 3`` (0.1 changed nothing; 1.0 let the count bonus
 reach the goal), reported on seeds 0-9."""
-DEFAULT_MOTIVATION = MotivationConfig(progress="trend", split_threshold=50)
+DEFAULT_MOTIVATION = MotivationConfig(progress=TrendProgress(), split_threshold=50)
 """the wrapper's learner unless ``cfg`` says otherwise: trend LP (progress beyond its standard
 error, plus optimism / sqrt(1 + n) for a little-tried region) over regions split at 50
 exemplars — chosen with ``bench exploration`` on seeds 100-102 over IAC as published

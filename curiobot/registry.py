@@ -148,8 +148,7 @@ def _motivation(cfg: RunConfig, seeds: Seeds) -> Service:
 
 
 def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
-    judged = cfg.condition == "interactive" and cfg.tutor.scripted
-    core = RewardsCore(cfg.rewards, cfg.world, judged=judged)
+    core = RewardsCore(cfg.rewards, cfg.world, judged=cfg.judged)
     inputs: dict[type, Callable[[Any], list[Any]]] = {
         m.Percept: core.on_percept,
         m.Learning: core.on_learning,
@@ -162,7 +161,7 @@ def _rewards(cfg: RunConfig, seeds: Seeds) -> Service:
 
 def _action(cfg: RunConfig, seeds: Seeds) -> Service:
     valuation = condition(cfg.condition, cfg.rewards)
-    prior = progress_for(cfg.motivation).prior  # what a never-visited cell is worth
+    prior = progress_for(cfg.motivation.progress).prior  # what a never-visited cell is worth
     core = ActionCore(
         cfg.action, cfg.world, cfg.scenario, valuation, seeds["action"], motor_bins(cfg.motivation), prior
     )
@@ -301,7 +300,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         seeded=True,
         in_loop=True,
         checkpoints=True,
-        when=lambda cfg: cfg.condition == "interactive",
+        when=lambda cfg: cfg.tutored,
         person_may_replace=True,
         publishes=("tutor/reward", "tutor/seen"),
     ),

@@ -166,12 +166,12 @@ def _allowed(f: dataclasses.Field, hint: object) -> str:
 
     if hint is bool:
         return "true or false"
-    return (allowed(f) or ("any finite number" if hint is float else "any")).replace("|", "\\|")
+    return (allowed(f, hint) or ("any finite number" if hint is float else "any")).replace("|", "\\|")
 
 
 def configuration() -> str:
     """Every setting of every section: its name, type, default and what it is."""
-    from curiobot.shared.config import RunConfig
+    from curiobot.shared.config import MOVED, RunConfig
 
     lines = [
         "# Configuration",
@@ -191,18 +191,72 @@ def configuration() -> str:
     deployed = tomllib.loads((ROOT / "deploy" / "curiobot.toml").read_text())
     for section in SECTIONS:
         cls = hints[section]
-        docs, types = field_docs(cls), typing.get_type_hints(cls)
         given = deployed.get(section, {})
         lines += [f"## `[{section}]`", "", inspect.cleandoc(cls.__doc__ or ""), ""]
-        lines += ["| setting | type | default | allowed | what it is |", "|---|---|---|---|---|"]
-        for f in dataclasses.fields(cls):
-            what = docs.get(f.name, "").replace("|", "\\|")
-            default = repr(given[f.name]).replace("|", "\\|") if f.name in given else _default(f)
-            lines.append(
-                f"| `{f.name}` | `{_type(types[f.name])}` | `{default}` | {_allowed(f, types[f.name])} | {what} |"
-            )
-        lines.append("")
+        lines += _settings_table(cls, given)
+        for name, hint in typing.get_type_hints(cls).items():
+            tables = _tables(hint)
+            if not tables:
+                continue
+            lines += [f"### `[{section}.{name}]`", ""]
+            if len(tables) > 1:
+                kinds = ", ".join(f"`{t().kind}`" for t in tables)
+                lines += [
+                    f'One table per kind ({kinds}; the first is the default). `{name} = "KIND"` in',
+                    f'`[{section}]` is short for `kind = "KIND"` here, with that kind\'s defaults. A',
+                    "file that names another kind than the one below it replaces the table.",
+                    "",
+                ]
+            for table in tables:
+                if len(tables) > 1:
+                    lines += [f'#### `kind = "{table().kind}"`', ""]
+                lines += [inspect.cleandoc(table.__doc__ or ""), ""]
+                deployed_table = given.get(name) if isinstance(given.get(name), dict) else {}
+                ours = deployed_table.get("kind", getattr(table(), "kind", None)) == getattr(table(), "kind", None)
+                lines += _settings_table(table, deployed_table if ours else {})
+    lines += [
+        "## Settings of the old flat form",
+        "",
+        "Configuration and learner files from before the tables still load: each setting below is",
+        "moved into its table as it is read (`--set` takes the old names too).",
+        "",
+        "| old setting | now |",
+        "|---|---|",
+    ]
+    for section, moved in MOVED.items():
+        for old, (table, name) in moved.items():
+            lines.append(f"| `[{section}] {old}` | `[{section}.{table}] {name}` |")
+    lines += [
+        "",
+        '`lp_windows = "full"` is `full_windows = true`; `reverse_creep = false` is',
+        '`reverse_creep = "never"` and `reverse_creep_where` the place of a creep kept; a value',
+        'given for a table (`progress = "trend"`, `safety = "restrict"`, `hold = 3`,',
+        "`horizon = 0.5`) is its first setting (`kind`, `steps`, `gamma`).",
+    ]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _tables(hint: object) -> tuple[type, ...]:
+    from curiobot.shared.config import _tables
+
+    return _tables(hint)
+
+
+def _settings_table(cls: type, given: dict) -> list[str]:
+    """One row per setting of a config class: name, type, default (as deploy gives it), allowed, doc."""
+    docs, types = field_docs(cls), typing.get_type_hints(cls)
+    lines = ["| setting | type | default | allowed | what it is |", "|---|---|---|---|---|"]
+    for f in dataclasses.fields(cls):
+        hint = types[f.name]
+        what = docs.get(f.name, "").replace("|", "\\|")
+        if _tables(hint):
+            kind = f"table: `[{cls.SECTION}.{f.name}]` below"  # type: ignore[attr-defined]
+            lines.append(f"| `{f.name}` | {kind} | | | {what} |")
+            continue
+        default = repr(given[f.name]).replace("|", "\\|") if f.name in given else _default(f)
+        lines.append(f"| `{f.name}` | `{_type(hint)}` | `{default}` | {_allowed(f, hint)} | {what} |")
+    lines.append("")
+    return lines
 
 
 def main() -> int:

@@ -12,11 +12,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import types
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, Literal, TypeVar
 
 # re-exported (``X as X``): every loader's error and the shipped files' lookup are config's API
 from .deploy import DEPLOY as DEPLOY
@@ -25,7 +26,9 @@ from .deploy import deploy_file as deploy_file
 from .deploy import is_path as is_path
 from .worlds import load_arena, placement_error
 
-CONDITIONS = ("intrinsic", "extrinsic", "interactive", "random", "max_error")
+Condition = Literal["intrinsic", "extrinsic", "interactive", "random", "max_error"]
+CONDITIONS: tuple[str, ...] = typing.get_args(Condition)
+"""the reward settings and baselines a run may be under (``--condition``)."""
 T = TypeVar("T")
 
 
@@ -40,22 +43,32 @@ def above(default: Any, low: float, high: float) -> Any:
     return field(default=default, metadata={"low": low, "high": high, "low_open": True})
 
 
-def one_of(default: str, *choices: str) -> Any:
-    """A string setting allowed to be one of ``choices``."""
-    return field(default=default, metadata={"choices": choices})
-
-
 def _number(x: float) -> str:
     return f"{int(x):,}" if float(x).is_integer() and abs(x) < 1e15 else repr(x)
 
 
-def allowed(f: dataclasses.Field[Any]) -> str:
+def choices(hint: Any) -> tuple[Any, ...]:
+    """The values a ``Literal[...]`` setting may take (empty for any other type)."""
+    return typing.get_args(hint) if typing.get_origin(hint) is Literal else ()
+
+
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    """A config class's resolved type hints (read once per class)."""
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
+def allowed(f: dataclasses.Field[Any], hint: Any = None) -> str:
     """What a setting may be, as its errors and the configuration page say it: ``(0, 1]``,
-    ``'paper', 'robust' or 'trend'``; empty for a setting that takes any value of its type
-    (a float any finite one)."""
+    ``'paper', 'robust' or 'trend'`` (a ``Literal`` hint's choices); empty for a setting
+    that takes any value of its type (a float any finite one)."""
     m = f.metadata
-    if "choices" in m:
-        names = [repr(c) for c in m["choices"]]
+    if choices(hint):
+        names = [repr(c) for c in choices(hint)]
         return ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else names[0]
     if "low" in m:
         left, right = "(" if m.get("low_open") else "[", ")" if m.get("high_open") else "]"
@@ -63,15 +76,18 @@ def allowed(f: dataclasses.Field[Any]) -> str:
     return ""
 
 
-def check_settings(obj: Any, section: str) -> None:
+def check_settings(obj: Any, section: str | None = None) -> None:
     """A ConfigError naming the first setting of ``obj`` outside what it may be: its section
-    and name, the value and the range (``[world] dt = 1e+308: must lie in (0, 1]``). Every
-    float must be finite."""
+    (``section``, or the class's ``SECTION``) and name, the value and what it may be
+    (``[world] dt = 1e+308: must lie in (0, 1]``). A ``Literal`` setting must be one of its
+    choices and every float finite."""
+    section = section or getattr(obj, "SECTION", type(obj).__name__)
+    hints = _hints(type(obj))
     for f in dataclasses.fields(obj):
-        value, m = getattr(obj, f.name), f.metadata
-        if "choices" in m:
-            if value not in m["choices"]:
-                raise ConfigError(f"[{section}] {f.name} = {value!r}: must be {allowed(f)}")
+        value, m, hint = getattr(obj, f.name), f.metadata, hints[f.name]
+        if choices(hint):
+            if value not in choices(hint):
+                raise ConfigError(f"[{section}] {f.name} = {value!r}: must be {allowed(f, hint)}")
         elif "low" in m:
             number = isinstance(value, (int, float)) and not isinstance(value, bool)
             low_ok = number and (value > m["low"] if m.get("low_open") else value >= m["low"])
@@ -80,11 +96,23 @@ def check_settings(obj: Any, section: str) -> None:
                 raise ConfigError(f"[{section}] {f.name} = {value!r}: must lie in {allowed(f)}")
         elif isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"[{section}] {f.name} = {value!r}: must be finite")
+        elif _tables(hint) and not isinstance(value, _tables(hint)):
+            names = " or ".join(t.__name__ for t in _tables(hint))
+            raise ConfigError(f"[{section}] {f.name} = {value!r}: must be a table ({names})")
+
+
+def _tables(hint: Any) -> tuple[type, ...]:
+    """The dataclasses a setting's hint names: a table (``HoldSettings``) or a strategy, one
+    table per kind (``PaperProgress | RobustProgress | TrendProgress``); empty for a value."""
+    options = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    return tuple(t for t in options if dataclasses.is_dataclass(t) and isinstance(t, type))
 
 
 @dataclass(frozen=True)
 class WorldConfig:
     """The simulated Pioneer P2-DX and its sensors (Stage's numbers, DESIGN §4)."""
+
+    SECTION: ClassVar[str] = "world"
 
     dt: float = above(0.1, 0, 1.0)
     """simulation tick, s (Stage's default interval)."""
@@ -127,7 +155,7 @@ class WorldConfig:
     """m: the goal object stands up to this far from the scenario's place in x and in y."""
 
     def __post_init__(self) -> None:
-        check_settings(self, "world")
+        check_settings(self)
 
     @property
     def max_rotational(self) -> float:
@@ -136,9 +164,107 @@ class WorldConfig:
 
 
 @dataclass(frozen=True)
-class MotivationConfig:
-    """The intrinsic motivation system (IAC, DESIGN §6)."""
+class PaperProgress:
+    """``kind = "paper"``: r^l = LP(t) = <e(t - tau)> - <e(t)>, signed, as the paper and IAC
+    define it (services/motivation/progress.py, ``PaperLP``)."""
 
+    SECTION: ClassVar[str] = "motivation.progress"
+    kind: Literal["paper"] = "paper"
+    """the measure."""
+    full_windows: bool = False
+    """LP 0 until both windows are full (a cell's theta + tau + 1 errors); false: LP from a
+    cell's 16th error on, its windows shorter and overlapping until then."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class RobustProgress:
+    """``kind = "robust"``: LP beyond its standard error, plus an exploration bonus for
+    little-tried cells: max(0, LP - z·SE) + optimism / sqrt(1 + n) (``RobustLP``)."""
+
+    SECTION: ClassVar[str] = "motivation.progress"
+    kind: Literal["robust"] = "robust"
+    """the measure."""
+    z: float = span(1.0, 0.0, 10.0)
+    """progress counts only beyond z standard errors of the window difference."""
+    optimism: float = span(0.01, 0.0, 10.0)
+    """the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class TrendProgress:
+    """``kind = "trend"``: the fall of the error's least-squares trend over a cell's last
+    ``window`` errors, beyond z standard errors of the slope, plus the robust measure's bonus
+    (``TrendLP``)."""
+
+    SECTION: ClassVar[str] = "motivation.progress"
+    kind: Literal["trend"] = "trend"
+    """the measure."""
+    window: int = span(200, 10, 100_000)
+    """the errors of a cell the trend is fitted over (its history keeps at least these)."""
+    z: float = span(1.0, 0.0, 10.0)
+    """progress counts only beyond z standard errors of the slope."""
+    optimism: float = span(0.01, 0.0, 10.0)
+    """the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
+    absolute: bool = False
+    """a significant rise of a cell's error counts as much as a fall (absolute progress, as
+    ALP-GMM and R-IAC take it: new situations are interesting too; noise has no trend and the
+    mastered a flat one, so both stay at 0)."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+ProgressSettings = PaperProgress | RobustProgress | TrendProgress
+"""``[motivation.progress]``: the measure of learning progress, one table per kind."""
+
+
+@dataclass(frozen=True)
+class ArrivalErrors:
+    """``kind = "arrival"``: LP is measured on each exemplar's error when it arrives (IAC's)."""
+
+    SECTION: ClassVar[str] = "motivation.errors"
+    kind: Literal["arrival"] = "arrival"
+    """the error series."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class LeaveOneOutErrors:
+    """``kind = "loo"``: after each exemplar, the mean leave-one-out error of the current
+    expert on up to ``sample`` of its cell's exemplars: the cell's competence, re-measured on
+    the same exemplars, so a fall is what the expert has learnt (services/motivation/learner.py)."""
+
+    SECTION: ClassVar[str] = "motivation.errors"
+    kind: Literal["loo"] = "loo"
+    """the error series."""
+    sample: int = span(32, 2, 10_000)
+    """the most exemplars of a cell re-predicted after each exemplar (evenly spaced in its leaf)."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+ErrorSettings = ArrivalErrors | LeaveOneOutErrors
+"""``[motivation.errors]``: the error series LP is measured on, one table per kind."""
+
+
+@dataclass(frozen=True)
+class MotivationConfig:
+    """The intrinsic motivation system (IAC, DESIGN §6). Two families of variants are tables
+    of their own, each with a ``kind`` and only the settings that kind takes:
+    ``[motivation.progress]`` (the measure of learning progress) and ``[motivation.errors]``
+    (the error series it is measured on). ``progress = "trend"`` is short for
+    ``[motivation.progress] kind = "trend"`` with that kind's defaults."""
+
+    SECTION: ClassVar[str] = "motivation"
     split_threshold: int = span(250, 2, 1_000_000)
     """C1: a leaf splits when it holds more than this many exemplars."""
     k: int = span(3, 1, 1000)
@@ -157,63 +283,45 @@ class MotivationConfig:
     """motor bins: equal-width bins of normalised w; 2 = sign of w."""
     bins_gripper: bool = True
     """motor bins: one per gripper level. 1, 1, false is IAC as published (one value per region)."""
-    progress: str = one_of("paper", "paper", "robust", "trend")
-    """the intrinsic reward r^l (services/motivation/progress.py): 'paper' (signed LP),
+    progress: ProgressSettings = field(default_factory=PaperProgress)
+    """the intrinsic reward r^l (services/motivation/progress.py): kind 'paper' (signed LP),
     'robust' (LP beyond its standard error, plus an exploration bonus for little-tried cells)
-    or 'trend' (the fall of the error's least-squares trend over trend_window errors, beyond
-    lp_z standard errors, plus the same bonus)."""
-    trend_window: int = span(200, 10, 100_000)
-    """trend: the errors of a cell the trend is fitted over (its history keeps at least these)."""
-    lp_z: float = span(1.0, 0.0, 10.0)
-    """robust, trend: progress counts only beyond lp_z standard errors (of the window
-    difference, of the trend)."""
-    optimism: float = span(0.01, 0.0, 10.0)
-    """robust, trend: the bonus optimism / sqrt(1 + n) of a cell that has seen n errors."""
-    lp_windows: str = one_of("partial", "partial", "full")
-    """paper: 'partial' (LP from a cell's 16th error on, its windows shorter and overlapping
-    until it has theta + tau + 1) or 'full' (LP 0 until both windows are full)."""
-    split_histories: str = one_of("held", "held", "own", "parent")
+    or 'trend' (the fall of the error's least-squares trend, plus the same bonus)."""
+    errors: ErrorSettings = field(default_factory=ArrivalErrors)
+    """the error series LP is measured on: kind 'arrival' (IAC's) or 'loo' (leave-one-out)."""
+    split_histories: Literal["held", "own", "parent"] = "held"
     """what a new leaf's error histories are: 'held' (the default: the errors its own
     exemplars arrived with, in arrival order, per motor bin, and each cell worth its parent's
     value until it is tried again; the parent's early errors, and the LP they imply, stay with
     the exemplars they belong to), 'own' (the same without the held value) or 'parent' (IAC
     as published, the default before: a copy of the parent's, so LP runs on across a split;
     deploy/overlays/parent-histories.toml)."""
-    lp_absolute: bool = False
-    """trend: a significant rise of a cell's error counts as much as a fall (absolute
-    progress, as ALP-GMM and R-IAC take it: new situations are interesting too; noise has no
-    trend and the mastered a flat one, so both stay at 0)."""
-    lp_errors: str = one_of("arrival", "arrival", "loo")
-    """the error series LP is measured on: 'arrival' (each exemplar's error when it arrives,
-    IAC's) or 'loo' (after each exemplar, the mean leave-one-out error of the current expert
-    on up to loo_sample of its cell's exemplars: the cell's competence, re-measured on the
-    same exemplars, so a fall is what the expert has learnt; services/motivation/learner.py)."""
-    loo_sample: int = span(32, 2, 10_000)
-    """loo: the most exemplars of a cell re-predicted after each exemplar (evenly spaced in its leaf)."""
-    learn_command: str = one_of("executed", "executed", "chosen")
+    learn_command: Literal["executed", "chosen"] = "executed"
     """the translational command in SM(t-1): 'executed' (the default: as the safety filter
     passed it) or 'chosen' (as eq. 3 or the random draw asked for it, the filter being part of
     the body: a command clipped at a wall then learns in the cell it was chosen in, so that
     cell's value follows what choosing it does)."""
-    expert: str = one_of("leaf", "leaf", "cell")
+    expert: Literal["leaf", "cell"] = "leaf"
     """what a prediction is made from: 'leaf' (IAC's: the k nearest of the leaf's exemplars)
     or 'cell' (the k nearest of those of the query's motor bin in the leaf, the whole leaf
     while the bin holds fewer than k: a leaf whose split did not fall on a bin's edge then
-    predicts each bin from its own outcomes, not its neighbour's). Not with lp_errors 'loo'."""
+    predicts each bin from its own outcomes, not its neighbour's). Not with errors 'loo'."""
     split_on_change: bool = False
     """C2 on the change S(t) - S(t-1) instead of S(t) (the first s_dim inputs of SM(t-1)
     being S(t-1)). With S(t) ~ S(t-1) the plain criterion cuts sensor dimensions only,
     so no region ever offers action selection a motor choice (see docs/results, ablations)."""
 
     def __post_init__(self) -> None:
-        check_settings(self, "motivation")
-        if self.expert == "cell" and self.lp_errors == "loo":
-            raise ConfigError("[motivation] expert 'cell' does not go with lp_errors 'loo' (leave-one-out is per leaf)")
+        check_settings(self)
+        if self.expert == "cell" and isinstance(self.errors, LeaveOneOutErrors):
+            raise ConfigError("[motivation] expert 'cell' does not go with errors 'loo' (leave-one-out is per leaf)")
 
 
 @dataclass(frozen=True)
 class RewardsConfig:
     """Extrinsic and tutor rewards (eq. 1-2, DESIGN §7)."""
+
+    SECTION: ClassVar[str] = "rewards"
 
     history: int = span(15, 1, 10_000)
     """events kept per region and kind."""
@@ -240,7 +348,7 @@ class RewardsConfig:
     bin) cell that has seen n errors, valued at step t (UCB1's exploration term): a cell not
     tried for long regains value while the others are tried, so no choice is frozen at the
     value it had when last tried. 0: off (the paper)."""
-    fiducial_reward: str = one_of("distance", "distance", "xy")
+    fiducial_reward: Literal["distance", "xy"] = "distance"
     """r^f: 'distance' (decrease of sqrt(x² + y²) between sightings) or 'xy' (decrease of
     |x| plus decrease of |y|, which pulls a rotating robot to the edge of the view)."""
     tutor_window: int = span(50, 0, 100_000)
@@ -249,76 +357,115 @@ class RewardsConfig:
     """... or at most this many after it (the screen may see raw(t) before the hub is at t)."""
 
     def __post_init__(self) -> None:
-        check_settings(self, "rewards")
+        check_settings(self)
 
 
 @dataclass(frozen=True)
-class ActionConfig:
-    """Action selection (eq. 3, DESIGN §8)."""
+class SafetySettings:
+    """``[action.safety]``: the safety filter's bounds and how they act (services/action/safety.py).
+    Driving forward, speed is bounded by the front sonars' clearance d: max(creep, gain · (d -
+    margin)); backward likewise by the rear sonars."""
 
-    epsilon: float = span(0.3, 0.0, 1.0)
-    """probability of a uniformly random action."""
-    oracle_candidates: int = span(100_000, 1, 10_000_000)
-    """candidate actions of the literal sampled selector (the test oracle)."""
-    safety_margin: float = span(0.1, 0.0, 5.0)
-    """m: at this front clearance the forward bound reaches the creep speed."""
-    safety_gain: float = span(0.5, 0.0, 100.0)
-    """1/s: forward bound = gain · (clearance - margin), above the creep speed."""
+    SECTION: ClassVar[str] = "action.safety"
+    kind: Literal["clip", "restrict", "restrict_greedy"] = "clip"
+    """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
+    bound), "restrict" (only commands within the bounds are chosen, so the command executed
+    is the command chosen and its region learns) or "restrict_greedy" (eq. 3 chooses within
+    the bounds, random actions are drawn in the whole space and clipped: restrict's two
+    halves apart)."""
+    margin: float = span(0.1, 0.0, 5.0)
+    """m: at this clearance the bound reaches the creep speed."""
+    gain: float = span(0.5, 0.0, 100.0)
+    """1/s: bound = gain · (clearance - margin), above the creep speed."""
     creep_speed: float = above(0.05, 0, 1.0)
-    """m/s allowed at any clearance, so the robot can still reach the goal object."""
-    reverse_creep: bool = True
-    """the creep speed allowed backward as well as forward at any clearance (the calibration so
-    far); false: forward only, the backward bound falling to 0 at the rear margin."""
-    reverse_creep_where: str = one_of("always", "always", "object")
-    """with ``reverse_creep``, where the creep speed is allowed backward: "always" (at any
-    clearance) or "object" (only while the goal object's fiducial is seen ahead, so the robot
-    may back off the object to come at it again but not creep back into a wall)."""
-    forward_creep: str = one_of("always", "always", "object")
-    """where the creep speed is allowed forward: "always" (the calibration so far: at any
-    clearance, so the robot can reach the goal object, which the sonars see as an obstacle) or
-    "object" (only while the goal object's fiducial is seen ahead, within the front sonars'
-    cone: elsewhere the forward bound falls to 0 at the margin, so the robot no longer creeps
-    into walls and obstacles)."""
+    """m/s allowed where the creep applies, at any clearance, so the robot can still reach the
+    goal object (which the sonars see as an obstacle)."""
+    forward_creep: Literal["always", "object"] = "always"
+    """where the creep speed is allowed forward: "always" (at any clearance) or "object" (only
+    while the goal object's fiducial is seen ahead, within the front sonars' cone: elsewhere
+    the bound falls to 0 at the margin, so the robot no longer creeps into walls)."""
+    reverse_creep: Literal["always", "object", "never"] = "always"
+    """where it is allowed backward: "always", "object" (only while the goal object is seen
+    ahead, so the robot may back off it to come at it again but not creep back into a wall)
+    or "never" (the backward bound falls to 0 at the rear margin)."""
     corner_sonars: bool = False
     """the sonars at the body's corners (±50° ahead, ±130° behind) bound the speed as well,
     where what they see lies within the body's width (projected on the direction of travel);
-    false (the calibration so far): only the ±10°, ±30° sonars ahead and ±150°, ±170° behind."""
-    hold: int = span(1, 1, 1000)
+    false: only the ±10°, ±30° sonars ahead and ±150°, ±170° behind."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class HoldSettings:
+    """``[action.hold]``: how long a chosen command is kept (services/action/core.py)."""
+
+    SECTION: ClassVar[str] = "action.hold"
+    steps: int = span(1, 1, 1000)
     """steps a chosen command is kept (eq. 3's and the random ones alike): 1 chooses every
     step (the paper); k > 1 keeps M(t) for up to k steps while the safety filter passes it
     unchanged, then chooses again (a command the filter would cut ends the hold)."""
     release_on_collision: bool = False
-    """true: a held command (``hold`` > 1) also ends when the robot collided in the step it
-    drove (a bumper pressed or a stall in percept(t)), so a command that has met something is
-    not pushed on; false: only the filter ends a hold."""
+    """a held command also ends when the robot collided in the step it drove (a bumper
+    pressed or a stall in percept(t)), so a command that has met something is not pushed on;
+    false: only the filter ends a hold."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class HorizonSettings:
+    """``[action.horizon]``: a value that looks past the next step (services/action/core.py)."""
+
+    SECTION: ClassVar[str] = "action.horizon"
+    gamma: float = span(0.0, 0.0, 1.0, high_open=True)
+    """0 values a cell by eq. 1 alone, the reward expected of the next step (the paper);
+    0 < gamma < 1 adds gamma · C(cell), C the best value eq. 3 found at the S(t+1) each time
+    after the cell was executed (a running mean at ``rate``), so a cell is also worth where
+    it leads: Q-learning's target over the (leaf, bin) cells."""
+    rate: float = above(0.1, 0, 1.0)
+    """the rate of that running mean, in (0, 1]."""
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+@dataclass(frozen=True)
+class ActionConfig:
+    """Action selection (eq. 3, DESIGN §8). The body's safety filter, the hold of a chosen
+    command and the horizon of a value are tables of their own: ``[action.safety]``,
+    ``[action.hold]``, ``[action.horizon]`` (``safety = "restrict"`` is short for
+    ``[action.safety] kind = "restrict"``, ``hold = 3`` for ``[action.hold] steps = 3``)."""
+
+    SECTION: ClassVar[str] = "action"
+    epsilon: float = span(0.3, 0.0, 1.0)
+    """probability of a uniformly random action."""
+    oracle_candidates: int = span(100_000, 1, 10_000_000)
+    """candidate actions of the literal sampled selector (the test oracle)."""
+    safety: SafetySettings = field(default_factory=SafetySettings)
+    """the safety filter: its bounds and how they act."""
+    hold: HoldSettings = field(default_factory=HoldSettings)
+    """how long a chosen command is kept."""
+    horizon: HorizonSettings = field(default_factory=HorizonSettings)
+    """how far past the next step a cell's value looks."""
     persist: bool = False
     """eq. 3's tie broken toward the command it chose last: true keeps that command while its
     cell at S(t) is still among the best, the safety filter passes it unchanged and the robot
     is not blocked (no collision in percept(t)), so a choice changes only when the values
     say so (persistence as in ethological action selection; services/action/select.py);
     false (the paper): a uniform command in the best cells every step."""
-    horizon: float = span(0.0, 0.0, 1.0, high_open=True)
-    """gamma of a value with a horizon: 0 values a cell by eq. 1 alone, the reward expected
-    of the next step (the paper); 0 < gamma < 1 adds gamma · C(cell), C the best value
-    eq. 3 found at the S(t+1) each time after the cell was executed (a running mean at
-    ``horizon_rate``), so a cell is also worth where it leads: Q-learning's target over the
-    (leaf, bin) cells (services/action/core.py)."""
-    horizon_rate: float = above(0.1, 0, 1.0)
-    """the rate of that running mean, in (0, 1]."""
-    safety: str = one_of("clip", "clip", "restrict", "restrict_greedy")
-    """how the bounds act: "clip" (the paper: any command is chosen, its speed clipped to the
-    bound), "restrict" (only commands within the bounds are chosen, so the command executed
-    is the command chosen and its region learns; services/action/safety.py) or
-    "restrict_greedy" (eq. 3 chooses within the bounds, random actions are drawn in the whole
-    space and clipped: restrict's two halves apart)."""
 
     def __post_init__(self) -> None:
-        check_settings(self, "action")
+        check_settings(self)
 
 
 @dataclass(frozen=True)
 class TutorConfig:
     """The scripted tutor: a model of a person watching the robot."""
+
+    SECTION: ClassVar[str] = "tutor"
 
     scripted: bool = True
     """interactive condition: the scripted tutor judges every step and the reward hub joins
@@ -351,7 +498,7 @@ class TutorConfig:
     """rich tutor: change of bearing to the object, degrees in one step, that it notices."""
 
     def __post_init__(self) -> None:
-        check_settings(self, "tutor")
+        check_settings(self)
 
 
 @dataclass(frozen=True)
@@ -372,7 +519,7 @@ class Scenario:
     """the robot may rotate (else w is pinned at 0)."""
     gripper: bool = True
     """the robot may use its gripper (else the command is "none")."""
-    goal_event: str = one_of("grip", "grip", "beam")
+    goal_event: Literal["grip", "beam"] = "grip"
     """what ends the run: 'grip' (object held) or 'beam' (object between the paddles)."""
     end_at_goal: bool = True
     """stop the run at the goal event (else run to step_limit, counting goal events)."""
@@ -397,7 +544,7 @@ class RunConfig:
     """run seed: every random draw derives from it."""
     robot: str = "p2dx"
     """robot id, the key segment after curiobot/."""
-    condition: str = "intrinsic"
+    condition: Condition = "intrinsic"
     """reward setting or baseline (CONDITIONS)."""
     scenario: Scenario = field(default_factory=Scenario)
     """start state, motor restrictions, end of the run."""
@@ -411,6 +558,20 @@ class RunConfig:
     """the [action] section."""
     tutor: TutorConfig = field(default_factory=TutorConfig)
     """the [tutor] section."""
+
+    def __post_init__(self) -> None:
+        check_settings(self, "run")
+
+    @property
+    def tutored(self) -> bool:
+        """Whether a tutor takes part (the interactive condition)."""
+        return self.condition == "interactive"
+
+    @property
+    def judged(self) -> bool:
+        """Whether the scripted tutor judges every step, so the hub joins each step with its
+        verdict (a tutored run with ``[tutor] scripted``)."""
+        return self.tutored and self.tutor.scripted
 
 
 @dataclass(frozen=True)
@@ -427,9 +588,12 @@ class FusionConfig:
         return cls(cfg.world, cfg.scenario.goal_event)
 
 
-def from_dict(cls: Any, data: dict[str, Any], where: str) -> Any:
-    """Build a config dataclass from a TOML table, rejecting unknown keys and bad types."""
-    hints = typing.get_type_hints(cls)
+def from_dict(cls: Any, data: Mapping[str, Any], where: str) -> Any:
+    """Build a config dataclass from a TOML table, rejecting unknown keys and bad types. A
+    table setting (``[motivation.progress]``, ``[action.hold]``) is built from its own table;
+    settings of the old flat form (``trend_window``, ``hold = 3``) are moved into theirs first."""
+    hints = _hints(cls)
+    data = upgrade(cls, data)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
@@ -438,8 +602,127 @@ def from_dict(cls: Any, data: dict[str, Any], where: str) -> Any:
     return cls(**values)
 
 
+MOVED: dict[str, dict[str, tuple[str, str]]] = {
+    "motivation": {
+        "trend_window": ("progress", "window"),
+        "lp_z": ("progress", "z"),
+        "optimism": ("progress", "optimism"),
+        "lp_absolute": ("progress", "absolute"),
+        "lp_windows": ("progress", "full_windows"),
+        "lp_errors": ("errors", "kind"),
+        "loo_sample": ("errors", "sample"),
+    },
+    "action": {
+        "safety_margin": ("safety", "margin"),
+        "safety_gain": ("safety", "gain"),
+        "creep_speed": ("safety", "creep_speed"),
+        "forward_creep": ("safety", "forward_creep"),
+        "corner_sonars": ("safety", "corner_sonars"),
+        "reverse_creep": ("safety", "reverse_creep"),
+        "reverse_creep_where": ("safety", "reverse_creep"),
+        "release_on_collision": ("hold", "release_on_collision"),
+        "horizon_rate": ("horizon", "rate"),
+    },
+}
+"""settings of the flat form before the tables (configuration and learner files of 0.x):
+where each now lives, (table, setting). ``lp_windows`` = "full" is ``full_windows = true``;
+``reverse_creep = false`` is ``reverse_creep = "never"``, true with ``reverse_creep_where``
+its place."""
+_OLD_VALUES: dict[str, Any] = {
+    "lp_windows": {"partial": False, "full": True},
+    "reverse_creep": {True: "always", False: "never"},
+}
+
+
+def upgrade(cls: Any, data: Mapping[str, Any]) -> dict[str, Any]:
+    """A section's table in the form of now: a scalar given for a table setting is its first
+    setting (``progress = "trend"`` is ``[motivation.progress] kind = "trend"``, ``hold = 3``
+    is ``[action.hold] steps = 3``) and a setting of the old flat form moves into its table."""
+    out: dict[str, Any] = {}
+    tables = {f.name: _tables(h) for f in dataclasses.fields(cls) if _tables(h := _hints(cls)[f.name])}
+    for key, value in data.items():
+        if key in tables and not isinstance(value, (dict, *tables[key])):
+            value = {dataclasses.fields(tables[key][0])[0].name: value}
+        out[key] = value
+    moved = MOVED.get(getattr(cls, "SECTION", ""), {})
+    for old in [k for k in out if k in moved]:
+        value = out.pop(old)
+        table, name = moved[old]
+        try:
+            value = _OLD_VALUES.get(old, {}).get(value, value)
+        except TypeError:  # an unhashable value: the table's own type check names it
+            pass
+        target = out.setdefault(table, {})
+        if isinstance(target, dict) and not (old == "reverse_creep_where" and target.get(name) == "never"):
+            target[name] = value
+    return out
+
+
+def merge(base: dict[str, Any], top: Mapping[str, Any], cls: Any) -> dict[str, Any]:
+    """``top``'s settings of a section over ``base``'s (both in the form ``upgrade`` gives): a
+    table setting merges setting by setting, unless ``top`` names another ``kind``, which
+    replaces the table (a kind takes only its own settings)."""
+    out = dict(base)
+    hints = _hints(cls)
+    for key, value in upgrade(cls, top).items():
+        below = out.get(key)
+        tables = _tables(hints[key]) if key in hints else ()
+        if tables and isinstance(below, dict) and isinstance(value, dict):
+            same = _table_of(tables, value.get("kind", below.get("kind"))) is _table_of(tables, below.get("kind"))
+            out[key] = {**below, **value} if same else value
+        else:
+            out[key] = value
+    return out
+
+
+def _table_of(tables: tuple[type, ...], kind: Any) -> type | None:
+    """The table among a strategy's ``tables`` whose ``kind`` may be ``kind`` (the first if
+    ``kind`` is None: its default; None if no table takes it)."""
+    for t in tables:
+        field_hint = _hints(t).get("kind")
+        if kind is None or kind in choices(field_hint):
+            return t
+    return None
+
+
+def configured(cfg: T, settings: Mapping[str, Any]) -> T:
+    """``cfg`` (a section's dataclass) with ``settings`` over it, in the form its TOML table
+    takes and checked as the loader checks: ``configured(MotivationConfig(), {"progress":
+    "trend", "expert": "cell"})``, ``configured(ActionConfig(), {"hold": {"steps": 3}})``."""
+    cls = type(cfg)
+    out: T = from_dict(cls, merge(dataclasses.asdict(cfg), settings, cls), f"[{getattr(cls, 'SECTION', cls.__name__)}]")  # type: ignore[call-overload]
+    return out
+
+
 def _coerce(hint: Any, value: Any, where: str) -> Any:
     origin = typing.get_origin(hint)
+    tables = _tables(hint)
+    if tables:
+        if isinstance(value, tables):
+            return value
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a table, got {value!r}")
+        table = f"[{getattr(tables[0], 'SECTION', where)}]"
+        if len(tables) == 1:
+            return from_dict(tables[0], value, table)
+        kinds = {k: t for t in tables for k in choices(_hints(t)["kind"])}
+        kind = value.get("kind", next(iter(kinds)))
+        if not isinstance(kind, str) or kind not in kinds:
+            names = [repr(k) for k in kinds]
+            raise ConfigError(f"{table} kind = {kind!r}: must be {', '.join(names[:-1])} or {names[-1]}")
+        chosen = kinds[kind]
+        known = {f.name for f in dataclasses.fields(chosen)}
+        for key in value:
+            if key not in known:
+                takes = ", ".join(sorted(known - {"kind"})) or "nothing else"
+                raise ConfigError(f"{table} kind {kind!r} takes no setting {key!r} (it takes: {takes})")
+        return from_dict(chosen, value, table)
+    if choices(hint):
+        if isinstance(value, str) and value in choices(hint):
+            return value
+        names = [repr(c) for c in choices(hint)]
+        setting = where.replace("].", "] ", 1)  # as check_settings says it: [action.safety] kind
+        raise ConfigError(f"{setting} = {value!r}: must be {', '.join(names[:-1])} or {names[-1]}")
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     if hint in (int, bool, str) and type(value) is hint:
@@ -521,21 +804,32 @@ def load_run_config(
     split_on_change = true``; every ablation stays one ``--config`` away. ``world`` (a
     name in deploy/worlds or a file) replaces the scenario's world; ``settings`` maps
     ``"section.name"`` to a value (``--set``) and wins over files and scenario."""
+    hints = typing.get_type_hints(RunConfig)
     run: dict[str, Any] = {}
     sections: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
     for path in _stack(paths):
         data = _read_toml(path)
         run.update(data.pop("run", {}))
         for name in SECTIONS:
-            sections[name].update(data.pop(name, {}))
+            sections[name] = _merge_section(sections[name], data.pop(name, {}), hints[name], path)
         if data:
             raise ConfigError(f"{path}: unknown section [{sorted(data)[0]}] (known: run, {', '.join(SECTIONS)})")
     given: dict[str, dict[str, Any]] = {}
     for key, value in (settings or {}).items():
         section, _, name = key.partition(".")
-        if section not in ("run", *SECTIONS) or not name:
+        if section not in ("run", *SECTIONS) or not name or "" in name.split("."):
             raise ConfigError(f"--set {key}: expected SECTION.NAME with a section of run, {', '.join(SECTIONS)}")
-        given.setdefault(section, {})[name] = value
+        table, _, inner = name.partition(".")
+        if inner and (section == "run" or "." in inner):
+            raise ConfigError(f"--set {key}: expected SECTION.NAME or SECTION.TABLE.NAME")
+        if inner:
+            values = given.setdefault(section, {})
+            below = upgrade(hints[section], {table: values[table]})[table] if table in values else {}
+            if not isinstance(below, dict):
+                raise ConfigError(f"--set {key}: {section}.{table} is a setting, not a table")
+            values[table] = below | {inner: value}
+        else:
+            given.setdefault(section, {})[name] = value
     run.update(given.pop("run", {}))
     unknown = set(run) - {"scenario", "condition", "seed", "robot"}
     if unknown:
@@ -548,23 +842,28 @@ def load_run_config(
     problem = placement_error(load_arena(scen.world), scen.robot, scen.goal)
     if problem:
         raise ConfigError(f"scenario {scen.name}: {problem}")
-    sections["motivation"] = {**sections["motivation"], **scen.motivation}
+    sections["motivation"] = _merge_section(sections["motivation"], scen.motivation, MotivationConfig, scen.name)
     for name, values in given.items():
-        sections[name] = {**sections[name], **values}
+        sections[name] = _merge_section(sections[name], values, hints[name], "--set")
     cond = condition or run.get("condition", "intrinsic")
     if cond not in CONDITIONS:
         raise ConfigError(f"unknown condition {cond!r} (choose from {', '.join(CONDITIONS)})")
-    hints = typing.get_type_hints(RunConfig)
     robot = str(run.get("robot", "p2dx"))
     if not robot or any(c in robot for c in "/*$?# "):
         raise ConfigError(f"[run] robot id {robot!r} must be a non-empty key chunk (no '/', '*', '$', '?', '#', space)")
     return RunConfig(
         seed=seed if seed is not None else int(run.get("seed", 0)),
         robot=robot,
-        condition=cond,
+        condition=typing.cast(Condition, cond),
         scenario=scen,
         **{name: from_dict(hints[name], sections[name], f"[{name}]") for name in SECTIONS},
     )
+
+
+def _merge_section(base: dict[str, Any], top: Any, cls: Any, source: object) -> dict[str, Any]:
+    if not isinstance(top, dict):
+        raise ConfigError(f"{source}: [{cls.SECTION}] must be a table, not {top!r}")
+    return merge(base, top, cls)
 
 
 def parse_setting(text: str) -> tuple[str, list[Any]]:

@@ -13,7 +13,16 @@ from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.safety import safe_translational, speed_bound
 from curiobot.services.action.select import MotorSpace, select_exact, select_sampled
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import ActionConfig, ConfigError, WorldConfig, load_run_config
+from curiobot.shared.config import (
+    ActionConfig,
+    ConfigError,
+    HoldSettings,
+    HorizonSettings,
+    SafetySettings,
+    WorldConfig,
+    configured,
+    load_run_config,
+)
 from curiobot.shared.layout import FRONT_SONARS as FRONT
 from curiobot.shared.layout import INDEX, REAR_SONARS
 from curiobot.shared.messages import Learning, Percept, Rewards, RewardTerm, Split
@@ -166,7 +175,7 @@ def test_motor_restrictions_exclude_regions_and_pin_dimensions():
 
 
 def test_safety_filter_bounds_forward_and_backward_speed():
-    cfg, world = ActionConfig(), WorldConfig()
+    cfg, world = SafetySettings(), WorldConfig()
     rng = np.random.default_rng(4)
     for _ in range(2000):
         s = tuple(rng.uniform(0, 1, 25))
@@ -185,7 +194,7 @@ def test_safety_filter_in_closed_loop_never_approaches_a_wall_faster_than_its_bo
 
     world = world_with(walls=[(3.0, -3.0, 3.0, 3.0)])
     fusion = FusionCore(FusionConfig(world.cfg))
-    cfg = ActionConfig()
+    cfg = SafetySettings()
     p = fusion.fuse(world.reset())
     for _ in range(200):
         clearance = min(p.s[i] for i in FRONT) * 5.0
@@ -286,7 +295,7 @@ def test_a_mirror_keeps_each_cells_count_across_splits_and_from_a_table():
 def test_allowed_translational_is_the_safety_filters_bounds_in_normalised_commands():
     from curiobot.services.action.safety import allowed_translational
 
-    cfg, world = ActionConfig(), WorldConfig()
+    cfg, world = SafetySettings(), WorldConfig()
     assert allowed_translational((1.0,) * 25, cfg, world) == (0.0, 1.0)  # clear all round
     near = [1.0] * 25
     for i in FRONT:
@@ -323,7 +332,7 @@ def test_under_restrict_the_cell_that_learns_is_the_cell_eq_3_chose(safety):
     if safety.endswith("chosen command"):  # the filter part of the body: SM(t-1) holds the command chosen
         safety, settings["motivation.learn_command"] = "clip", "chosen"
     cfg = load_run_config(scenario="reach_goal", condition="intrinsic", seed=105, settings=settings)
-    cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
+    cfg = dataclasses.replace(cfg, action=configured(cfg.action, {"safety": safety}))
     chosen, learnt = {}, {}
 
     def observe(bus):
@@ -348,7 +357,7 @@ def test_restrict_greedy_draws_random_actions_as_clip_does():
 
     def summary(condition: str, safety: str) -> dict:
         cfg = load_run_config(scenario="full", condition=condition, seed=3)
-        cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, safety=safety))
+        cfg = dataclasses.replace(cfg, action=configured(cfg.action, {"safety": safety}))
         out = run(cfg, 400).summary()
         return {k: v for k, v in out.items() if k not in ("wall_seconds", "steps_per_second")}
 
@@ -367,7 +376,7 @@ def _spells(condition: str, hold: int, steps: int = 600) -> list[int]:
     from curiobot.shared import messages as m
 
     cfg = load_run_config(scenario="full", condition=condition, seed=4)
-    cfg = dataclasses.replace(cfg, action=dataclasses.replace(cfg.action, hold=hold))
+    cfg = dataclasses.replace(cfg, action=configured(cfg.action, {"hold": hold}))
     motors: list[m.Motor] = []
     run(cfg, steps, observers=(lambda bus: bus.subscribe(m.Motor, motors.append),))
     commands = [(x.translational, x.rotational, x.gripper) for x in motors]
@@ -392,13 +401,15 @@ def test_hold_keeps_a_command_for_up_to_k_steps_while_the_filter_passes_it(condi
 def test_hold_below_one_step_is_a_config_error():
     from curiobot.shared.config import ActionConfig, ConfigError
 
-    with pytest.raises(ConfigError, match="hold"):
-        ActionConfig(hold=0)
+    with pytest.raises(ConfigError, match=r"\[action.hold\] steps = 0"):
+        HoldSettings(steps=0)
+    with pytest.raises(ConfigError, match="steps = 0"):  # the short form, as --set action.hold=0 gives it
+        configured(ActionConfig(), {"hold": 0})
 
 
 def _horizon_core(horizon: float, condition_name: str = "intrinsic", safety: str = "clip") -> ActionCore:
     cfg = load_run_config(condition=condition_name)
-    action = ActionConfig(epsilon=0.0, horizon=horizon, horizon_rate=0.25, safety=safety)
+    action = ActionConfig(epsilon=0.0, horizon=HorizonSettings(horizon, 0.25), safety=SafetySettings(kind=safety))
     return ActionCore(action, cfg.world, cfg.scenario, condition(condition_name, cfg.rewards), 3, bins=BINS)
 
 
@@ -433,7 +444,7 @@ def test_a_clipped_command_moves_the_cell_it_was_executed_in():
     core.on_learning(Learning(t=0, region=0, error=0, mean_error=0, lp=0, region_count=2, split=split))
     core.mirror.lp = {(2, b): 1.0 for b in range(BINS.count)}  # eq. 3 wants to drive on
     chosen = core.decide(1, tuple(wall))
-    assert chosen.region == 2 and 0 < chosen.translational <= ActionConfig().creep_speed + 1e-12
+    assert chosen.region == 2 and 0 < chosen.translational <= SafetySettings().creep_speed + 1e-12
     core.decide(2, tuple(wall))
     assert set(core.mirror.continuation) == {(1, chosen.bin)}  # the creep's cell, not the chosen one
 
@@ -472,7 +483,7 @@ def test_no_horizon_by_default_and_none_for_the_random_condition():
     from curiobot.runner import run
     from curiobot.shared.config import ConfigError
 
-    assert ActionConfig().horizon == 0.0
+    assert ActionConfig().horizon.gamma == 0.0
     assert _horizon_core(0.9, "random").mirror.horizon == 0.0  # random never values a cell
     summaries = []
     for horizon in (0.0, 0.9):
@@ -480,9 +491,9 @@ def test_no_horizon_by_default_and_none_for_the_random_condition():
         out = run(cfg, 300).summary()
         summaries.append({k: v for k, v in out.items() if k not in ("wall_seconds", "steps_per_second")})
     assert summaries[0]["final_pose"] != summaries[1]["final_pose"]  # it steers
-    for bad in ({"horizon": 1.0}, {"horizon": -0.1}, {"horizon_rate": 0.0}, {"horizon_rate": 1.5}):
-        with pytest.raises(ConfigError, match="horizon"):
-            ActionConfig(**bad)
+    for bad in ({"gamma": 1.0}, {"gamma": -0.1}, {"rate": 0.0}, {"rate": 1.5}):
+        with pytest.raises(ConfigError, match=r"\[action.horizon\]"):
+            HorizonSettings(**bad)
 
 
 def test_keep_breaks_eq_3s_tie_toward_the_kept_action_and_only_among_the_best():
@@ -543,7 +554,7 @@ def test_persist_ends_where_the_safety_filter_would_cut_the_command():
     for seed in range(20):  # a first command fast enough for the filter to cut near a wall
         core = _persist_core(True, seed)
         first = core.decide(0, open_space)
-        if abs(first.translational) > 2 * ActionConfig().creep_speed:
+        if abs(first.translational) > 2 * SafetySettings().creep_speed:
             break
     assert core.decide(1, open_space).translational == first.translational  # kept in the open
     near = list(open_space)
@@ -556,7 +567,7 @@ def test_persist_ends_where_the_safety_filter_would_cut_the_command():
 @pytest.mark.parametrize("release", [False, True])
 def test_release_on_collision_ends_a_hold_when_the_robot_met_something(release):
     cfg = load_run_config(condition="random")
-    action = ActionConfig(hold=3, release_on_collision=release)
+    action = ActionConfig(hold=HoldSettings(steps=3, release_on_collision=release))
     core = ActionCore(action, cfg.world, cfg.scenario, condition("random", cfg.rewards), 4, bins=BINS)
     open_space = (1.0,) * 25
     first = core.decide(0, open_space)
@@ -577,7 +588,7 @@ def test_without_reverse_creep_the_robot_never_backs_into_what_its_rear_sonars_s
     s = [1.0] * 25
     for i in REAR_SONARS + tuple(FRONT):
         s[i] = 0.01  # 5 cm: inside the margin ahead and behind
-    creeping, strict = ActionConfig(), ActionConfig(reverse_creep=False)
+    creeping, strict = SafetySettings(), SafetySettings(reverse_creep="never")
     assert safe_translational(-0.3, tuple(s), creeping, world) == -creeping.creep_speed
     assert safe_translational(-0.3, tuple(s), strict, world) == 0.0
     assert safe_translational(0.3, tuple(s), strict, world) == strict.creep_speed  # forward as before
@@ -600,7 +611,7 @@ def test_with_forward_creep_on_the_object_the_robot_creeps_only_towards_the_obje
     wall = [1.0] * 25
     for i in FRONT:
         wall[i] = 0.01  # 5 cm ahead: inside the margin
-    always, strict = ActionConfig(), ActionConfig(forward_creep="object")
+    always, strict = SafetySettings(), SafetySettings(forward_creep="object")
     assert safe_translational(0.3, tuple(wall), always, world) == always.creep_speed
     assert safe_translational(0.3, tuple(wall), strict, world) == 0.0  # a wall: no creep into it
     assert allowed_translational(tuple(wall), strict, world)[1] == 0.5  # forward, only v = 0 is left
@@ -613,8 +624,8 @@ def test_with_forward_creep_on_the_object_the_robot_creeps_only_towards_the_obje
     assert safe_translational(-0.3, tuple(wall), strict, world) == -0.3  # backward unchanged
     far = [1.0] * 25  # in the open the two are the same
     assert safe_translational(0.3, tuple(far), strict, world) == safe_translational(0.3, tuple(far), always, world)
-    with pytest.raises(ConfigError, match="forward_creep"):
-        ActionConfig(forward_creep="never")
+    with pytest.raises(ConfigError, match=r"\[action.safety\] forward_creep = 'never': must be 'always' or 'object'"):
+        SafetySettings(forward_creep="never")  # type: ignore[arg-type]
 
 
 def test_with_reverse_creep_on_the_object_the_robot_backs_off_only_the_object():
@@ -622,22 +633,27 @@ def test_with_reverse_creep_on_the_object_the_robot_backs_off_only_the_object():
     behind = [1.0] * 25
     for i in REAR_SONARS:
         behind[i] = 0.01  # 5 cm behind: inside the margin
-    always, strict = ActionConfig(), ActionConfig(reverse_creep_where="object")
+    always, strict = SafetySettings(), SafetySettings(reverse_creep="object")
     assert safe_translational(-0.3, tuple(behind), always, world) == -always.creep_speed
     assert safe_translational(-0.3, tuple(behind), strict, world) == 0.0  # no creep back into the wall
     facing = _seen(list(behind), 0.3, 0.05, world)  # the object just ahead: it may back off it
     assert safe_translational(-0.3, tuple(facing), strict, world) == -strict.creep_speed
-    off = ActionConfig(reverse_creep=False, reverse_creep_where="object")
-    assert safe_translational(-0.3, tuple(facing), off, world) == 0.0  # reverse_creep = false wins
-    with pytest.raises(ConfigError, match="reverse_creep_where"):
-        ActionConfig(reverse_creep_where="never")
+    off = SafetySettings(reverse_creep="never")
+    assert safe_translational(-0.3, tuple(facing), off, world) == 0.0
+    with pytest.raises(ConfigError, match="reverse_creep = 'sometimes'"):
+        SafetySettings(reverse_creep="sometimes")  # type: ignore[arg-type]
+    # the old flat form: reverse_creep = false wins over where, true takes where's place
+    old = {"reverse_creep": False, "reverse_creep_where": "object"}
+    assert configured(ActionConfig(), old).safety.reverse_creep == "never"
+    assert configured(ActionConfig(), {"reverse_creep_where": "object"}).safety.reverse_creep == "object"
+    assert configured(ActionConfig(), {"reverse_creep": True}).safety.reverse_creep == "always"
 
 
 def test_with_corner_sonars_what_a_corner_sees_in_the_bodys_way_bounds_the_speed():
     from curiobot.services.action.safety import FRONT_CORNERS, REAR_CORNERS, corner_clearance
 
     world = WorldConfig()
-    plain, corners = ActionConfig(), ActionConfig(corner_sonars=True)
+    plain, corners = SafetySettings(), SafetySettings(corner_sonars=True)
     for ahead, sonars, v in ((True, FRONT_CORNERS, 0.3), (False, REAR_CORNERS, -0.3)):
         for i in sonars:
             s = [1.0] * 25

@@ -12,7 +12,15 @@ from curiobot.services.motivation import Learner
 from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import ConfigError, MotivationConfig, load_run_config
+from curiobot.shared.config import (
+    ConfigError,
+    LeaveOneOutErrors,
+    MotivationConfig,
+    RobustProgress,
+    TrendProgress,
+    configured,
+    load_run_config,
+)
 
 
 def history(errors) -> ErrorHistory:
@@ -43,13 +51,13 @@ def test_the_exploration_bonus_decays_with_visits_and_a_new_cell_is_worth_the_pr
 @pytest.mark.parametrize(
     "cfg",
     [
-        MotivationConfig(split_threshold=60, progress="robust"),
-        MotivationConfig(split_threshold=60, progress="trend", trend_window=120),
-        MotivationConfig(split_threshold=60, lp_errors="loo", loo_sample=8),
+        MotivationConfig(split_threshold=60, progress=RobustProgress()),
+        MotivationConfig(split_threshold=60, progress=TrendProgress(window=120)),
+        MotivationConfig(split_threshold=60, errors=LeaveOneOutErrors(sample=8)),
         MotivationConfig(split_threshold=60, split_histories="own"),
         MotivationConfig(split_threshold=60, split_histories="held"),
         MotivationConfig(split_threshold=60, expert="cell"),
-        MotivationConfig(split_threshold=60, progress="trend", trend_window=120, expert="cell"),
+        MotivationConfig(split_threshold=60, progress=TrendProgress(window=120), expert="cell"),
     ],
     ids=["robust", "trend", "loo", "own", "held", "cell", "trend-cell"],
 )
@@ -58,7 +66,7 @@ def test_save_load_continue_is_bit_exact(tmp_path, cfg):
     data = [(x, x[:2] * 0.5 + 0.2 * (x[2] > 0.5)) for x in rng.uniform(0, 1, (700, 5))]
     straight = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
     expected = [straight.observe(x, y) for x, y in data]
-    if cfg.progress == "trend":  # a trend cell keeps more than the paper's windows of errors
+    if isinstance(cfg.progress, TrendProgress):  # a trend cell keeps more than the paper's windows of errors
         assert max(len(r.history.errors) for r in straight.leaves()) > 41
     first = Learner(5, 2, cfg, seed=1, bins=MotorBins(offset=2))
     for x, y in data[:400]:
@@ -86,9 +94,9 @@ def test_leave_one_out_errors_are_each_exemplars_error_predicted_from_the_others
 
 
 def test_the_loo_series_falls_on_the_learnable_and_stays_flat_on_noise_and_the_mastered():
-    # lp_errors = "loo": a cell's errors are its expert's leave-one-out errors on its own
+    # errors kind "loo": a cell's errors are its expert's leave-one-out errors on its own
     # exemplars, re-measured after each one; competence that grows shows as a fall
-    cfg = MotivationConfig(split_threshold=1000, lp_errors="loo")
+    cfg = MotivationConfig(split_threshold=1000, errors=LeaveOneOutErrors())
     rng = np.random.default_rng(5)
     series = {}
     for name, f in (
@@ -137,8 +145,8 @@ def test_full_windows_hold_lp_at_0_until_both_windows_are_full():
     assert partial(history(errors[:20]))[1] > 0.4  # the first error still in the past window
     assert full(history(errors[:20]))[1] == 0.0 and full(history(errors[:40]))[1] == 0.0
     assert full(history(errors))[1] == partial(history(errors))[1]
-    with pytest.raises(ConfigError, match="lp_windows"):
-        MotivationConfig(lp_windows="half")
+    with pytest.raises(ConfigError, match="full_windows"):  # the old form's value, converted
+        configured(MotivationConfig(), {"lp_windows": "half"})
 
 
 @pytest.mark.parametrize("mode", ["parent", "own", "held"])
@@ -172,16 +180,20 @@ def test_unknown_split_histories_are_a_config_error():
         MotivationConfig(split_histories="grandparent")
 
 
-def test_unknown_lp_errors_and_a_tiny_loo_sample_are_config_errors():
-    with pytest.raises(ConfigError, match="lp_errors"):
-        MotivationConfig(lp_errors="future")
-    with pytest.raises(ConfigError, match="loo_sample"):
-        MotivationConfig(lp_errors="loo", loo_sample=1)
+def test_unknown_error_series_and_a_tiny_loo_sample_are_config_errors():
+    with pytest.raises(ConfigError, match=r"\[motivation.errors\] kind = 'future': must be 'arrival' or 'loo'"):
+        configured(MotivationConfig(), {"errors": "future"})
+    with pytest.raises(ConfigError, match=r"\[motivation.errors\] sample = 1"):
+        LeaveOneOutErrors(sample=1)
+    with pytest.raises(ConfigError, match="sample = 1"):  # the old flat form, converted
+        configured(MotivationConfig(), {"lp_errors": "loo", "loo_sample": 1})
 
 
 def test_an_unknown_progress_measure_is_a_config_error():
-    with pytest.raises(ConfigError, match="progress"):
-        MotivationConfig(progress="absolute")
+    with pytest.raises(ConfigError, match=r"\[motivation.progress\] kind = 'absolute'"):
+        configured(MotivationConfig(), {"progress": "absolute"})
+    with pytest.raises(ConfigError, match="must be a table"):
+        MotivationConfig(progress="trend")  # type: ignore[arg-type]
 
 
 BASE = MotivationConfig(split_threshold=100, split_histories="parent")  # as these were measured
@@ -197,7 +209,7 @@ def test_signed_lp_avoids_the_noise_but_robust_lp_does_not_tell_it_from_the_lear
     paper = [run(BASE, steps=2000, seed=s) for s in (100, 101)]
     held = [run(dataclasses.replace(BASE, split_histories="held"), steps=2000, seed=s) for s in (100, 101)]
     assert all(r.shares[0] <= 0.15 for r in paper + held)
-    robust = [run(dataclasses.replace(BASE, progress="robust"), steps=2000, seed=s) for s in (100, 101)]
+    robust = [run(dataclasses.replace(BASE, progress=RobustProgress()), steps=2000, seed=s) for s in (100, 101)]
     assert all(r.shares[0] > 0.15 for r in robust)
 
 
@@ -236,13 +248,15 @@ def test_absolute_trend_lp_counts_a_rise_as_well_as_a_fall_and_still_not_noise()
 
 
 def test_a_trend_window_below_ten_errors_is_a_config_error():
-    with pytest.raises(ConfigError, match="trend_window"):
-        MotivationConfig(progress="trend", trend_window=3)
+    with pytest.raises(ConfigError, match=r"\[motivation.progress\] window = 3"):
+        TrendProgress(window=3)
+    with pytest.raises(ConfigError, match="window = 3"):
+        configured(MotivationConfig(), {"progress": "trend", "trend_window": 3})
 
 
 def test_trend_lp_prefers_the_learnable_over_noise_and_the_mastered():
     # docs/results/three-activity: chosen on seeds 100-109, these are the bench's seeds
-    trend = [run(dataclasses.replace(BASE, progress="trend"), steps=3000, seed=s) for s in (0, 1, 2)]
+    trend = [run(dataclasses.replace(BASE, progress=TrendProgress()), steps=3000, seed=s) for s in (0, 1, 2)]
     assert np.mean([r.shares[2] for r in trend]) >= 0.6
     assert all(r.shares[0] <= 0.15 for r in trend)
 
@@ -253,7 +267,7 @@ def test_an_expert_per_cell_frees_the_learnable_activity_from_a_leaf_that_stradd
     # neighbours came from the other activities) and takes 98% of the choices; in seed 7 a leaf
     # cut at v = 0.74, not at the activity's edge 2/3, predicts the learnable corner from the
     # mastered activity's outcomes. An expert per (leaf, bin) predicts each from its own.
-    trend = dataclasses.replace(BASE, progress="trend")
+    trend = dataclasses.replace(BASE, progress=TrendProgress())
     cell = dataclasses.replace(trend, expert="cell")
     for seed in (4, 7):
         leaf_run, cell_run = run(trend, steps=3000, seed=seed), run(cell, steps=3000, seed=seed)

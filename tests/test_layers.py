@@ -217,3 +217,45 @@ def test_only_the_registry_lists_the_services():
 def test_the_registry_keeps_the_seed_spawn_order():
     # results.csv of every documented experiment depends on which child each service draws
     assert registry.SEEDED == ("world", "fusion", "motivation", "rewards", "action", "tutor")
+
+
+def _names_a_setting(node: ast.AST) -> bool:
+    """Whether an expression reads a configuration: an attribute chain through ``cfg``,
+    ``config`` or ``settings`` (``self.cfg.safety.kind``, ``cfg.expert``)."""
+    while isinstance(node, ast.Attribute):
+        if node.attr in ("cfg", "config", "settings"):
+            return True
+        node = node.value
+    return isinstance(node, ast.Name) and node.id in ("cfg", "config", "settings")
+
+
+def _is_words(node: ast.AST) -> bool:
+    """A string constant, or a tuple, list or set of them."""
+    if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+        return bool(node.elts) and all(_is_words(e) for e in node.elts)
+    return isinstance(node, ast.Constant) and isinstance(node.value, str)
+
+
+def setting_branches(tree: ast.AST) -> list[int]:
+    """The lines that compare a setting with a word (``cfg.x == "..."``, ``... in ("a", "b")``)."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            if any(_names_a_setting(a) for a in sides) and any(_is_words(b) for b in sides):
+                out.append(node.lineno)
+    return out
+
+
+def test_no_service_branches_on_a_settings_word():
+    """Issue 30: a family of variants is built once into its strategy (``MEASURES``,
+    ``CREEP_WHERE``, the learner's chosen methods), so no core compares a setting with a word."""
+    found = {}
+    for path in (ROOT / "services").rglob("*.py"):
+        lines = setting_branches(ast.parse(path.read_text()))
+        if lines:
+            found[str(path.relative_to(ROOT))] = lines
+    assert not found, f"a setting compared with a word (build its strategy once instead): {found}"
+    # the check sees what it must
+    caught = ast.parse('if self.cfg.safety.kind == "clip": pass\nif cfg.expert in ("a", "b"): pass\nx = s == "a"')
+    assert setting_branches(caught) == [1, 2]

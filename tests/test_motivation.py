@@ -13,7 +13,7 @@ from curiobot.services.motivation.core import MotivationCore
 from curiobot.services.motivation.expert import Memory, predict
 from curiobot.services.motivation.progress import ErrorHistory
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import ConfigError, MotivationConfig, WorldConfig
+from curiobot.shared.config import ConfigError, LeaveOneOutErrors, MotivationConfig, WorldConfig
 from curiobot.shared.messages import Motor, Percept
 
 
@@ -61,7 +61,7 @@ def test_split_cuts_the_dimension_the_output_depends_on_near_its_threshold():
 
 def test_children_start_with_the_parents_error_history():
     rng = np.random.default_rng(1)
-    learner = Learner(2, 1, MotivationConfig(split_threshold=50, progress="paper", split_histories="parent"))
+    learner = Learner(2, 1, MotivationConfig(split_threshold=50, split_histories="parent"))
     parent_errors = None
     for _ in range(200):
         x = rng.uniform(0, 1, 2)
@@ -136,7 +136,7 @@ def choose_greedily(score, seeds=range(10), steps=600, epsilon=0.2) -> np.ndarra
     for seed in seeds:
         rng = np.random.default_rng(seed)
         # IAC as published (DESIGN §6): children copy their parent's histories
-        cfg = MotivationConfig(split_threshold=30, progress="paper", split_histories="parent")
+        cfg = MotivationConfig(split_threshold=30, split_histories="parent")
         learner = Learner(3, 3, cfg, seed=seed)
         for _ in range(steps):
             xs = rng.uniform(0, 1, (3, 2))
@@ -204,7 +204,7 @@ def test_save_load_continue_equals_never_stopping_with_motor_bins(tmp_path):
 
 def test_lp_is_kept_per_motor_bin_and_children_inherit_every_bin():
     bins = MotorBins(offset=1)  # sm = [s, v, w, gripper]
-    cfg = MotivationConfig(split_threshold=40, theta=3, tau=2, progress="paper", split_histories="parent")
+    cfg = MotivationConfig(split_threshold=40, theta=3, tau=2, split_histories="parent")
     learner = Learner(4, 1, cfg, bins=bins)
     forward, backward = [0.5, 0.9, 0.5, 0.5], [0.5, 0.1, 0.5, 0.5]
     obs = [learner.observe(forward if i % 2 else backward, [0.2 if i % 2 else 0.8 * (i % 4 == 0)]) for i in range(30)]
@@ -342,7 +342,7 @@ def test_a_cell_expert_predicts_a_bin_from_its_own_exemplars_and_the_leaf_until_
     assert np.allclose(learners["cell"].predict(query), [1.0, 1.0])  # bin 2's own outcomes
     assert np.all(learners["leaf"].predict(query) < 0.5)  # the neighbours across the edge win
     with pytest.raises(ConfigError, match="loo"):
-        MotivationConfig(expert="cell", lp_errors="loo")
+        MotivationConfig(expert="cell", errors=LeaveOneOutErrors())
     with pytest.raises(ConfigError, match="expert"):
         MotivationConfig(expert="region")
 

@@ -23,7 +23,7 @@ from curiobot.shared.config import RewardsConfig
 class RewardSum:
     """Eq. 1 for one (region n, motor bin): alpha_lp · LP + sum over admitted kinds of alpha_i · r_n^i(t - 1)
     (LP with the revisit bonus when ``rewards.revisit`` > 0), plus gamma · the cell's
-    continuation when ``[action] horizon`` = gamma > 0 (RegionMirror.continuation)."""
+    continuation when ``[action.horizon] gamma`` > 0 (RegionMirror.continuation)."""
 
     name: str
     kinds: tuple[str, ...]

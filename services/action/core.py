@@ -2,13 +2,13 @@
 
 Greedy with probability 1 - epsilon: eq. 3 by ``select_exact`` under the run's
 condition; otherwise (and always in the random baseline) a uniform allowed action. With
-``[action] hold = k`` a command is kept for up to k steps while the filter passes it as is;
+``[action.hold] steps = k`` a command is kept for up to k steps while the filter passes it as is;
 with ``[action] persist`` eq. 3 keeps its last command while that command's cell is still
 among the best (a tie broken toward it).
-With ``[action] horizon = gamma`` > 0 a cell is also worth gamma · its continuation: each step
+With ``[action.horizon] gamma`` > 0 a cell is also worth gamma · its continuation: each step
 the cell executed last is moved toward eq. 3's best value at the new S(t) (Q-learning's
-target over cells, at ``horizon_rate``), so the valuation looks one choice past the next step.
-The translational command then passes the safety filter (under ``[action] safety =
+target over cells, at ``rate``), so the valuation looks one choice past the next step.
+The translational command then passes the safety filter (under ``[action.safety] kind =
 "restrict"`` both choices are made among the commands within its bounds already; under
 "restrict_greedy" only eq. 3's).
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 from curiobot.services.action.conditions import Valuation
 from curiobot.services.action.mirror import RegionMirror
-from curiobot.services.action.safety import allowed_translational, safe_translational
+from curiobot.services.action.safety import RESTRICTED, allowed_translational, safe_translational
 from curiobot.services.action.select import MotorSpace, best_value, select_exact
 from curiobot.shared.bins import MotorBins
 from curiobot.shared.config import ActionConfig, Scenario, WorldConfig
@@ -45,12 +45,13 @@ class ActionCore:
         self.cfg, self.world, self.valuation = cfg, world, valuation
         self.motor_space = MotorSpace(scenario.translational, scenario.rotational, scenario.gripper)
         self.rng = np.random.default_rng(seed)
-        self.mirror = RegionMirror(bins=bins, prior=prior, horizon=cfg.horizon if valuation.greedy else 0.0)
+        self.mirror = RegionMirror(bins=bins, prior=prior, horizon=cfg.horizon.gamma if valuation.greedy else 0.0)
         self.steps: StepJoin[Motor] = StepJoin(("percept", "learning", "rewards"))
         """step t's three inputs, joined, and the last command (``shared/steps.py``)."""
-        # the command being held (``[action] hold``): its normalised action, whether eq. 3 chose it
+        # the command being held (``[action.hold]``): its normalised action, whether eq. 3 chose it
         self._held: tuple[np.ndarray, bool] | None = None
         self._hold_left = 0
+        self._restrict_greedy, self._restrict_random = RESTRICTED[cfg.safety.kind]
         self._executed: np.ndarray | None = None
         """SM of the last command as the filter passed it (normalised), while a horizon is on."""
 
@@ -92,14 +93,14 @@ class ActionCore:
     def decide(self, t: int, s: tuple[float, ...], blocked: bool = False) -> Motor:
         """motor(t) at S(t); ``blocked``: the robot collided in the step that led to S(t)."""
         space = greedy_space = self.motor_space
-        if self.cfg.safety != "clip" and space.translational:
-            v_low, v_high = allowed_translational(s, self.cfg, self.world)
+        if self._restrict_greedy and space.translational:
+            v_low, v_high = allowed_translational(s, self.cfg.safety, self.world)
             greedy_space = dataclasses.replace(space, v_low=v_low, v_high=v_high)
-            if self.cfg.safety == "restrict":
+            if self._restrict_random:
                 space = greedy_space
         if self.mirror.horizon:
             self._learn_continuation(t, s, greedy_space)
-        released = blocked and self.cfg.release_on_collision
+        released = blocked and self.cfg.hold.release_on_collision
         if self._hold_left > 0 and self._held is not None and not released:
             held = self._keep(t, s, *self._held)
             if held is not None:
@@ -116,7 +117,7 @@ class ActionCore:
             expected, greedy = self.valuation.value(self.mirror, region, b, t), False
         else:
             action, region, b, expected, greedy = choice.action, choice.region, choice.bin, choice.value, True
-        self._held, self._hold_left = (action, greedy), self.cfg.hold - 1
+        self._held, self._hold_left = (action, greedy), self.cfg.hold.steps - 1
         return self._motor(t, s, action, region, b, expected, greedy)
 
     def _persisting(self, s: tuple[float, ...], blocked: bool) -> np.ndarray | None:
@@ -130,7 +131,7 @@ class ActionCore:
     def _passes_filter(self, action: np.ndarray, s: tuple[float, ...]) -> bool:
         """Whether the safety filter at S(t) leaves the normalised ``action``'s speed as it is."""
         v = denormalise_motor(action, self.world.max_translational, self.world.max_rotational)[0]
-        return safe_translational(v, s, self.cfg, self.world) == v
+        return safe_translational(v, s, self.cfg.safety, self.world) == v
 
     def _learn_continuation(self, t: int, s: tuple[float, ...], space: MotorSpace) -> None:
         """Move the continuation of the cell executed last toward eq. 3's best value at S(t)."""
@@ -141,7 +142,7 @@ class ActionCore:
         if best is None or cell[0] < 0:
             return
         c = self.mirror.continuation.get(cell, 0.0)
-        self.mirror.continuation[cell] = c + self.cfg.horizon_rate * (best - c)
+        self.mirror.continuation[cell] = c + self.cfg.horizon.rate * (best - c)
 
     def _keep(self, t: int, s: tuple[float, ...], action: np.ndarray, greedy: bool) -> Motor | None:
         """The held command again at S(t), valued in the cell it now falls in; None if the
@@ -157,7 +158,7 @@ class ActionCore:
         """motor(t): the normalised ``action`` in m/s and rad/s, its speed through the safety filter."""
         w = self.world
         v, rot, gripper = denormalise_motor(action, w.max_translational, w.max_rotational)
-        safe = safe_translational(v, s, self.cfg, w)
+        safe = safe_translational(v, s, self.cfg.safety, w)
         if self.mirror.horizon:  # the SM this step's command makes, as executed
             executed = action.copy()
             if safe != v:

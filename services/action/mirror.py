@@ -43,7 +43,7 @@ class RegionMirror:
         """errors each cell has seen (the revisit bonus; a cell not named has seen none)."""
         self.terms: dict[Pair, dict[str, tuple[float, int]]] = {}
         self.horizon = horizon
-        """gamma of ``[action] horizon``: a cell is worth eq. 1 plus gamma · its continuation."""
+        """``[action.horizon] gamma``: a cell is worth eq. 1 plus gamma · its continuation."""
         self.continuation: dict[Pair, float] = {}
         """action selection's own estimate of the best value found after each cell (a cell
         not tried has 0; a split's children start from their parent's, like held histories)."""

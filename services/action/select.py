@@ -29,7 +29,7 @@ from curiobot.shared.layout import LEVELS
 class MotorSpace:
     """Which motor dimensions the scenario lets the robot use (others pinned at 0.5), and
     which translational commands: [v_low, v_high] of the normalised v (the whole [0, 1]
-    unless the safety filter's bounds at S(t) restrict it, ``[action] safety = "restrict"``)."""
+    unless the safety filter's bounds at S(t) restrict it, ``[action.safety] kind = "restrict"``)."""
 
     translational: bool = True
     rotational: bool = True

@@ -35,7 +35,7 @@ def step_cost(learner: Learner, x: np.ndarray, y: np.ndarray) -> float:
 
 def bench_learner(args) -> dict:
     """The figures with the default motivation, then the step cost and memory again with
-    deploy/overlays/curious.toml's (trend LP keeps up to trend_window errors a cell, an expert
+    deploy/overlays/curious.toml's (trend LP keeps up to its window of errors a cell, an expert
     per cell), its keys prefixed ``curious_``."""
     rng = np.random.default_rng(0)
     out = _costs(MotivationConfig(), rng, args.steps or 2_000)

@@ -30,12 +30,12 @@ class MotivationCore:
         self.answers: Answers[Learning] = Answers()
         """the last percept learnt from and its learning (``shared/steps.py``)."""
         self._pending: Percept | None = None
+        self._learnt_command = {"executed": _executed, "chosen": _chosen}[cfg.learn_command]
+        """the translational command SM(t-1) holds (``[motivation] learn_command``)."""
 
     def on_motor(self, msg: Motor) -> list[Learning]:
         w = self.world
-        v = msg.translational
-        if self.cfg.learn_command == "chosen" and msg.requested is not None:
-            v = msg.requested  # the command as chosen, before the safety filter cut it
+        v = self._learnt_command(msg)
         self._motors[msg.t] = normalise_motor(v, msg.rotational, msg.gripper, w.max_translational, w.max_rotational)
         pending = self._pending
         if pending is not None and pending.t == msg.t + 1:
@@ -111,3 +111,13 @@ class MotivationCore:
     def region_table(self) -> RegionTable:
         t = self.answers.t
         return RegionTable(t=t, sm_dim=SM_DIM, regions=tuple(self.learner.regions()), bins=self.learner.bins.count)
+
+
+def _executed(msg: Motor) -> float:
+    """The command as the safety filter passed it."""
+    return msg.translational
+
+
+def _chosen(msg: Motor) -> float:
+    """The command as chosen, before the safety filter cut it."""
+    return msg.translational if msg.requested is None else msg.requested

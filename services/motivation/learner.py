@@ -14,9 +14,9 @@ split gives each child the errors its own exemplars arrived with (every leaf's m
 them beside the exemplars), each of its cells worth its parent's value until tried again
 (``[motivation] split_histories = "held"``, the default; ``"own"`` without the held value;
 ``"parent"``, IAC as published, hands every history of the parent to both children); the
-``Split`` carries the children's values to action selection. With ``[motivation] lp_errors = "loo"`` the
+``Split`` carries the children's values to action selection. With ``[motivation.errors] kind = "loo"`` the
 histories take, instead of the new exemplar's error on arrival, the mean leave-one-out
-error of the leaf's expert on up to ``loo_sample`` of that cell's exemplars after it has
+error of the leaf's expert on up to ``sample`` of that cell's exemplars after it has
 learnt the new one: the same exemplars re-predicted, so noise stays flat, the mastered
 stays at 0, and a fall is what the expert has learnt (the issue's "progress measured on
 the same exemplars"; IAC's arrival errors also rise whenever new states enter a cell).
@@ -26,6 +26,7 @@ own generators from it.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import zipfile
@@ -37,10 +38,10 @@ from typing import Any
 import numpy as np
 
 from curiobot.services.motivation.expert import Memory, loo_errors, predict
-from curiobot.services.motivation.progress import ErrorHistory, kept_errors, progress_for
+from curiobot.services.motivation.progress import ErrorHistory, progress_for
 from curiobot.services.motivation.regions import Region, best_cut, split
 from curiobot.shared.bins import MotorBins, one_bin
-from curiobot.shared.config import MotivationConfig
+from curiobot.shared.config import LeaveOneOutErrors, MotivationConfig, from_dict
 from curiobot.shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
@@ -68,7 +69,7 @@ class Observation:
     """the mean error of that (leaf, bin) after this error."""
     lp: float
     """the learning progress of that (leaf, bin) after this error (eq. 2's windows, or the measure
-    ``[motivation] progress`` names)."""
+    ``[motivation.progress]`` names)."""
     split: Split | None
     """the split this exemplar caused (None: none)."""
     bin: int = 0
@@ -92,8 +93,14 @@ class Learner:
         self.cfg = cfg or MotivationConfig()
         if self.cfg.k < 1 or self.cfg.split_threshold < 2:
             raise ValueError("k must be >= 1 and split_threshold >= 2")
-        self.progress = progress_for(self.cfg)
+        self.progress = progress_for(self.cfg.progress)
         """the intrinsic reward r^l of a cell's history (signed LP or robust LP + bonus)."""
+        # the variants, chosen once: what an error series is, what predicts, what a split hands on
+        errors = self.cfg.errors
+        self._loo_sample = errors.sample if isinstance(errors, LeaveOneOutErrors) else 0
+        self._record = self._record_loo if self._loo_sample else self._record_arrival
+        self._rows = {"leaf": _whole_leaf, "cell": self._cell_rows}[self.cfg.expert]
+        self._hand_on = {"parent": _parents, "own": self._own, "held": self._held}[self.cfg.split_histories]
         self._limit = self.cfg.split_threshold + 1
         self._default = np.full(s_dim, 0.5)
         """prediction of an empty memory: the centre of the normalised space."""
@@ -103,7 +110,7 @@ class Learner:
         self.steps = 0
 
     def _new_region(self, rid: int, lower: np.ndarray, upper: np.ndarray) -> Region:
-        keep = kept_errors(self.cfg)
+        keep = self.progress.keep
         history = ErrorHistory(self.cfg.theta, self.cfg.tau, keep=keep)
         bins = [ErrorHistory(self.cfg.theta, self.cfg.tau, keep=keep) for _ in range(self.bins.count)]
         return Region(rid, lower, upper, history, bins, Memory(self.sm_dim, self.s_dim, limit=self._limit))
@@ -125,11 +132,15 @@ class Learner:
     def _predict(self, mem: Memory, q: np.ndarray, b: int) -> np.ndarray:
         """The leaf's expert at q (of motor bin b): from all its exemplars, or with ``expert =
         "cell"`` from those of bin b (all while the bin holds fewer than k)."""
-        rows = None
-        if self.cfg.expert == "cell" and self.bins.count > 1 and mem.n:
-            mine = np.flatnonzero(self._bins_of(mem) == b)
-            rows = mine if len(mine) >= self.cfg.k else None
-        return predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default, rows)
+        return predict(mem, q, self.cfg.k, self.cfg.distance_weighted, self._default, self._rows(mem, b))
+
+    def _cell_rows(self, mem: Memory, b: int) -> np.ndarray | None:
+        """``expert = "cell"``: the exemplars of motor bin b (None, the whole leaf, while it holds
+        fewer than k)."""
+        if self.bins.count == 1 or not mem.n:
+            return None
+        mine = np.flatnonzero(self._bins_of(mem) == b)
+        return mine if len(mine) >= self.cfg.k else None
 
     def region_of(self, sm: Sequence[float] | np.ndarray) -> int:
         """The id of the leaf region a point of SM space falls in."""
@@ -149,26 +160,31 @@ class Learner:
         error = float(diff @ diff)
         mem.add(q, target, error)
         history = leaf.bins[b]
-        if self.cfg.lp_errors == "loo":
-            leaf.history.add(self._loo(leaf, None))
-            mem.e[mem.n - 1] = value = self._loo(leaf, b)
-            history.add(value)
-        else:
-            leaf.history.add(error)
-            history.add(error)
+        self._record(leaf, b, error)
         self.steps += 1
         event = self._maybe_split(leaf)
         mean, lp = self.value(history)
         return Observation(leaf.id, error, mean, lp, event, b, history.seen)
 
+    def _record_arrival(self, leaf: Region, b: int, error: float) -> None:
+        """IAC's error series: the new exemplar's error as it arrived."""
+        leaf.history.add(error)
+        leaf.bins[b].add(error)
+
+    def _record_loo(self, leaf: Region, b: int, error: float) -> None:
+        """``[motivation.errors] kind = "loo"``: the expert's leave-one-out error after learning."""
+        leaf.history.add(self._loo(leaf, None))
+        leaf.mem.e[leaf.mem.n - 1] = value = self._loo(leaf, b)
+        leaf.bins[b].add(value)
+
     def _loo(self, leaf: Region, b: int | None) -> float:
-        """The mean leave-one-out error of the leaf's expert on up to ``loo_sample`` of the
+        """The mean leave-one-out error of the leaf's expert on up to ``sample`` of the
         exemplars of motor bin ``b`` in it (None: of any bin), evenly spaced in arrival order."""
         mem = leaf.mem
         rows = np.arange(mem.n)
         if b is not None:
             rows = rows[self._bins_of(mem) == b]
-        m = self.cfg.loo_sample
+        m = self._loo_sample
         if len(rows) > m:
             rows = rows[np.linspace(0, len(rows) - 1, m).round().astype(int)]
         errors = loo_errors(mem, rows, self.cfg.k, self.cfg.distance_weighted, self._default)
@@ -188,7 +204,7 @@ class Learner:
     def _own_histories(self, leaf: Region) -> None:
         """``split_histories = "own"`` or ``"held"``: a new leaf's histories are the errors its own
         exemplars arrived with, in arrival order (per motor bin, and all of them)."""
-        mem, keep = leaf.mem, kept_errors(self.cfg)
+        mem, keep = leaf.mem, self.progress.keep
         errors = mem.e[: mem.n]
         leaf.history = ErrorHistory(self.cfg.theta, self.cfg.tau, errors.tolist(), keep=keep)
         of = self._bins_of(mem)
@@ -214,21 +230,32 @@ class Learner:
         low, high = split(leaf, dim, value, self._next_id, self._limit)
         self._next_id += 2
         self._by_id[low.id], self._by_id[high.id] = low, high
-        if self.cfg.split_histories == "parent":
-            return Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id)
-        held = [self.value(h) for h in leaf.bins] if self.cfg.split_histories == "held" else None
+        return self._hand_on(leaf, Split(parent=leaf.id, dim=dim, value=value, low=low.id, high=high.id))
+
+    def _held(self, leaf: Region, split: Split) -> Split:
+        """``split_histories = "held"``: each child's own histories, each cell worth its
+        parent's value until tried again."""
+        held = [self.value(h) for h in leaf.bins]
+        low, high = self._by_id[split.low], self._by_id[split.high]
         for child in (low, high):
             self._own_histories(child)
-            for h, v in zip(child.bins, held or ()):
+            for h, v in zip(child.bins, held):
                 h.held = v
-        # action selection's mirror cannot rebuild these: they ride along with the split
+        return self._with_values(split, low, high)
+
+    def _own(self, leaf: Region, split: Split) -> Split:
+        """``split_histories = "own"``: each child's own histories."""
+        low, high = self._by_id[split.low], self._by_id[split.high]
+        for child in (low, high):
+            self._own_histories(child)
+        return self._with_values(split, low, high)
+
+    def _with_values(self, split: Split, low: Region, high: Region) -> Split:
+        """The split with its children's values: action selection's mirror cannot rebuild
+        them, so they ride along with it."""
         lo, hi = ([self.value(h) for h in c.bins] for c in (low, high))
-        return Split(
-            parent=leaf.id,
-            dim=dim,
-            value=value,
-            low=low.id,
-            high=high.id,
+        return dataclasses.replace(
+            split,
             low_bin_lp=tuple(p for _, p in lo),
             low_bin_mean_error=tuple(e for e, _ in lo),
             low_bin_seen=tuple(h.seen for h in low.bins),
@@ -374,7 +401,8 @@ class Learner:
     @classmethod
     def _from_state(cls, header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Learner:
         bins = MotorBins(*header["bins"])
-        self = cls(header["sm_dim"], header["s_dim"], MotivationConfig(**header["config"]), header["seed"], bins)
+        cfg = from_dict(MotivationConfig, header["config"], "[motivation] of the learner file")
+        self = cls(header["sm_dim"], header["s_dim"], cfg, header["seed"], bins)
         self.steps, self._next_id = header["steps"], header["next_id"]
         regions: dict[int, Region] = {}
         kept = _kept_errors(header, arrays)
@@ -385,9 +413,9 @@ class Learner:
                 rid,
                 arrays[f"lower_{rid}"].copy(),
                 arrays[f"upper_{rid}"].copy(),
-                ErrorHistory(self.cfg.theta, self.cfg.tau, errors, node["seen"], kept_errors(self.cfg)),
+                ErrorHistory(self.cfg.theta, self.cfg.tau, errors, node["seen"], self.progress.keep),
                 [
-                    ErrorHistory(self.cfg.theta, self.cfg.tau, e, n, kept_errors(self.cfg))
+                    ErrorHistory(self.cfg.theta, self.cfg.tau, e, n, self.progress.keep)
                     for e, n in zip(bin_errors, node["bin_seen"])
                 ],
                 dim=node["dim"],
@@ -441,3 +469,14 @@ def _unit(values: Sequence[float] | np.ndarray, dim: int, name: str, dtype: type
         what = "is not a finite number" if not np.isfinite(value) else "is outside [0, 1] (normalise it first)"
         raise ValueError(f"{name}[{bad}] = {value} {what}")
     return v
+
+
+def _whole_leaf(mem: Memory, b: int) -> None:
+    """``expert = "leaf"``: every exemplar of the leaf predicts (IAC's expert)."""
+    return None
+
+
+def _parents(leaf: Region, split: Split) -> Split:
+    """``split_histories = "parent"``: the children keep copies of the parent's histories
+    (``regions.split`` made them), so LP runs on across a split (IAC as published)."""
+    return split

@@ -5,8 +5,8 @@ last theta + 1 errors, and the signed learning progress is
 LP(t) = <e(t - tau)> - <e(t)>: a fall in error is progress, a rise is negative
 progress. Until a region has seen more than tau errors its LP is 0.
 
-What a region is worth to curiosity (its intrinsic reward r^l) is one of two measures,
-chosen once from ``[motivation] progress``:
+What a region is worth to curiosity (its intrinsic reward r^l) is one of three measures,
+built once from ``[motivation.progress]`` (its ``kind`` picks the class, ``MEASURES``):
 - ``PaperLP`` ("paper", the default): r^l = LP, as the paper and IAC define it. Greedy
   eq. 3 then prefers a perfectly predicted situation (LP exactly 0: a stall against a
   wall, the mastered) to any region whose error is rising or merely fluctuating.
@@ -18,6 +18,8 @@ chosen once from ``[motivation] progress``:
   one having been tried). Measured (the results pages): it ends the wall trap, but on the
   three-activity test it spreads its choices almost evenly, noise included — a 26-error
   window sees too little of a slow learner's progress to tell it from noise.
+- ``TrendLP`` ("trend", an option): the fall of the error's least-squares trend over the
+  cell's last ``window`` errors, beyond z standard errors, plus the same bonus.
 """
 
 from __future__ import annotations
@@ -26,11 +28,11 @@ import math
 from array import array
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
-from curiobot.shared.config import MotivationConfig
+from curiobot.shared.config import PaperProgress, ProgressSettings, RobustProgress, TrendProgress
 
 
 class ErrorHistory:
@@ -95,6 +97,11 @@ class Progress(Protocol):
         """r^l of a cell that has seen nothing yet."""
         ...
 
+    @property
+    def keep(self) -> int:
+        """How many errors a cell's history keeps beyond the paper's windows."""
+        ...
+
     def __call__(self, history: ErrorHistory) -> tuple[float, float]: ...
 
 
@@ -105,7 +112,8 @@ class PaperLP:
     prior: float = 0.0
     full_windows: bool = False
     """LP 0 until both windows are full (n >= tau + theta + 1), not from n > tau on partial,
-    overlapping windows (``lp_windows = "full"``)."""
+    overlapping windows."""
+    keep: int = 0
 
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
         mean, lp = history.stats()
@@ -125,6 +133,10 @@ class _Counted:
     @property
     def prior(self) -> float:
         return self.optimism
+
+    @property
+    def keep(self) -> int:
+        return 0
 
     def bonus(self, history: ErrorHistory) -> float:
         return self.optimism / math.sqrt(1.0 + history.seen)
@@ -160,7 +172,11 @@ class TrendLP(_Counted):
 
     window: int = 200
     absolute: bool = False
-    """count a significant rise of the error as well as a fall (``lp_absolute``)."""
+    """count a significant rise of the error as well as a fall."""
+
+    @property
+    def keep(self) -> int:
+        return self.window
 
     def __call__(self, history: ErrorHistory) -> tuple[float, float]:
         errs = history.errors
@@ -181,15 +197,15 @@ class TrendLP(_Counted):
         return mean, max(0.0, (change - self.z * se) * n) + bonus
 
 
-def progress_for(cfg: MotivationConfig) -> Progress:
-    """The measure named by ``[motivation] progress`` (read once, here)."""
-    if cfg.progress == "paper":
-        return PaperLP(full_windows=cfg.lp_windows == "full")
-    if cfg.progress == "trend":
-        return TrendLP(cfg.lp_z, cfg.optimism, cfg.trend_window, cfg.lp_absolute)
-    return RobustLP(cfg.lp_z, cfg.optimism)
+MEASURES: dict[type, Any] = {
+    PaperProgress: lambda s: PaperLP(full_windows=s.full_windows),
+    RobustProgress: lambda s: RobustLP(s.z, s.optimism),
+    TrendProgress: lambda s: TrendLP(s.z, s.optimism, s.window, s.absolute),
+}
+"""each kind of ``[motivation.progress]``'s table: how its measure is built from it."""
 
 
-def kept_errors(cfg: MotivationConfig) -> int:
-    """How many errors a cell's history keeps beyond the paper's windows (trend's window)."""
-    return cfg.trend_window if cfg.progress == "trend" else 0
+def progress_for(settings: ProgressSettings) -> Progress:
+    """The measure ``[motivation.progress]`` describes (built once, here)."""
+    measure: Progress = MEASURES[type(settings)](settings)
+    return measure

@@ -246,7 +246,7 @@ class Recorder:
             bus.subscribe(cls, self._once(fn))
         if acks:
             self._ack_to = bus
-            judged = self.cfg.condition == "interactive" and self.cfg.tutor.scripted
+            judged = self.cfg.judged
             self._expected = STEP_MESSAGES | ({m.TutorSeen} if judged else set())
             for step_cls in self._expected:
                 bus.on_arrival(step_cls, self._arrived)
