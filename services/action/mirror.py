@@ -13,6 +13,7 @@ import numpy as np
 from curiobot.shared.bins import MotorBins, one_bin
 from curiobot.shared.layout import MOTOR_DIM, SM_DIM
 from curiobot.shared.messages import Learning, RegionTable, Rewards, Split
+from curiobot.shared.regions import Applied, SplitTree
 
 Pair = tuple[int, int]
 """(region id, motor bin)."""
@@ -30,13 +31,9 @@ class RegionMirror:
         self.bins = bins or one_bin(sm_dim - MOTOR_DIM)
         self.bin_lower, self.bin_upper = self.bins.boxes()
         """every bin's motor box (count, 3), upper bounds open (+inf at the space's edge)."""
-        self.ids: list[int] = [0]
-        self._known: set[int] = {0}
-        self.lower = np.zeros((1, sm_dim))
-        self.upper = np.ones((1, sm_dim))
-        self.upper_open = np.full((1, sm_dim), np.inf)
-        """upper bounds with the space's edge (1.0) opened to +inf, for containment tests."""
-        self._set(self.ids, self.lower, self.upper)
+        self.tree = SplitTree(sm_dim)
+        """the leaves' boxes, from the splits (``shared/regions.py``)."""
+        self._sensor_boxes()
         self.lp: dict[Pair, float] = {}
         self.mean_error: dict[Pair, float] = {}
         self.seen: dict[Pair, int] = {}
@@ -54,12 +51,29 @@ class RegionMirror:
         """set when a message names a region this mirror cannot place (the motivation node
         restarted from an older checkpoint): the node then reloads the region table."""
 
+    @property
+    def ids(self) -> list[int]:
+        """The leaves' ids, in the rows of ``lower``, ``upper`` and ``upper_open``."""
+        return self.tree.ids
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.tree.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.tree.upper
+
+    @property
+    def upper_open(self) -> np.ndarray:
+        return self.tree.upper_open
+
     def index(self, rid: int) -> int:
-        return self.ids.index(rid)
+        return self.tree.index(rid)
 
     def on_learning(self, msg: Learning) -> None:
         if msg.region >= 0:
-            if msg.region not in self._known or not 0 <= msg.bin < self.bins.count:
+            if not self.tree.knows(msg.region) or not 0 <= msg.bin < self.bins.count:
                 self.stale = True
             self.lp[(msg.region, msg.bin)] = msg.lp
             self.mean_error[(msg.region, msg.bin)] = msg.mean_error
@@ -68,27 +82,19 @@ class RegionMirror:
             self._split(msg.split)
 
     def _split(self, split: Split) -> None:
-        parent, dim, value, low, high = split.parent, split.dim, split.value, split.low, split.high
-        known = self._known
-        if low in known and high in known and parent not in known:
+        parent, low, high = split.parent, split.low, split.high
+        fit = self.tree.fits(split)
+        if fit is Applied.REPEAT:
             return  # already applied (a repeated message)
-        if parent not in known or low in known or high in known or not 0 <= dim < self.sm_dim:
-            self.stale = True  # a split this mirror cannot place
+        binned_otherwise = split.carries_children and len(split.low_bin_lp) != self.bins.count
+        if fit is Applied.UNPLACEABLE or binned_otherwise:
+            self.stale = True  # a split this mirror cannot place, or binned otherwise than it
             return
-        if split.carries_children and len(split.low_bin_lp) != self.bins.count:
-            self.stale = True  # binned otherwise than this mirror
-            return
-        i = self.index(parent)
+        self.tree.apply(split)
+        self._sensor_boxes()
         for b in range(self.bins.count):  # each child starts from its parent's continuation
             if (parent, b) in self.continuation:
                 self.continuation[(low, b)] = self.continuation[(high, b)] = self.continuation.pop((parent, b))
-        lo_upper = self.upper[i].copy()
-        lo_upper[dim] = value
-        hi_lower = self.lower[i].copy()
-        hi_lower[dim] = value
-        lower = np.vstack([np.delete(self.lower, i, 0), self.lower[i], hi_lower])
-        upper = np.vstack([np.delete(self.upper, i, 0), lo_upper, self.upper[i]])
-        self._set(self.ids[:i] + self.ids[i + 1 :] + [low, high], lower, upper)
         if split.carries_children:  # each child's own statistics (split_histories = "own" or "held")
             for b in range(self.bins.count):
                 for store in (self.lp, self.mean_error, self.seen):
@@ -107,12 +113,10 @@ class RegionMirror:
             if (parent, b) in self.seen:
                 self.seen[(low, b)] = self.seen[(high, b)] = self.seen.pop((parent, b))
 
-    def _set(self, ids: list[int], lower: np.ndarray, upper: np.ndarray) -> None:
-        self.ids, self.lower, self.upper = ids, lower, upper
-        self._known = set(ids)
-        self.upper_open = np.where(upper >= 1.0, np.inf, upper)
-        self._sensor_lower = np.ascontiguousarray(lower[:, : self.s_dim])
-        self._sensor_upper = np.ascontiguousarray(self.upper_open[:, : self.s_dim])
+    def _sensor_boxes(self) -> None:
+        """The leaves' boxes on the sensor dimensions, contiguous (``containing``'s hot path)."""
+        self._sensor_lower = np.ascontiguousarray(self.tree.lower[:, : self.s_dim])
+        self._sensor_upper = np.ascontiguousarray(self.tree.upper_open[:, : self.s_dim])
 
     def on_rewards(self, msg: Rewards) -> None:
         for term in msg.terms:
@@ -126,7 +130,10 @@ class RegionMirror:
         regions = sorted(table.regions, key=lambda r: r.id)
         self.cells.clear()  # ids of another learner may name other boxes
         self.continuation.clear()
-        self._set([r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions]))
+        self.tree.load(
+            [r.id for r in regions], np.array([r.lower for r in regions]), np.array([r.upper for r in regions])
+        )
+        self._sensor_boxes()
         self.lp = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_lp)}
         self.mean_error = {(r.id, b): v for r in regions for b, v in enumerate(r.bin_mean_error)}
         self.seen = {(r.id, b): n for r in regions for b, n in enumerate(r.bin_seen)}
@@ -138,9 +145,7 @@ class RegionMirror:
         return np.flatnonzero(inside.all(axis=1))
 
     def leaf_of(self, sm: np.ndarray) -> int:
-        inside = ((self.lower <= sm) & (sm < self.upper_open)).all(axis=1)
-        hits = np.flatnonzero(inside)
-        return self.ids[hits[0]] if len(hits) else -1
+        return self.tree.leaf_of(sm)
 
     def cell_of(self, sm: np.ndarray) -> Pair:
         """The (leaf, bin) of a whole SM vector."""

@@ -28,7 +28,7 @@ import numpy as np
 from curiobot.services.rewards.history import RewardHistory
 from curiobot.shared import reward_kinds
 from curiobot.shared.config import RewardsConfig, WorldConfig
-from curiobot.shared.layout import normalise_motor
+from curiobot.shared.layout import SM_DIM, normalise_motor
 from curiobot.shared.messages import (
     TUTOR_USER,
     Learning,
@@ -37,11 +37,11 @@ from curiobot.shared.messages import (
     RewardEvent,
     Rewards,
     RewardTerm,
-    Split,
     TutorAck,
     TutorReward,
     TutorSeen,
 )
+from curiobot.shared.regions import Applied, SplitTree
 from curiobot.shared.reward_kinds import TUTOR
 from curiobot.shared.steps import Answers
 
@@ -84,8 +84,9 @@ class RewardsCore:
         """step k -> (region, bin) of its exemplar SM(k-1), for the last tutor_window steps."""
         self._s: dict[int, tuple[float, ...]] = {}
         self._m: dict[int, tuple[float, float, float]] = {}
-        self._splits: dict[int, Split] = {}
-        """region -> the split that made it an inner node."""
+        self.tree = SplitTree(SM_DIM)
+        """the learner's regions, from its splits (``shared/regions.py``): a tutor reward about
+        an earlier step is credited to the leaf that holds that step's exemplar now."""
 
     # --- inputs --------------------------------------------------------------------
     def on_percept(self, msg: Percept) -> list[Rewards | TutorAck]:
@@ -193,13 +194,7 @@ class RewardsCore:
         # SM(k-1) as the learner saw it (float32), built only when a reward needs it
         s, m = self._s.get(step - 1), self._m.get(step - 1)
         sm = np.asarray(s + m, dtype=np.float32) if s is not None and m is not None else None
-        while region in self._splits:
-            cut = self._splits[region]
-            if sm is None:  # exemplar unknown (its motor never came): the low child, say so in tests
-                region = cut.low
-            else:  # the learner's own comparison (float32 exemplar against the cut value)
-                region = cut.low if float(sm[cut.dim]) < cut.value else cut.high
-        return region
+        return self.tree.follow(region, sm)  # exemplar unknown (its motor never came): the low child
 
     # --- the step ------------------------------------------------------------------
     def _join(self, t: int) -> list[Rewards | TutorAck]:
@@ -260,8 +255,7 @@ class RewardsCore:
                 self.totals[ev.kind] = self.totals.get(ev.kind, 0.0) + ev.value
         changed |= {(r, cb, TUTOR) for _, r, cb, _ in self._credited}
         self._credited.clear()
-        if learning.split is not None:
-            self._splits[learning.split.parent] = learning.split
+        if learning.split is not None and self.tree.apply(learning.split) is Applied.APPLIED:
             changed |= self._inherit(learning.split.parent, (learning.split.low, learning.split.high))
         self.t, self.region, self.bin = t, region, b
         terms = tuple(RewardTerm(r, k, self.histories[(r, cb, k)].value(t), cb) for r, cb, k in sorted(changed))
