@@ -45,11 +45,11 @@ from curiobot.services.world.node import Checkpoint
 from curiobot.session_bench import bench_demo, bench_liveview
 from curiobot.shared import checkpoint, codec
 from curiobot.shared import messages as m
-from curiobot.shared.bus import zenoh_config
 from curiobot.shared.config import DEPLOY, FusionConfig, load_run_config
 from curiobot.shared.journal import Journal
 from curiobot.shared.layout import SENSOR_DIM
 from curiobot.shared.lazy import lazy_import
+from curiobot.shared.session import zenoh_config
 
 if TYPE_CHECKING:
     import zenoh
@@ -242,7 +242,7 @@ def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool 
     endpoint = f"tcp/127.0.0.1:{port}"
     ports = tuple(free_port() for _ in range(hops)) if peers else ()
     router_code = (
-        "import time, zenoh; from curiobot.shared.bus import zenoh_config; from curiobot.shared.config import DEPLOY\n"
+        "import time, zenoh; from curiobot.shared.session import zenoh_config; from curiobot.shared.config import DEPLOY\n"
         f"s = zenoh.open(zenoh_config(DEPLOY / 'zenoh' / 'router.json5', listen=['{endpoint}']))\n"
         "print('ready', flush=True); time.sleep(3600)"
     )

@@ -17,10 +17,11 @@ from typing import NoReturn
 from curiobot import registry
 from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
 from curiobot.shared import checkpoint
-from curiobot.shared.bus import STEP_WINDOW, ZenohBus
+from curiobot.shared.bus import ZenohBus
 from curiobot.shared.config import RunConfig
 from curiobot.shared.journal import Journal
 from curiobot.shared.node import Node
+from curiobot.shared.window import STEP_WINDOW
 
 log = logging.getLogger("curiobot.service")
 WRITE_FAILED = 74
@@ -102,8 +103,8 @@ def _serve(args: argparse.Namespace, spec: registry.ServiceSpec, cfg: RunConfig,
     journal = None
     if bus is not None and args.run_dir and spec.journals:
         # every input is journalled before it is handled; a restart replays the journal first
-        journal = bus.journal = Journal(Path(args.run_dir) / "journal" / f"{spec.name}.bin")
-        bus.journal_arrivals = spec.journals_arrivals
+        journal = Journal(Path(args.run_dir) / "journal" / f"{spec.name}.bin")
+        bus.keep_journal(journal, on_arrival=spec.journals_arrivals)
     resumed = journal is not None and journal.path.stat().st_size > 0
     ctx = registry.NodeContext(
         cfg,

@@ -12,7 +12,6 @@ import dataclasses
 import json
 import logging
 import os
-import queue
 import threading
 import time
 from collections import Counter, deque
@@ -22,11 +21,14 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from . import codec
 from . import messages as m
-from .config import DEPLOY, ConfigError
+from .config import ConfigError
+from .inbox import Item, JournalledInbox
 from .journal import Journal
 from .keys import TOPICS, USER_TYPES, Keys
 from .lazy import lazy_import
 from .secure import CREDENTIALS, login_refused, secure_client
+from .session import DEFAULT_ZENOH_CONFIG, zenoh_config
+from .window import StepWindow
 
 if TYPE_CHECKING:
     import zenoh
@@ -35,7 +37,6 @@ else:
 
 log = logging.getLogger("curiobot.bus")
 Handler = Callable[[Any], None]
-DEFAULT_ZENOH_CONFIG = DEPLOY / "zenoh" / "local.json5"
 
 
 TRACE_ENV = "CURIOBOT_TRACE"
@@ -202,74 +203,13 @@ class LocalBus:
         pass
 
 
-ZENOH_RUNTIME = (
-    "(rx: (handover: app), acc: (handover: app), net: (handover: app), tx: (handover: app), app: (worker_threads: 1))"
-)
-"""zenoh's async runtime in every process of a set: its receive, accept, network and transmit
-work handed over to one app runtime of one worker thread. Measured by ``curiobot bench
-zenoh`` (three alternating pairs in one session), zenoh's default of several runtimes, whose
-threads hand each message on to the next, takes 0.40-0.46 ms a round trip between two sessions
-against 0.16-0.18 ms, and the lock-step set runs at 219-249 steps/s against 256-299. A
-``ZENOH_RUNTIME`` in the environment wins (``()``: zenoh's defaults)."""
-
-
-def use_zenoh_runtime() -> None:
-    """Give zenoh ``ZENOH_RUNTIME`` unless the environment names one: zenoh reads it when it
-    starts its runtime, at the first session a process opens."""
-    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
-
-
-def zenoh_config(
-    path: Path | str | None = None,
-    *,
-    mode: str | None = None,
-    listen: list[str] | None = None,
-    connect: list[str] | None = None,
-) -> zenoh.Config:
-    """A zenoh Config from a JSON5 file in deploy/ with optional endpoint overrides (and
-    zenoh's runtime for the process, ``use_zenoh_runtime``, before its first session)."""
-    use_zenoh_runtime()
-    path = Path(path or DEFAULT_ZENOH_CONFIG)
-    if not path.exists():
-        raise FileNotFoundError(f"zenoh config {path} does not exist")
-    conf = zenoh.Config.from_file(str(path))
-    if mode is not None:
-        conf.insert_json5("mode", json.dumps(mode))
-    if listen is not None:
-        conf.insert_json5("listen/endpoints", json.dumps(listen))
-    if connect is not None:
-        conf.insert_json5("connect/endpoints", json.dumps(connect))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    return conf
-
-
-STEP_WINDOW = {"lockstep": 2, "realtime": 200}
-"""how far ahead of a service's newest step a message may be, by world clock: in lock-step
-nothing is ever more than one step ahead; in real time a slow consumer whose inbox overflowed
-may see a gap. Further ahead, a message is refused (it would make the service drop every real
-step as stale until the world got there)."""
-
-
-RESYNC = 8
-"""refused steps in a row, each a little after the one before, after which the window follows them."""
-
-SHED_AHEAD = 10_000
-"""steps ahead of a service's newest beyond which a message is dropped as it arrives
-(``ZenohBus._shed``): further than the loop can move while a service is away (in real
-time, 83 minutes), so the window's resync rule (``RESYNC``) never needed such a run."""
-
-CLOCKS: tuple[type, ...] = (m.Raw, m.Percept)
-"""the messages whose steps are the loop's clock: only a run of these (the world's readings,
-and fusion's percepts of them) can make the window follow the loop (``RESYNC``); no run of
-another type, nor the same step repeated, can move it."""
-
-UNWINDOWED: tuple[type, ...] = (m.TutorReward, m.TutorAck)
-"""steps that are not the loop's: a tutor's reward carries the step on the sender's screen,
-which may lag by any amount (the reward hub judges it, and answers)."""
-
-
 class ZenohBus:
-    """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed."""
+    """A real zenoh session: BLOCK congestion control, a bounded inbox, always closed.
+
+    Three rooms: this class is the transport (the session, its publishers, subscribers,
+    queryables and liveliness, and the trace); what its callbacks hand over waits in a
+    ``JournalledInbox`` (``shared/inbox.py``); a ``StepWindow`` (``shared/window.py``) says
+    which steps may reach the handlers."""
 
     def __init__(
         self,
@@ -289,32 +229,19 @@ class ZenohBus:
         (in a secured set, the user it logged in as; the router lets it put on no other)."""
         self.stats: Counter[str] = Counter()
         self.session: Any = zenoh.open(config if config is not None else zenoh_config())
-        self._inbox: queue.Queue[tuple[str, Any, Any, int]] = queue.Queue(maxsize=inbox)
+        self.inbox = JournalledInbox(inbox, self.stats)
+        """what zenoh's threads hand to the loop, and the journal beside it."""
+        self.window = StepWindow(ahead)
+        """which steps may reach the handlers."""
         self._handlers: dict[type, list[Handler]] = {}
         self._publishers: dict[type, Any] = {}
         self._answers: dict[type, Callable[[], object]] = {}
         self._watchers: list[Callable[[str, bool], None]] = []
         self._keep: list[Any] = []  # subscribers, queryables and tokens live as long as the bus
         self._closed = False
-        self.journal: Journal | None = None
-        """every message this bus delivers is appended here first (``curiobot.shared.journal``)."""
         self._arrivals: dict[type, list[Handler]] = {}
-        self.write_error: OSError | None = None
-        """a journal write that failed on zenoh's thread; ``process`` raises it."""
-        self.journal_arrivals = False
-        """journal each message as it arrives (zenoh's thread), not as it is handled: an
-        observer whose backlog must outlive a kill (the recorder) and that needs no order."""
-        self._journal_lock = threading.Lock()
         self._count_lock = threading.Lock()
         """counts kept from zenoh's threads and the loop's (``_shed``)."""
-        self._handled_upto = 0
-        """which of this process's journal records (its ``written`` then) was the last to be
-        delivered, when journalling on arrival: those after it wait in the inbox."""
-        self.ahead = ahead
-        """refuse a message whose step is more than this many steps ahead of the newest step
-        this bus has delivered (None: no window; a service's, see ``STEP_WINDOW``)."""
-        self._newest = -1
-        self._ahead_runs: dict[type, list[int]] = {}
         self._polled: list[tuple[type, Any]] = []
         """subscriptions whose samples wait in a zenoh channel until ``process`` (``subscribe_polled``)."""
         self.trace: list[tuple[Any, ...]] | None = [] if os.environ.get(TRACE_ENV) else None
@@ -325,23 +252,37 @@ class ZenohBus:
         """the run this bus belongs to (``up``'s token, ``Control.run``): every ``Control`` it
         publishes carries it, and one that names another run is refused (empty: no check)."""
 
+    def keep_journal(self, journal: Journal, on_arrival: bool = False) -> None:
+        """Append every message this bus delivers to ``journal`` first: as it is handled, or
+        ``on_arrival`` (zenoh's thread: an observer whose backlog must outlive a kill, the
+        recorder, and that needs no order)."""
+        self.inbox.keep(journal, on_arrival)
+
+    @property
+    def journal(self) -> Journal | None:
+        """The journal this bus keeps (None: none)."""
+        return self.inbox.journal
+
+    @property
+    def ahead(self) -> int | None:
+        """The step window: how far ahead of the newest step a message may be (None: no window)."""
+        return self.window.ahead
+
     @property
     def handled_upto(self) -> int:
         """The journal's ``written`` as of the last record this bus delivered (all of them,
         unless it journals on arrival): ``Journal.handled`` takes it."""
-        if not self.journal_arrivals or self.journal is None:
-            return self.journal.written if self.journal is not None else 0
-        return self._handled_upto
+        return self.inbox.handled_upto
 
     @property
     def newest(self) -> int:
         """the newest step this bus has delivered (-1: none yet); the step window's anchor."""
-        return self._newest
+        return self.window.newest
 
     def resume_clock(self, t: int) -> None:
         """A restarted service's newest step from its checkpoint: the step window holds from
         the first message on, as it would after replaying the whole journal."""
-        self._newest = max(self._newest, t)
+        self.window.resume(t)
 
     # --- pub/sub ---------------------------------------------------------------
     def publish(self, msg: object) -> None:
@@ -407,20 +348,9 @@ class ZenohBus:
         payload = _payload_of(cls, sample)
         if self._shed(cls, payload):
             return
-        if self.journal_arrivals and self.journal is not None and self.write_error is None:
-            # journal and inbox in one order (zenoh may call back on several threads), so the
-            # records after the last one delivered are exactly those still in the inbox
-            with self._journal_lock:
-                try:
-                    self.journal.append_bytes(cls, payload)
-                except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
-                    self.write_error = exc
-                else:
-                    self._put(("msg", cls, payload, self.journal.written))
-        else:
-            self._put(("msg", cls, payload, 0))
+        self.inbox.arrive(cls, payload)
         hooks = self._arrivals.get(cls)
-        if hooks and self.write_error is None:
+        if hooks and self.inbox.write_error is None:
             try:
                 msg: object = codec.decode(cls, payload)
             except codec.DecodeError:
@@ -442,14 +372,10 @@ class ZenohBus:
         if t is None:
             self._malformed(cls, "not a message's encoding")
             return True
-        newest, ahead = self._newest, self.ahead
-        if ahead is None or newest < 0 or cls in UNWINDOWED or newest - ahead <= t <= newest + SHED_AHEAD:
-            return False
-        if t < newest:
-            self._refuse(cls, "step_stale", f"step {t} is more than {ahead} steps before step {newest}")
-        else:
-            self._refuse(cls, "step_ahead", f"step {t} is more than {SHED_AHEAD} steps ahead of step {newest}")
-        return True
+        refused = self.window.shed(cls, t)
+        if refused is not None:
+            self._refuse(cls, *refused)
+        return refused is not None
 
     def _malformed(self, cls: type, why: object) -> None:
         """Count bytes that are no message of ``cls`` and log it (the first 10, then every 1000th)."""
@@ -459,34 +385,21 @@ class ZenohBus:
         if count <= 10 or count % 1000 == 0:
             log.warning("dropped malformed message on %s (%d so far): %s", self.keys.for_type(cls), count, why)
 
-    def _put(self, item: tuple[str, Any, Any, int]) -> None:
-        """Into the inbox, from a zenoh thread (kind, type, payload, journal record number or 0);
-        a full inbox drops it, counted."""
-        try:
-            self._inbox.put_nowait(item)
-        except queue.Full:
-            self.stats["dropped_overflow"] += 1
-
     def process(self, timeout: float | None = 0.0) -> int:
         """Deliver queued messages: wait up to ``timeout`` for the first, then drain."""
-        if self.write_error is not None:
-            raise self.write_error
+        if self.inbox.write_error is not None:
+            raise self.inbox.write_error
         n = 0
         for cls, sub in self._polled:
             while (sample := sub.try_recv()) is not None:
                 n += self._deliver(("msg", cls, _payload_of(cls, sample), 0))
-        try:
-            item = self._inbox.get(timeout=timeout) if timeout and not n else self._inbox.get_nowait()
-        except queue.Empty:
-            return n
-        while True:
+        item = self.inbox.take(timeout if not n else 0)
+        while item is not None:
             n += self._deliver(item)
-            try:
-                item = self._inbox.get_nowait()
-            except queue.Empty:
-                return n
+            item = self.inbox.take(0)
+        return n
 
-    def _deliver(self, item: tuple[str, Any, Any, int]) -> int:
+    def _deliver(self, item: Item) -> int:
         if self.trace is None:
             return self._deliver_one(item)
         start = time.perf_counter_ns()
@@ -500,10 +413,9 @@ class ZenohBus:
         if self.trace is not None and len(self.trace) < TRACE_LIMIT:
             self.trace.append(event)
 
-    def _deliver_one(self, item: tuple[str, Any, Any, int]) -> int:
+    def _deliver_one(self, item: Item) -> int:
         kind, cls, payload, number = item
-        if number:
-            self._handled_upto = number
+        self.inbox.delivered(number)
         if kind == "alive":
             for watch in self._watchers:
                 watch(*payload)
@@ -528,25 +440,18 @@ class ZenohBus:
         the newest step), else refused, counted and logged. Replaying a journal applies it
         again, so that what was refused live (a bus that journals on arrival keeps it) is
         refused again, and cannot move the window a restarted service resumes with."""
-        why = "replayed_" if replaying else ""
-        if self.ahead is not None and self._newest >= 0 and t > self._newest + self.ahead:
-            if not self._moved_on(t, cls):
-                detail = f"step {t} is more than {self.ahead} steps ahead of step {self._newest}"
-                self._refuse(cls, f"{why}step_ahead", detail)
-                return False
-        if self.ahead is not None and 0 <= t < self._newest - self.ahead and cls not in UNWINDOWED:
-            # a step long handled: nothing about it may change state now (a stop at step 0, a
-            # learning or reward message naming today's regions at an old step)
-            detail = f"step {t} is more than {self.ahead} steps before step {self._newest}"
-            self._refuse(cls, f"{why}step_stale", detail)
-            return False
-        if t > self._newest:
-            self._newest = t
-        return True
+        refused = self.window.admit(cls, t)
+        if self.window.followed is not None:
+            first, last = self.window.followed
+            log.warning("steps %d..%d in a row beyond the window: following them (the loop moved on)", first, last)
+            self.window.followed = None
+        if refused is not None:
+            reason, detail = refused
+            self._refuse(cls, f"{'replayed_' if replaying else ''}{reason}", detail)
+        return refused is None
 
     def inject(self, msg: object) -> None:
-        if self.journal is not None and not self.journal_arrivals:
-            self.journal.append(msg)
+        self.inbox.handling(msg)
         for h in self._handlers.get(type(msg), ()):
             h(msg)
 
@@ -554,15 +459,16 @@ class ZenohBus:
         """Hand every journalled message to the handlers again, in order (a restarted service
         rebuilding its state; what they publish meanwhile is dropped: it was sent before).
         Returns how many."""
-        if self.journal is None:
+        journal = self.inbox.journal
+        if journal is None:
             return 0
         n = 0
         self.publish = lambda msg: None  # type: ignore[method-assign]
         try:
-            for msg in self.journal.messages():
+            for msg in journal.messages():
                 t: int = getattr(msg, "t", -1)
-                if not self.journal_arrivals:  # journalled as handled: every record was admitted
-                    self._newest = max(self._newest, t)
+                if not self.inbox.on_arrival:  # journalled as handled: every record was admitted
+                    self.window.resume(t)
                 elif not self._admit(type(msg), t, replaying=True) or not self._this_run(msg, replaying=True):
                     continue  # journalled as it came: what the window refused then, it refuses again
                 for h in self._handlers.get(type(msg), ()):
@@ -583,25 +489,6 @@ class ZenohBus:
         self._refuse(m.Control, f"{why}other_run", detail)
         return False
 
-    def _moved_on(self, t: int, cls: type) -> bool:
-        """Whether the loop moved on while this service was away (a restart, a gap): RESYNC
-        refused ``CLOCKS`` messages in a row, each a step or a few after the one before, are the
-        loop going on, not a stray absurd value; the window then follows them. Other types,
-        and a step repeated, never count."""
-        if cls not in CLOCKS:
-            return False
-        run = self._ahead_runs.setdefault(cls, [])  # one run a clock: raw and percept share steps
-        if run and run[-1] < t <= run[-1] + (self.ahead or 0):
-            run.append(t)
-        else:
-            run[:] = [t]
-        if len(run) < RESYNC:
-            return False
-        log.warning("steps %d..%d in a row beyond the window: following them (the loop moved on)", run[0], t)
-        self._newest = min(run)
-        run.clear()
-        return True
-
     def _refuse(self, cls: type, reason: str, detail: str) -> None:
         """Count a well-formed message refused for ``reason`` and log it (the first 10, then
         every 1000th of that reason): the service keeps running."""
@@ -618,7 +505,7 @@ class ZenohBus:
         self._answers[cls] = answer
 
         def on_query(query: Any, c: type = cls) -> None:
-            self._put(("query", c, query, 0))
+            self.inbox.put(("query", c, query, 0))
 
         self._keep.append(self.session.declare_queryable(self.keys.for_type(cls), on_query))
 
@@ -655,7 +542,7 @@ class ZenohBus:
         def on_token(sample: Any) -> None:
             """Runs on a zenoh thread: hand the event over, nothing else."""
             name = str(sample.key_expr).rsplit("/", 1)[-1]
-            self._put(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT), 0))
+            self.inbox.put(("alive", None, (name, sample.kind == zenoh.SampleKind.PUT), 0))
 
         self._keep.append(self.session.liveliness().declare_subscriber(self.keys.alive_any, on_token, history=True))
 
@@ -675,8 +562,8 @@ class ZenohBus:
                 pass
         self._keep.clear()
         self.session.close()
-        if self.journal is not None:
-            self.journal.close()
+        if self.inbox.journal is not None:
+            self.inbox.journal.close()
         if self.trace:
             self._write_trace(Path(os.environ[TRACE_ENV]))
 

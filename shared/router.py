@@ -14,10 +14,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .bus import zenoh_config
 from .config import DEPLOY, ConfigError
 from .lazy import lazy_import
 from .secure import secure_router
+from .session import zenoh_config
 
 if TYPE_CHECKING:
     import zenoh

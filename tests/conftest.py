@@ -72,8 +72,9 @@ def client_bus(endpoint: str, wait: float = 15.0):
     """A client ZenohBus on ``endpoint``, retrying while the router process starts."""
     import time
 
-    from curiobot.shared.bus import ZenohBus, zenoh_config
+    from curiobot.shared.bus import ZenohBus
     from curiobot.shared.keys import Keys
+    from curiobot.shared.session import zenoh_config
 
     deadline = time.monotonic() + wait
     while True:

@@ -14,8 +14,9 @@ import pytest
 
 from curiobot.shared import codec
 from curiobot.shared import messages as m
-from curiobot.shared.bus import LocalBus, ZenohBus, zenoh_config
+from curiobot.shared.bus import LocalBus, ZenohBus
 from curiobot.shared.keys import Keys
+from curiobot.shared.session import zenoh_config
 from tests.conftest import ROOT
 from tests.examples import EXAMPLES
 
@@ -76,11 +77,12 @@ def as_received(sent: list, user: str) -> list:
 
 
 @contextmanager
-def two_sessions(port: int, robot: str) -> Iterator[tuple[ZenohBus, ZenohBus]]:
-    """A receiving and a sending bus of robot ``robot``, peers on loopback ``port``."""
+def two_sessions(port: int, robot: str, ahead: int | None = None) -> Iterator[tuple[ZenohBus, ZenohBus]]:
+    """A receiving bus (with the step window ``ahead``) and a sending bus of robot ``robot``,
+    peers on loopback ``port``."""
     endpoint = f"tcp/127.0.0.1:{port}"
     with (
-        ZenohBus(Keys(robot), zenoh_config(mode="peer", listen=[endpoint], connect=[])) as rx,
+        ZenohBus(Keys(robot), zenoh_config(mode="peer", listen=[endpoint], connect=[]), ahead=ahead) as rx,
         ZenohBus(Keys(robot), zenoh_config(mode="peer", listen=[], connect=[endpoint])) as tx,
     ):
         yield rx, tx
@@ -145,8 +147,7 @@ def test_a_full_inbox_drops_and_counts_what_arrives_and_delivers_what_it_holds_i
 
 @pytest.mark.integration
 def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_on(port):
-    with two_sessions(port, "t3") as (rx, tx):
-        rx.ahead = 2
+    with two_sessions(port, "t3", ahead=2) as (rx, tx):
         got = []
         rx.subscribe(m.Motor, got.append)
         time.sleep(0.5)
@@ -161,13 +162,12 @@ def test_a_step_far_ahead_of_the_newest_is_refused_and_counted_and_the_bus_goes_
 
 @pytest.mark.integration
 def test_a_step_long_handled_is_refused_and_only_the_loops_clock_moves_the_window(port):
-    from curiobot.shared.bus import RESYNC
+    from curiobot.shared.window import RESYNC
 
     def raw(t: int) -> m.Raw:
         return m.Raw(t, 0.0, (5.0,) * 16, (False,) * 3, (False,) * 2, pose=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
 
-    with two_sessions(port, "t4") as (rx, tx):
-        rx.ahead = 2
+    with two_sessions(port, "t4", ahead=2) as (rx, tx):
         got: list = []
         for cls in (m.Motor, m.Learning, m.Raw, m.Control):
             rx.subscribe(cls, got.append)
@@ -207,13 +207,12 @@ def test_a_flood_is_dropped_as_it_arrives_and_only_the_loops_message_waits_in_th
     """Bytes that are no message, steps far ahead and steps long past are counted and
     dropped on zenoh's thread, before the inbox: the loop's next message is the only one
     waiting (a flood once queued ahead of it and froze a lock-step set)."""
-    from curiobot.shared.bus import SHED_AHEAD
+    from curiobot.shared.window import SHED_AHEAD
 
     def motor(t: int) -> m.Motor:
         return m.Motor(t=t, translational=0.1, rotational=0.0)
 
-    with two_sessions(port, "t6") as (rx, tx):
-        rx.ahead = 2
+    with two_sessions(port, "t6", ahead=2) as (rx, tx):
         got: list[int] = []
         rx.subscribe(m.Motor, lambda msg: got.append(msg.t))
         time.sleep(0.5)
@@ -325,7 +324,7 @@ def test_arrival_hooks_run_before_process_and_after_the_journal(tmp_path, port):
     from curiobot.shared.journal import Journal
 
     with two_sessions(port, "arr") as (rx, tx):
-        rx.journal, rx.journal_arrivals = Journal(tmp_path / "j.bin"), True
+        rx.keep_journal(Journal(tmp_path / "j.bin"), on_arrival=True)
         journalled = []
         rx.on_arrival(m.Recorded, lambda msg: journalled.append((msg.t, rx.journal.written)))
         time.sleep(0.5)
@@ -363,7 +362,7 @@ def test_a_polled_subscription_waits_in_zenoh_until_process_and_drops_garbage(po
 
 
 def test_zenoh_runs_in_one_thread_unless_the_environment_names_a_runtime(monkeypatch):
-    from curiobot.shared.bus import ZENOH_RUNTIME, zenoh_config
+    from curiobot.shared.session import ZENOH_RUNTIME, zenoh_config
 
     monkeypatch.delenv("ZENOH_RUNTIME", raising=False)
     zenoh_config()
@@ -382,8 +381,8 @@ def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path)
     from curiobot.shared.journal import Journal
 
     path = tmp_path / "recorder.bin"
-    with two_sessions(port, "rep") as (rx, tx):
-        rx.journal, rx.journal_arrivals, rx.ahead = Journal(path), True, 2
+    with two_sessions(port, "rep", ahead=2) as (rx, tx):
+        rx.keep_journal(Journal(path), on_arrival=True)
         live: list[int] = []
         rx.subscribe(m.Motor, lambda msg: live.append(msg.t))
         time.sleep(0.5)
@@ -397,7 +396,7 @@ def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path)
         # dropped as it arrived, before the journal
         assert rx.journal.written == 11
     with ZenohBus(Keys("rep"), zenoh_config(mode="peer", listen=[], connect=[]), ahead=2) as again:
-        again.journal, again.journal_arrivals = Journal(path), True
+        again.keep_journal(Journal(path), on_arrival=True)
         replayed: list[int] = []
         again.subscribe(m.Motor, lambda msg: replayed.append(msg.t))
         assert again.replay() == 10 and replayed == list(range(10))

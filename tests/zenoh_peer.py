@@ -11,8 +11,9 @@ from __future__ import annotations
 import sys
 import time
 
-from curiobot.shared.bus import ZenohBus, zenoh_config
+from curiobot.shared.bus import ZenohBus
 from curiobot.shared.keys import Keys
+from curiobot.shared.session import zenoh_config
 from tests.examples import EXAMPLES
 
 

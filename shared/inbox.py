@@ -1,0 +1,89 @@
+"""The journalled inbox: what zenoh's threads hand to a service's loop (``ZenohBus``'s second room).
+
+A zenoh callback copies a sample's bytes out and puts them here, nothing else; the loop
+takes them in ``ZenohBus.process``. The inbox is bounded: a full one drops what comes,
+counted (``dropped_overflow``), never blocks zenoh's thread. With a journal, every message
+is appended to it before a handler sees it: as it is handled (a service's inputs, in the
+order handled), or as it arrives (``on_arrival``: an observer whose backlog must outlive a
+kill, the recorder), the journal and the inbox then in one order, so the records after the
+last one delivered are exactly those still waiting.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections import Counter
+from typing import Any
+
+from .journal import Journal
+
+Item = tuple[str, Any, Any, int]
+"""(kind "msg", "query" or "alive", message type, payload, journal record number or 0)."""
+
+
+class JournalledInbox:
+    """A bounded queue from zenoh's threads to the loop, with the journal beside it."""
+
+    def __init__(self, size: int, stats: Counter[str]) -> None:
+        self._queue: queue.Queue[Item] = queue.Queue(maxsize=size)
+        self.stats = stats
+        self.journal: Journal | None = None
+        """every message delivered is appended here first (``curiobot.shared.journal``)."""
+        self.on_arrival = False
+        """journal each message as it arrives (zenoh's thread), not as it is handled."""
+        self.write_error: OSError | None = None
+        """a journal write that failed on zenoh's thread; the loop raises it."""
+        self._lock = threading.Lock()
+        self._delivered = 0
+        """the journal's record number of the last message delivered, journalling on arrival."""
+
+    def keep(self, journal: Journal | None, on_arrival: bool = False) -> None:
+        """Journal every message from now on, as it is handled or ``on_arrival``."""
+        self.journal, self.on_arrival = journal, on_arrival
+
+    def arrive(self, cls: type, payload: bytes) -> None:
+        """Runs on a zenoh thread: journal the message if it is journalled as it comes, and
+        queue it (journal and inbox in one order: zenoh may call back on several threads)."""
+        if self.on_arrival and self.journal is not None and self.write_error is None:
+            with self._lock:
+                try:
+                    self.journal.append_bytes(cls, payload)
+                except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
+                    self.write_error = exc
+                else:
+                    self.put(("msg", cls, payload, self.journal.written))
+        else:
+            self.put(("msg", cls, payload, 0))
+
+    def put(self, item: Item) -> None:
+        """Into the inbox, from a zenoh thread; a full inbox drops it, counted."""
+        try:
+            self._queue.put_nowait(item)
+        except queue.Full:
+            self.stats["dropped_overflow"] += 1
+
+    def take(self, timeout: float | None) -> Item | None:
+        """The next item, waiting up to ``timeout`` (0 or None: not at all); None if none came."""
+        try:
+            return self._queue.get(timeout=timeout) if timeout else self._queue.get_nowait()
+        except queue.Empty:
+            return None
+
+    def delivered(self, record: int) -> None:
+        """The loop delivered the message of journal record ``record`` (0: not journalled as it came)."""
+        if record:
+            self._delivered = record
+
+    def handling(self, msg: object) -> None:
+        """The loop is about to hand ``msg`` to its handlers: journal it now, unless it was as it came."""
+        if self.journal is not None and not self.on_arrival:
+            self.journal.append(msg)
+
+    @property
+    def handled_upto(self) -> int:
+        """The journal's ``written`` as of the last record delivered (all of them, unless it
+        journals on arrival): ``Journal.handled`` takes it."""
+        if self.journal is None:
+            return 0
+        return self._delivered if self.on_arrival else self.journal.written
