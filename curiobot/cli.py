@@ -11,10 +11,11 @@ import importlib.metadata
 import json
 import sys
 
-from curiobot import bench, chaos, processes, report, secure, service, topic, tutor
+from curiobot.benchmarks import command as bench
+from curiobot.commands import chaos, report, secure, service, topic, tutor, up
+from curiobot.commands.flags import Parser, add_run_flags, run_config
 from curiobot.experiment import command as experiment
 from curiobot.experiment import compare, model, pool, tradeoff
-from curiobot.flags import Parser, add_run_flags, run_config
 from curiobot.runner import run
 from curiobot.shared.config import ConfigError
 
@@ -42,7 +43,7 @@ def build_parser() -> Parser:
     for module in (
         bench,
         service,
-        processes,
+        up,
         report,
         tutor,
         topic,

@@ -46,7 +46,7 @@ otherwise a uniform action.
         obs, reward, terminated, truncated, info = env.step(agent.act(obs))
 
 ``curiobot bench exploration`` trains PPO with each bonus and with none on sparse-reward
-tasks (``curiobot/exploration.py``).
+tasks (``curiobot/benchmarks/exploration.py``).
 """
 
 from __future__ import annotations

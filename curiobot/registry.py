@@ -76,7 +76,7 @@ class ServiceSpec:
     build: Callable[[RunConfig, Seeds], Service] | None = None
     """the core and its inputs/answers; None for the router and the recorder (no loop core)."""
     priority: int = 10
-    """supervisord start order (low first); ``up`` stops a set in ``processes.stop_phase`` order."""
+    """supervisord start order (low first); ``up`` stops a set in ``commands.procset.stop_phase`` order."""
     seeded: bool = False
     """draws a child seed sequence, in registry order."""
     in_loop: bool = False
@@ -120,7 +120,7 @@ class ServiceSpec:
     chain: tuple[str, ...] = ()
     """on a lock-step step's critical path: the key suffixes of step t whose later arrival
     starts its answer (its first ``publishes``; the loop's driver answers step t + 1), as
-    ``curiobot.tracing`` splits a step; empty: beside the path."""
+    ``curiobot.commands.tracing`` splits a step; empty: beside the path."""
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)

@@ -12,7 +12,7 @@ free_port() { .venv/bin/python -c 'import socket; s = socket.socket(); s.bind(("
 grpc=$(free_port)
 web=$(free_port)
 # the rerun binary itself (.venv/bin/rerun is a wrapper that would leave it running when killed)
-rerun=$(.venv/bin/python -c 'import curiobot.processes as p; print(p.rerun_binary())')
+rerun=$(.venv/bin/python -c 'import curiobot.commands.viewer as p; print(p.rerun_binary())')
 "$rerun" --serve-web --bind 127.0.0.1 --port "$grpc" --web-viewer-port "$web" "$rrd" > /tmp/curiobot-screenshot-viewer.log 2>&1 &
 viewer=$!
 trap 'kill $viewer 2>/dev/null || true' EXIT

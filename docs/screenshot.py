@@ -3,7 +3,7 @@
     python docs/screenshot.py URL OUT.png [--settle SECONDS] [--timeout SECONDS]
 
 Waits until the page no longer says it is loading, lets it settle, then captures
-(``curiobot.browser.Chromium``: DevTools on a pipe, nothing on the network).
+(``curiobot.commands.browser.Chromium``: DevTools on a pipe, nothing on the network).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import base64
 import sys
 import time
 
-from curiobot.browser import Chromium, NoBrowser
+from curiobot.commands.browser import Chromium, NoBrowser
 
 
 def main() -> int:

@@ -42,7 +42,7 @@ Handler = Callable[[Any], None]
 TRACE_ENV = "CURIOBOT_TRACE"
 """a folder: every ZenohBus of a process with this set traces its messages and writes the
 trace there as ``<service>-<pid>.trace`` when it closes (``curiobot up --trace`` sets it
-for a whole set: the breakdown of a step, ``curiobot.tracing``). Times are ``perf_counter_ns``: CLOCK_MONOTONIC,
+for a whole set: the breakdown of a step, ``curiobot.commands.tracing``). Times are ``perf_counter_ns``: CLOCK_MONOTONIC,
 one clock for every process of a host. For benchmarks: a trace is held in memory."""
 TRACE_LIMIT = 120_000
 """events a bus traces at most: ~10,000 steps of the recorder (~12 events a step, each

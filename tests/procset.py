@@ -8,9 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
+from curiobot.commands.supervisor import Supervisor
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
-from curiobot.supervisor import Supervisor
 from tests.conftest import CURIOBOT, ROOT, free_port
 
 

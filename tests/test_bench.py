@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from curiobot import tracing
-from curiobot.bench import relay_ring
+from curiobot.benchmarks.zenoh import relay_ring
+from curiobot.commands import tracing
 
 
 @pytest.mark.integration
@@ -24,7 +24,7 @@ def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_beh
     # or duplicated beyond the start-up's strays, and the last relay took all three keys
     assert all(laps + laps // 10 + 1 <= n <= laps + laps // 10 + 100 for n in ring.forwarded)
     assert 3 * (laps + laps // 10 + 1) <= ring.seen <= 3 * (laps + laps // 10 + 100)
-    left = subprocess.run(["pgrep", "-f", "curiobot.bench import relay"], capture_output=True, text=True)
+    left = subprocess.run(["pgrep", "-f", "curiobot.benchmarks.command import relay"], capture_output=True, text=True)
     assert left.stdout == ""
 
 
@@ -93,7 +93,7 @@ def test_cpu_by_process_counts_a_process_tree_by_service_name():
     import signal
     import sys
 
-    from curiobot.proctree import cpu_by_process, process_tree
+    from curiobot.commands.proctree import cpu_by_process, process_tree
 
     burn = "import time\nend = time.process_time() + 0.3\nwhile time.process_time() < end: pass\n"
     burn += "print('burnt', flush=True); time.sleep(60)"

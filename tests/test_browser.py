@@ -1,4 +1,4 @@
-"""Reading Rerun's web viewer state (``curiobot.browser.step_shown``) from literal messages."""
+"""Reading Rerun's web viewer state (``curiobot.commands.browser.step_shown``) from literal messages."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from curiobot.browser import fields, step_shown
+from curiobot.commands.browser import fields, step_shown
 
 
 def varint(value: int) -> bytes:
@@ -58,7 +58,7 @@ def test_a_viewer_with_no_recording_yet_shows_no_step():
 
 def test_the_state_of_the_real_viewer_of_a_1000_step_recording():
     """What rerun 0.41's web viewer returned for a finished 1,000-step recording (captured with
-    ``curiobot.browser.Chromium.viewer_state``)."""
+    ``curiobot.commands.browser.Chromium.viewer_state``)."""
     real = (Path(__file__).parent / "data" / "viewer_state.bin").read_bytes()
     assert step_shown(real) == (1000, 1000)
 

@@ -13,7 +13,7 @@ import json
 
 import pytest
 
-from curiobot.chaos import KINDS, TARGETS, forgeries, owner, schedule
+from curiobot.commands.chaos import KINDS, TARGETS, forgeries, owner, schedule
 from curiobot.shared import messages as m
 from tests.conftest import run_cli
 

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from curiobot.activities import run
+from curiobot.benchmarks.activities import run
 from curiobot.services.motivation import Learner
 from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP

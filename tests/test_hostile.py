@@ -1,6 +1,6 @@
 """A running set against well-formed messages with absurd values, over real zenoh.
 
-Each message of ``curiobot.chaos.forgeries`` once broke a running set (issue 13): a step far in the future froze
+Each message of ``curiobot.commands.chaos.forgeries`` once broke a running set (issue 13): a step far in the future froze
 fusion or motivation, a ``percept`` with ``goal_reached`` ended the run, a future ``motor``
 took over the robot, a split on dimension 10^6 or an empty region table crashed action, a
 huge or negative step crashed the recorder or made it drop a batch; a stop at step 0 ended
@@ -18,7 +18,7 @@ import time
 
 import pytest
 
-from curiobot.chaos import forgeries, owner
+from curiobot.commands.chaos import forgeries, owner
 from tests.conftest import run_cli
 from tests.procset import ProcessSet, leftover_processes
 
@@ -79,13 +79,13 @@ def test_a_flood_on_a_loop_key_keeps_the_loop_moving_and_the_run_ends_as_in_one_
     import subprocess
     import sys
 
-    from curiobot.load_bench import FLOODED_KEY
+    from curiobot.benchmarks.load import FLOODED_KEY
 
     args = ("--steps", "4000", "--seed", "4", "--scenario", "full", "--condition", "extrinsic")
     ps = ProcessSet(tmp_path, "--mode", "lockstep", *args)
     try:
         ps.wait_step(200)
-        flooder = [sys.executable, "-m", "curiobot.load_bench", ps.endpoint, str(ps.secure), "fusion", FLOODED_KEY]
+        flooder = [sys.executable, "-m", "curiobot.benchmarks.load", ps.endpoint, str(ps.secure), "fusion", FLOODED_KEY]
         flood = subprocess.Popen([*flooder, "10000", "10"], stdout=subprocess.PIPE, text=True)
         time.sleep(5.0)  # the flooder has connected (~0.5 s), and the flood has gone on for seconds
         before = ps.step()

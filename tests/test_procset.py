@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from curiobot import tracing
+from curiobot.commands import tracing
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load
 from curiobot.shared import messages as m
@@ -310,7 +310,7 @@ def test_the_tutor_tool_changes_what_the_reward_hub_publishes(tmp_path):
 
 def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(tmp_path):
 
-    from curiobot.processes import rerun_binary
+    from curiobot.commands.viewer import rerun_binary
 
     web, grpc = free_port(), free_port()
     ps = fast_realtime_set(tmp_path, "--view", "--web-port", str(web), "--grpc-port", str(grpc))
@@ -354,7 +354,7 @@ def test_the_live_view_streams_while_the_run_goes_and_the_recording_stays_whole(
 
 def chunks(rrd: Path) -> int:
     """How many chunks a recording holds (``rerun rrd stats``)."""
-    from curiobot.processes import rerun_binary
+    from curiobot.commands.viewer import rerun_binary
 
     stats = subprocess.run([rerun_binary(), "rrd", "stats", str(rrd)], capture_output=True, text=True)
     return int(re.search(r"num_chunks = ([\d ]+)", stats.stdout).group(1).replace(" ", ""))

@@ -13,7 +13,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import curiobot.env  # noqa: F401 (registers the ids)
-from curiobot import exploration
+from curiobot.benchmarks import exploration
 from curiobot.curious import CountBonus, CuriosityWrapper
 
 pytestmark = pytest.mark.integration  # torch and real PPO updates: seconds, not milliseconds

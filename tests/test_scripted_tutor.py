@@ -118,7 +118,7 @@ def test_the_demo_grips_within_five_minutes_in_at_least_9_of_10_seeds():
     """`curiobot bench demo`: the `make up` demo's configuration (the stand-in tutor, no person)."""
     import argparse
 
-    from curiobot.session_bench import bench_demo
+    from curiobot.benchmarks.session import bench_demo
 
     figures = bench_demo(argparse.Namespace(steps=None))
     assert figures["steps"] == 600  # 5 minutes at 2 steps/s

@@ -22,8 +22,8 @@ from pathlib import Path
 import pytest
 from supervisor.xmlrpc import SupervisorTransport
 
+from curiobot.commands.supervisor import Supervisor, socket_for
 from curiobot.services.world.node import Checkpoint
-from curiobot.supervisor import Supervisor, socket_for
 from tests.conftest import CURIOBOT, ROOT, free_port, run_cli
 from tests.procset import ProcessSet, leftover_processes, pids_mentioning
 from tests.test_procset import rerun_verify

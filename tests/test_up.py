@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from curiobot.processes import process_set, stop_phases
+from curiobot.commands.procset import process_set, stop_phases
 from curiobot.registry import SPECS
 from curiobot.shared.config import DEPLOY, load_run_config
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 
+from curiobot.commands.watch import RunWatch
 from curiobot.shared import messages as m
-from curiobot.watch import RunWatch
 
 
 def test_a_resent_step_and_a_resent_reward_count_once_and_a_second_reward_counts():
@@ -40,7 +40,7 @@ def test_a_step_far_ahead_of_the_worlds_newest_is_not_counted_however_often_it_c
 def test_ups_summary_takes_the_steps_and_the_goal_from_the_worlds_own_state(tmp_path):
     """What the watch heard (a forged far-ahead step, a goal nobody reached) cannot overrule
     the world's checkpoint, which the world alone writes."""
-    from curiobot.processes import _from_world
+    from curiobot.commands.up import _from_world
 
     heard = {"steps": 1_001_802, "goal_reached": True, "goal_step": 403, "collisions": 14}
     assert _from_world(dict(heard), tmp_path) == heard  # no world state: what was heard

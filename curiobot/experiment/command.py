@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from curiobot.commands.flags import add_config_flag, positive_float, positive_int, seed_int
 from curiobot.experiment import events, plots, tables
 from curiobot.experiment.matrix import (
     RESULT_FIELDS,
@@ -26,7 +27,6 @@ from curiobot.experiment.matrix import (
     run_matrix,
     write_rows,
 )
-from curiobot.flags import add_config_flag, positive_float, positive_int, seed_int
 from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
 from curiobot.shared.lazy import installed
 

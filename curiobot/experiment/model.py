@@ -42,8 +42,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from curiobot.commands.flags import deploy_arg
 from curiobot.env import command_of
-from curiobot.flags import deploy_arg
 from curiobot.registry import build
 from curiobot.services.motivation.learner import Learner
 from curiobot.services.world.core import WorldCore

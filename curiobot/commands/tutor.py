@@ -8,7 +8,14 @@ import sys
 import time
 
 from curiobot import registry
-from curiobot.flags import add_config_flag, add_run_dir_flag, add_zenoh_flags, open_bus, running_set_run, seconds
+from curiobot.commands.flags import (
+    add_config_flag,
+    add_run_dir_flag,
+    add_zenoh_flags,
+    open_bus,
+    running_set_run,
+    seconds,
+)
 from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, parse_entry
 from curiobot.services.tutor.screen import TutorScreen
 from curiobot.shared import messages as m

@@ -40,8 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from curiobot.flags import count_int, deploy_arg, positive_int, seed_int
-from curiobot.processes import free_port
+from curiobot.commands.flags import count_int, deploy_arg, positive_int, seed_int
+from curiobot.commands.ports import free_port
+from curiobot.commands.supervisor import Supervisor
 from curiobot.registry import SPECS
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
@@ -52,7 +53,6 @@ from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.shared.config import load_run_config
 from curiobot.shared.keys import SUFFIX_OF
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM
-from curiobot.supervisor import Supervisor
 
 KINDS = ("kill", "burst", "stop", "flood", "forge")
 WEIGHTS = (0.3, 0.15, 0.15, 0.1, 0.3)

@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from curiobot import registry
-from curiobot.processes import free_port
-from curiobot.proctree import cpu_by_process, process_tree, resident_mb
+from curiobot.commands.ports import free_port
+from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import codec
 from curiobot.shared import messages as m
@@ -85,7 +85,7 @@ rewards, action, the recorder), sent as fusion with fusion's own login (a leaked
 def flood(endpoint: str, secure: str, user: str, suffix: str, rate: int, seconds: float) -> int:
     """Put ``rate`` well-formed messages a second on ``suffix`` for ``seconds``, each at a step
     far in the future (decoded, then refused by every service's window); returns how many.
-    Run as ``python -m curiobot.load_bench``, a process of its own."""
+    Run as ``python -m curiobot.benchmarks.load``, a process of its own."""
     cls = TOPICS[suffix]
     payload = codec.encode(far_future(cls))
     bus = open_zenoh_bus("p2dx", connect=[endpoint], wait=10, secure=secure or None, user=user)
@@ -157,7 +157,7 @@ def _flooded(mode: str, run_dir: Path) -> dict[str, float | int]:
             time.sleep(0.02)
             marks.append((time.perf_counter(), step()))
         flooder = subprocess.Popen(
-            [sys.executable, "-m", "curiobot.load_bench", endpoint, secure, "fusion", FLOODED_KEY]
+            [sys.executable, "-m", "curiobot.benchmarks.load", endpoint, secure, "fusion", FLOODED_KEY]
             + [str(FLOOD_RATE), str(FLOOD_SECONDS)],
             stdout=subprocess.PIPE,
             text=True,

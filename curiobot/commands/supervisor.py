@@ -7,7 +7,7 @@ call, with a timeout, waits for the socket before its first call, and logs every
 call instead of swallowing it: a late socket, a failed call or a slow machine cannot wedge
 the watch or the stop.
 
-The dead-man (``python -m curiobot.supervisor deadman UP_PID SUPERVISORD_PID RUN_DIR``) is a
+The dead-man (``python -m curiobot.commands.supervisor deadman UP_PID SUPERVISORD_PID RUN_DIR``) is a
 small process of its own session that ``up`` starts beside supervisord: when ``up`` dies
 (kill -9 included) it becomes ``curiobot down`` for the run, which stops the set in the
 phases ``up`` would have and merges the recording; when supervisord ends first (the set
@@ -244,7 +244,7 @@ def deadman(up_pid: int, sup_pid: int, run_dir: Path) -> int:
 
 def main(argv: list[str]) -> int:
     if len(argv) != 4 or argv[0] != "deadman":
-        print("usage: python -m curiobot.supervisor deadman UP_PID SUPERVISORD_PID RUN_DIR", file=sys.stderr)
+        print("usage: python -m curiobot.commands.supervisor deadman UP_PID SUPERVISORD_PID RUN_DIR", file=sys.stderr)
         return 2
     run_dir = Path(argv[3])
     logging.basicConfig(

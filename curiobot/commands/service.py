@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from curiobot import registry
-from curiobot.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
+from curiobot.commands.flags import add_run_flags, add_zenoh_flags, endpoint, open_bus, port_number, run_config
 from curiobot.shared import checkpoint
 from curiobot.shared.bus import ZenohBus
 from curiobot.shared.config import RunConfig
@@ -23,7 +23,7 @@ from curiobot.shared.journal import Journal
 from curiobot.shared.node import Node
 from curiobot.shared.window import STEP_WINDOW
 
-log = logging.getLogger("curiobot.service")
+log = logging.getLogger("curiobot.commands.service")
 WRITE_FAILED = 74
 """a service's exit status when it cannot write its run directory (EX_IOERR): ``up`` stops
 the set and says which file; supervisord does not restart it (a full disk stays full)."""

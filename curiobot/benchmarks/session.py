@@ -4,7 +4,7 @@ robot, read in the browser) and ``bench demo`` (how soon the ``make up`` demo's 
 ``bench liveview``
 It starts what ``make up`` starts — a real-time set (gripping, interactive) with the live view
 — with no display, so ``up`` serves Rerun's web viewer on 127.0.0.1; opens the printed URL
-in headless Chromium (``curiobot.browser``); and, once the viewer has loaded, samples once a
+in headless Chromium (``curiobot.commands.browser``); and, once the viewer has loaded, samples once a
 second: the world's step (its checkpoint ``world.json``, saved as it publishes raw(t)) and the
 step the viewer shows and the newest it holds (the viewer's own state, ``step_shown``).
 The lag is the world's step less the viewer's, in steps and in seconds (a step is the
@@ -33,8 +33,8 @@ import urllib.parse
 import urllib.request
 from pathlib import Path
 
-from curiobot.browser import Chromium, NoBrowser, step_shown
-from curiobot.processes import free_port
+from curiobot.commands.browser import Chromium, NoBrowser, step_shown
+from curiobot.commands.ports import free_port
 from curiobot.runner import run
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m

@@ -11,8 +11,6 @@ router last) and shuts supervisord down.
 from __future__ import annotations
 
 import argparse
-import ctypes
-import importlib.util
 import json
 import logging
 import os
@@ -20,18 +18,15 @@ import secrets
 import select
 import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
-import urllib.parse
-from collections.abc import Iterable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from curiobot import tracing
-from curiobot.flags import (
+from curiobot.commands import tracing
+from curiobot.commands.flags import (
     ENDPOINT_FILE,
     RUN_FILE,
     RUN_SECURE_DIR,
@@ -46,9 +41,22 @@ from curiobot.flags import (
     seconds,
     settings_of,
 )
+from curiobot.commands.ports import PortGuard, free_port, port_free
+from curiobot.commands.procset import (
+    ROUTER,
+    STOP_PARTS,
+    process_set,
+    reap,
+    stop_phases,
+    supervisor_conf,
+    wait_exited,
+)
+from curiobot.commands.secure import LOCAL, secure_init
+from curiobot.commands.service import WRITE_FAILED, exit_now
+from curiobot.commands.supervisor import UP_PID_FILE, Supervisor, alive, end, wait_gone
+from curiobot.commands.viewer import start_viewer
+from curiobot.commands.watch import RunWatch
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
-from curiobot.secure import LOCAL, secure_init
-from curiobot.service import WRITE_FAILED, exit_now
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.services.world.node import Checkpoint
 from curiobot.shared import messages as m
@@ -56,8 +64,6 @@ from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
 from curiobot.shared.lazy import require
 from curiobot.shared.secure import CREDENTIALS, read_credentials
-from curiobot.supervisor import GONE, UP_PID_FILE, Supervisor, alive, end, socket_for, wait_gone
-from curiobot.watch import RunWatch
 
 log = logging.getLogger("curiobot.up")
 SUMMARY_FILE = "summary.json"
@@ -141,145 +147,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("down", help="stop a running process set")
     p.add_argument("--run-dir", default=None, help="the run to stop (default: runs/current)")
     p.set_defaults(func=cmd_down)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def rerun_binary() -> str:
-    """The rerun executable itself: the ``rerun`` script on PATH is a Python wrapper that runs
-    it as a child, so terminating the wrapper would leave the viewer running."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is not None and spec.origin is not None:
-        binary = Path(spec.origin).parent / "rerun"
-        if binary.exists():
-            return str(binary)
-    return str(Path(sys.executable).parent / "rerun")
-
-
-def start_viewer(grpc_port: int, run_dir: Path, web_port: int | None = None) -> tuple[subprocess.Popen, list[str]]:
-    """A Rerun viewer on the live stream the recorder serves on 127.0.0.1:``grpc_port``: the
-    native one when there is a display, else the web viewer served on 127.0.0.1:``web_port``
-    (a free port if None). Returns it and the lines that say where to look (also written to
-    ``run_dir/view.json``)."""
-    rerun = rerun_binary()
-    grpc_url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-    log = open(run_dir / "logs" / "viewer.log", "w")  # noqa: SIM115 (the viewer outlives this call)
-    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
-        cmd = [rerun, "--bind", "127.0.0.1", "--port", "auto", grpc_url]
-        where = f"a Rerun window (or: {rerun} {grpc_url})"
-        lines = [f"  live view      {where}"]
-    else:
-        web = web_port or free_port()
-        cmd = [rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web), grpc_url]
-        where = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(grpc_url, safe='')}"
-        lines = [
-            f"  live view      {where}",
-            f"  from afar      ssh -L {web}:127.0.0.1:{web} -L {grpc_port}:127.0.0.1:{grpc_port} THIS-HOST, "
-            "then open the URL above where ssh runs",
-        ]
-    (run_dir / "view.json").write_text(json.dumps({"grpc": grpc_url, "viewer": where}) + "\n")
-    # in up's group (a terminal's ^C reaches it) and ended by the kernel when up dies
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), lines
-
-
-def _die_with_parent() -> None:
-    """In a child before it runs: SIGTERM it when its parent dies (Linux's PR_SET_PDEATHSIG;
-    elsewhere nothing), so a viewer does not outlive an ``up`` that was killed."""
-    try:
-        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def port_free(port: int) -> bool:
-    """Whether nothing listens on 127.0.0.1:port (a second set there would join the first's bus)."""
-    with socket.socket() as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-    return True
-
-
-def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
-    """The services of a set in start order (by priority; registry order among equals)."""
-    replaced = person_tutors and not cfg.tutor.stand_in
-    chosen = [s for s in SPECS if s.wanted(cfg) and not (replaced and s.person_may_replace)]
-    return sorted(chosen, key=lambda s: s.priority)
-
-
-def supervisor_conf(
-    run_dir: Path,
-    specs: list[ServiceSpec],
-    service_args: list[str],
-    port: int,
-    live_port: int | None = None,
-    secure: Path | None = None,
-) -> str:
-    endpoint = f"tcp/127.0.0.1:{port}"
-    py = sys.executable
-    lines = [
-        "[unix_http_server]",
-        f"file={socket_for(run_dir)}",
-        "",
-        "[supervisord]",
-        f"logfile={run_dir / 'logs' / 'supervisord.log'}",
-        f"pidfile={run_dir / 'supervisord.pid'}",
-        "nodaemon=true",
-        "silent=true",
-        f"childlogdir={run_dir / 'logs'}",
-        "",
-        "[rpcinterface:supervisor]",
-        "supervisor.rpcinterface_factory = supervisor.rpcinterface:make_main_rpcinterface",
-        "",
-        "[supervisorctl]",
-        f"serverurl=unix://{socket_for(run_dir)}",
-        "",
-    ]
-    for spec in specs:
-        if spec.needs_bus:
-            cmd = (
-                f"{py} -m curiobot service {spec.name} --connect {endpoint} --run-dir {run_dir} "
-                f"{' '.join(service_args)}"
-            )
-        else:
-            # --run-dir names the set on its command line too (leftover checks, cleanup)
-            cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint} --run-dir {run_dir}"
-        if secure is not None:
-            cmd += f" --secure {shlex.quote(str(secure))}"
-        if spec.waits_for_peers:
-            cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
-        if spec.serves_live and live_port is not None:
-            cmd += f" --live-port {live_port}"
-        if spec.nice:
-            # Off the loop's critical path; on 2 cores it must not steal the loop's CPU. It
-            # catches up from its inbox and drains it before it stops.
-            cmd = f"nice -n 10 {cmd}"
-        lines += [
-            f"[program:{spec.name}]",
-            f"command={cmd}",
-            f"directory={Path.cwd()}",
-            f"priority={spec.priority}",
-            "autostart=true",
-            "autorestart=unexpected",
-            f"exitcodes=0,{WRITE_FAILED}",
-            "startsecs=0",
-            "startretries=10",
-            "stopsignal=TERM",
-            "stopwaitsecs=5",
-            "stopasgroup=true",
-            "killasgroup=true",
-            f"stdout_logfile={run_dir / 'logs' / (spec.name + '.log')}",
-            "redirect_stderr=true",
-            'environment=PYTHONUNBUFFERED="1"',
-            "",
-        ]
-    return "\n".join(lines)
 
 
 class _OutputThatMayClose:
@@ -377,7 +244,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     finally:
         if viewer is not None:
             viewer.terminate()  # its own ^C may have ended it already: then this does nothing
-            _reap(viewer)
+            reap(viewer)
     if args.trace:
         _print_breakdown(run_dir / "trace")
     exit_now(status)  # everything is said and written: no interpreter teardown to wait for
@@ -402,7 +269,15 @@ def _run_set(
     (run_dir / UP_PID_FILE).write_text(f"{os.getpid()} {_start_time(os.getpid())}\n")
     with open(run_dir / "logs" / "deadman.log", "ab") as deadman_log:
         deadman = subprocess.Popen(
-            [sys.executable, "-m", "curiobot.supervisor", "deadman", str(os.getpid()), str(sup.pid), str(run_dir)],
+            [
+                sys.executable,
+                "-m",
+                "curiobot.commands.supervisor",
+                "deadman",
+                str(os.getpid()),
+                str(sup.pid),
+                str(run_dir),
+            ],
             stdin=subprocess.DEVNULL,
             stdout=deadman_log,
             stderr=subprocess.STDOUT,
@@ -417,7 +292,7 @@ def _run_set(
     try:
         return _watch(sup, run_dir, specs, watch, stop)
     finally:
-        _reap(deadman)  # it sees supervisord gone and exits
+        reap(deadman)  # it sees supervisord gone and exits
 
 
 def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path) -> list[str]:
@@ -502,7 +377,7 @@ def _detach(args: argparse.Namespace, run_dir: Path, stop: StopRequest) -> int:
         time.sleep(0.2)
     if stop.asked:
         child.terminate()
-        _reap(child, timeout=30)
+        reap(child, timeout=30)
         return 130
     print(out.read_text(errors="replace"), end="", flush=True)
     if child.poll() is not None:
@@ -512,7 +387,7 @@ def _detach(args: argparse.Namespace, run_dir: Path, stop: StopRequest) -> int:
 
 
 def _print_breakdown(folder: Path) -> None:
-    """Where the run's steps went, from its trace (``curiobot.tracing``), also as breakdown.json."""
+    """Where the run's steps went, from its trace (``curiobot.commands.tracing``), also as breakdown.json."""
     try:
         breakdown = tracing.breakdown(tracing.load(folder))
     except ValueError as exc:
@@ -564,85 +439,6 @@ class StopRequest:
             os.read(self._wake, 512)
 
 
-def stop_phases(names: Iterable[str]) -> list[list[str]]:
-    """The programs of a set in the order they stop (``stop_phase``; registry order within)."""
-    wanted = set(names)
-    specs = [s for s in SPECS if s.name in wanted]
-    return [[s.name for s in specs if stop_phase(s) == p] for p in sorted({stop_phase(s) for s in specs})]
-
-
-ROUTER = next(s.name for s in SPECS if not s.needs_bus)
-"""the set's program that listens on the port: the one service with no session of its own."""
-HELD_FOR = 2.0
-"""seconds another process may hold the router's port, the router not listening, before
-``up`` stops the set (a router restarting listens again well within them)."""
-
-
-def listeners(port: int) -> set[int]:
-    """The pids of the processes listening on TCP ``port`` (any address), from /proc
-    (Linux; an empty set elsewhere or for what this user may not see)."""
-    inodes = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            rows = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for row in rows:
-            cols = row.split()
-            if len(cols) > 9 and cols[3] == "0A" and int(cols[1].rsplit(":", 1)[1], 16) == port:
-                inodes.add(f"socket:[{cols[9]}]")
-    pids: set[int] = set()
-    if not inodes:
-        return pids
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            if any(os.readlink(fd) in inodes for fd in (proc / "fd").iterdir()):
-                pids.add(int(proc.name))
-        except OSError:  # gone meanwhile, or not ours to read
-            continue
-    return pids
-
-
-class PortGuard:
-    """Who holds the router's port: once the router has died, any local process may take the
-    port before the router is back (milliseconds are enough), and the real router can then
-    never listen again. ``check`` says so, in one line, once that has lasted ``HELD_FOR``.
-    It looks only while the router it last saw listening is not the one running."""
-
-    def __init__(self, port: int) -> None:
-        self.port = port
-        self._listening = 0
-        """the router's pid last seen listening on the port (0: none yet)."""
-        self._since: float | None = None
-
-    def check(self, router: dict[str, Any] | None, now: float) -> str | None:
-        pid = int(router["pid"]) if router and router.get("statename") == "RUNNING" else 0
-        if pid and pid == self._listening:
-            return None
-        holders = listeners(self.port) - {os.getpid()}
-        if not holders or pid in holders:
-            self._listening = pid if pid in holders else self._listening
-            self._since = None
-            return None
-        self._since = self._since if self._since is not None else now
-        if now - self._since < HELD_FOR:
-            return None
-        who = ", ".join(f"pid {p} ({_command_of(p)})" for p in sorted(holders))
-        return (
-            f"the router's port 127.0.0.1:{self.port} is held by another process, {who}, and the router cannot listen"
-        )
-
-
-def _command_of(pid: int) -> str:
-    try:
-        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return "?"
-    return " ".join(a.decode(errors="replace") for a in argv if a)[:80] or "?"
-
-
 def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch, stop: StopRequest) -> int:
     link = Supervisor(run_dir)
     status, ended, started, deaf = 0, "stopped", False, False
@@ -676,7 +472,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
                 break
             clock = next((info[s.name] for s in specs if s.drives_loop and s.name in info), None)
             if clock and clock["statename"] == "EXITED" and clock["exitstatus"] == 0:
-                _wait_exited(link, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
+                wait_exited(link, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
                 print("curiobot up: run complete", flush=True)
                 ended = "complete"
                 break
@@ -690,7 +486,7 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
         watch.poll()
         end(sup.pid, link, stop_phases(s.name for s in specs))
         marks.append(time.monotonic())
-        _reap(sup)
+        reap(sup)
         marks.append(time.monotonic())
         watch.close()  # an open zenoh session would keep the interpreter from exiting
         marks.append(time.monotonic())
@@ -714,10 +510,6 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch
     return status
 
 
-STOP_PARTS = ("services", "supervisord", "watch", "recording")
-"""what ``up``'s stop spends its time on, in order (logged in ``logs/up.log``)."""
-
-
 def _from_world(summary: dict[str, object], run_dir: Path) -> dict[str, object]:
     """The watch's counts, with the steps and the goal as the world's own state has them (its
     checkpoint, written by the world alone): what the watch heard cannot overrule it."""
@@ -731,38 +523,6 @@ def _from_world(summary: dict[str, object], run_dir: Path) -> dict[str, object]:
         if not own["goal_reached"]:
             summary = {**summary, "goal_step": None}
     return {**summary, **own}
-
-
-def _reap(proc: subprocess.Popen, timeout: float = 5.0) -> None:
-    """Wait for a child that was asked to stop; terminate, then kill, one that does not."""
-    for finish in (None, proc.terminate, proc.kill):
-        if finish is not None:
-            finish()
-        try:
-            proc.wait(timeout=timeout)
-            return
-        except subprocess.TimeoutExpired:
-            log.warning("pid %d did not exit in %.0f s", proc.pid, timeout)
-
-
-def _wait_exited(link: Supervisor, names: list[str], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        info = link.processes() or {}
-        if all(info.get(n, {}).get("statename") in GONE for n in names):
-            return
-        time.sleep(0.2)
-
-
-def stop_phase(spec: ServiceSpec) -> int:
-    """When a service stops (phases in order; a phase's services stop in parallel): the clock
-    and the tutor first (no new steps), then the loop's services finish their last step, then
-    the recorder drains its inbox and writes its footer, then the router."""
-    if spec.drives_loop or spec.person_may_replace:
-        return 0
-    if spec.needs_bus and not spec.serves_live:
-        return 1
-    return 2 if spec.needs_bus else 3
 
 
 def _owner(run_dir: Path) -> int | None:

@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from curiobot.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, seconds
+from curiobot.commands.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, seconds
 from curiobot.shared.config import ConfigError
 from curiobot.shared.keys import BY_USER, PREFIX, TOPICS
 

@@ -1,0 +1,227 @@
+"""``curiobot bench zenoh``: the lock-step set's rate and CPU a step against what zenoh allows.
+
+The transport measured three ways in the same run: a round trip between two sessions in one
+process (``zenoh_round_trip``), rings of relay processes that do nothing but pass a message on
+(``relay_ring``, the relays in ``curiobot.benchmarks.relays``), and the set itself
+(``_lockstep_set``), untraced, insecure and traced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import queue
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from curiobot.commands import tracing
+from curiobot.commands.ports import free_port
+from curiobot.commands.proctree import cpu_by_process, process_tree
+from curiobot.services.world.node import Checkpoint
+from curiobot.shared.config import DEPLOY
+from curiobot.shared.lazy import lazy_import
+from curiobot.shared.session import zenoh_config
+
+if TYPE_CHECKING:
+    import zenoh
+else:
+    zenoh = lazy_import("zenoh")  # the process set's (curiobot[set])
+
+
+def zenoh_round_trip(port: int, pings: int = 2000) -> float:
+    """Median ms of a message there and back between two client sessions via a router
+    (each side a Python callback and a queue, as the services receive), all three in this
+    one process: no process is woken on the way (``relay_ring(2)`` is the same between
+    processes)."""
+    router = zenoh.open(zenoh_config(DEPLOY / "zenoh" / "router.json5", listen=[f"tcp/127.0.0.1:{port}"]))
+    a = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
+    b = zenoh.open(zenoh_config(connect=[f"tcp/127.0.0.1:{port}"]))
+    try:
+        back: queue.Queue = queue.Queue()
+        pong = b.declare_publisher("bench/pong", congestion_control=zenoh.CongestionControl.BLOCK)
+        forward: queue.Queue = queue.Queue()
+        b.declare_subscriber("bench/ping", lambda s: forward.put(s.payload.to_bytes()))
+        a.declare_subscriber("bench/pong", lambda s: back.put(time.perf_counter()))
+        ping = a.declare_publisher("bench/ping", congestion_control=zenoh.CongestionControl.BLOCK)
+        time.sleep(0.5)
+        rtts = []
+        for _ in range(pings):
+            start = time.perf_counter()
+            ping.put(b"x" * 200)
+            pong.put(forward.get(timeout=5))
+            rtts.append(back.get(timeout=5) - start)
+        return 1e3 * statistics.median(rtts)
+    finally:
+        for s in (a, b, router):
+            s.close()
+
+
+@dataclasses.dataclass(frozen=True)
+class Ring:
+    """One ring's figures: laps/s, and what the other relays counted."""
+
+    laps_per_second: float
+    forwarded: tuple[int, ...]
+    """messages each of relays 1..hops-1 passed on (the start-up's strays and warm-up included)."""
+    seen: int
+    """messages the last relay took on every key of the ring."""
+
+
+def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool = False) -> Ring:
+    """Laps/s of a message passed round a ring of ``hops`` processes through a router
+    process, each receiving as a service does and doing nothing else: the transport's
+    ceiling for the set's shape on this machine under its own load (the round trip is two
+    sessions alone). ``peers``: the relays are peers connected to each other, no router
+    (a deployment the set does not offer: what fewer hops would allow)."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    ports = tuple(free_port() for _ in range(hops)) if peers else ()
+    relays = [sys.executable, "-m", "curiobot.benchmarks.relays"]
+    procs = [] if peers else [subprocess.Popen([*relays, "router", endpoint], stdout=subprocess.PIPE, text=True)]
+
+    def line(proc: subprocess.Popen) -> str:
+        assert proc.stdout is not None
+        return proc.stdout.readline()
+
+    try:
+        if procs:
+            line(procs[0])  # the router is up
+        for i in [*range(1, hops), 0]:
+            args = [endpoint, str(i), str(hops), "--laps", str(laps if i == 0 else 0)]
+            args += ["--messages"] if messages else []
+            args += ["--peers", ",".join(map(str, ports))] if ports else []
+            procs.append(subprocess.Popen([*relays, "relay", *args], stdout=subprocess.PIPE, text=True))
+            if i:
+                line(procs[-1])
+        driver = procs[-1]
+        lines = [line(driver) for _ in range(2)]
+        driver.wait(timeout=120)
+        if driver.returncode != 0 or not lines[1].startswith("laps_per_second"):
+            raise RuntimeError(f"the relay ring failed (relay 0 exited {driver.returncode})")
+        counts = [proc.communicate(timeout=30)[0].split() for proc in procs[-hops:-1]]  # relays 1..hops-1
+        return Ring(float(lines[1].split()[1]), tuple(int(c[1]) for c in counts), int(counts[-1][3]))
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
+def bench_zenoh(args: argparse.Namespace) -> dict:
+    """Lock-step steps/s of the real process set, and the zenoh round trip measured in the same run.
+
+    Each step crosses six sequential hops (raw, percept, learning, rewards, motor, and the
+    recorder's recorded(t) after motor), each a client -> router -> client leg, i.e. half a
+    measured round trip: the ceiling is 1 / (6 · rtt / 2) steps/s before any computation.
+    The ring (``relay_ring``) is the same six hops between six processes that do
+    nothing but pass the message on: what the transport allows under its own load, so
+    ``fraction_of_ring`` is the share the services' work leaves. The rate comes from a run
+    with no trace; where a step goes from a second, half as long, traced
+    (``curiobot.commands.tracing``): ``part_ms_*`` is each part summed over the six stages (they add
+    up to ``traced_step_ms``), ``stage_ms_*`` each stage whole; ``transport_hop_ms_loaded``
+    the parts a round trip is made of, a hop, against ``transport_hop_ms_idle``.
+    ``cpu_ms_*`` is what a step costs each process in CPU (the untraced run);
+    ``cpu_bound_steps_per_second`` the rate that CPU would allow spread over every core
+    with no wait at all: no change in how the processes wait for each other can pass it,
+    only less work. The set is secured, as ``up`` is by default (logins, the router's
+    access-control list); ``*_insecure`` is the same untraced run with ``--insecure``, and
+    ``secured_cpu_ratio`` what the security costs in CPU a step.
+    ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
+    through a router process (a ring of two, the mean of 3,000 laps; its second relay also
+    takes both keys, as every ring's last relay does, which may lengthen it a little).
+    """
+    steps = args.steps or 3000
+    hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
+    rtt_before = zenoh_round_trip(free_port())
+    rate, _, cpu = _lockstep_set(steps, trace=False)
+    rate_open, _, cpu_open = _lockstep_set(steps, trace=False, insecure=True)
+    _, traced, _ = _lockstep_set(max(steps // 2, 200), trace=True)
+    rtt_after = zenoh_round_trip(free_port())
+    ring = relay_ring(hops).laps_per_second
+    rtt_processes = 1e3 / relay_ring(2).laps_per_second  # a round trip between client processes
+    codec_ring = relay_ring(hops, messages=True).laps_per_second
+    peer_ring = relay_ring(hops, peers=True).laps_per_second
+    rtt = statistics.median([rtt_before, rtt_after])  # the transport before and after the runs
+    ceiling = 1e3 / (hops * rtt / 2) if rtt else None
+    assert traced is not None
+    parts = traced["parts"]
+    total_cpu = sum(cpu.values())
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
+    round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
+    return {
+        "steps": steps,
+        "lockstep_steps_per_second": round(rate, 1),
+        "lockstep_steps_per_second_insecure": round(rate_open, 1),
+        "cpu_ms_per_step_insecure": round(sum(cpu_open.values()), 3),
+        "secured_cpu_ratio": round(total_cpu / sum(cpu_open.values()), 3) if cpu_open else None,
+        "zenoh_rtt_ms": round(rtt, 3),
+        "zenoh_rtt_ms_before_after": [round(rtt_before, 3), round(rtt_after, 3)],
+        "ceiling_steps_per_second": round(ceiling, 1) if ceiling else None,
+        "fraction_of_ceiling": round(rate / ceiling, 2) if ceiling else None,
+        "hops_per_step": hops,
+        "zenoh_rtt_ms_between_processes": round(rtt_processes, 3),
+        "fraction_of_ceiling_between_processes": round(rate * hops * rtt_processes / 2e3, 2),
+        "ring_steps_per_second": round(ring, 1),
+        "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
+        "fraction_of_ring": round(rate / ring, 2),
+        "ring_with_codec_steps_per_second": round(codec_ring, 1),
+        "ring_of_peers_steps_per_second": round(peer_ring, 1),
+        "traced_step_ms": traced["step_ms_mean"],
+        **{f"part_ms_{part}": ms for part, ms in parts.items()},
+        # what the round trip is made of (legs, puts, callbacks, queues), a hop in the running
+        # set, against half a round trip on the idle machine; and the fraction of the ceiling
+        # a set whose services did no work (no handling, no encoding) would reach
+        "transport_hop_ms_loaded": round(round_trip_parts / hops, 3),
+        "transport_hop_ms_idle": round(rtt / 2, 3),
+        "fraction_of_ceiling_without_work": round(hops * rtt / 2 / round_trip_parts, 2) if round_trip_parts else None,
+        **{f"stage_ms_{name}": round(sum(stage.values()), 3) for name, stage in traced["stages"].items()},
+        # the CPU a step costs, by process, in the untraced run; spread perfectly over every
+        # core with no wait at all, it would allow cpu_bound_steps_per_second
+        **{f"cpu_ms_{name}": round(ms, 3) for name, ms in sorted(cpu.items())},
+        "cpu_ms_per_step": round(total_cpu, 3),
+        "cores": cores,
+        "cpu_bound_steps_per_second": round(cpu_bound, 1) if cpu_bound else None,
+        "cpu_bound_fraction_of_ceiling": round(cpu_bound / ceiling, 2) if cpu_bound and ceiling else None,
+    }
+
+
+def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[float, dict | None, dict[str, float]]:
+    """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic; secured
+    unless ``insecure``): its
+    steady-state steps/s, with ``trace`` where its steps went (``curiobot.commands.tracing``), and
+    the CPU milliseconds a step each of its processes spent meanwhile (``cpu_by_process``)."""
+    port = free_port()
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "run"
+        command = ["up", "--mode", "lockstep", "--steps", str(steps), "--port", str(port)]
+        command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
+        command += ["--trace"] if trace else []
+        command += ["--insecure"] if insecure else []
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
+        )
+        checkpoint, marks = Checkpoint(run_dir / "world.json"), []
+        tree: dict[int, str] = {}  # the set's processes, found once it is in its steady state
+        while proc.poll() is None:
+            snap = checkpoint.load()
+            if snap is not None and snap["t"] >= steps // 10:
+                tree = tree or process_tree(proc.pid)
+                marks.append((time.perf_counter(), snap["t"], cpu_by_process(tree)))
+            time.sleep(0.05)
+        breakdown = tracing.breakdown(tracing.load(run_dir / "trace")) if trace else None
+    # steady state: from step 10% to the first sight of the last step (start-up and the
+    # shutdown after the last step excluded)
+    if marks:
+        last = marks[-1][1]
+        marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
+    if len(marks) < 2:
+        return 0.0, breakdown, {}
+    (start, first, cpu_first), (end, final, cpu_final) = marks[0], marks[-1]
+    cpu = {name: 1e3 * (cpu_final[name] - cpu_first[name]) / (final - first) for name in cpu_final if name in cpu_first}
+    return (final - first) / (end - start), breakdown, cpu
