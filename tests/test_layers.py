@@ -259,3 +259,30 @@ def test_no_service_branches_on_a_settings_word():
     # the check sees what it must
     caught = ast.parse('if self.cfg.safety.kind == "clip": pass\nif cfg.expert in ("a", "b"): pass\nx = s == "a"')
     assert setting_branches(caught) == [1, 2]
+
+
+def test_every_name_imported_from_curiobot_exists():
+    """mypy takes a missing module for a third-party one (``ignore_missing_imports``), so a
+    module moved without its importers would pass it: every ``from curiobot... import name``
+    of the program, the services, shared, the tests and the docs' scripts must resolve."""
+    import importlib.util
+
+    missing = []
+    files = [p for d in ("curiobot", "services", "shared", "tests", "docs") for p in (ROOT / d).rglob("*.py")]
+    for path in files:
+        if "data" in path.relative_to(ROOT).parts:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (
+                isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("curiobot")
+            ):
+                continue
+            try:
+                module = importlib.import_module(node.module)
+            except ImportError as exc:
+                missing.append(f"{path.relative_to(ROOT)}: {node.module} ({exc})")
+                continue
+            for alias in node.names:
+                if not hasattr(module, alias.name) and importlib.util.find_spec(f"{node.module}.{alias.name}") is None:
+                    missing.append(f"{path.relative_to(ROOT)}: {node.module}.{alias.name}")
+    assert not missing, missing
