@@ -27,8 +27,9 @@ from curiobot.services.motivation.progress import progress_for
 from curiobot.services.recorder.node import recorder_node
 from curiobot.services.rewards.core import RewardsCore
 from curiobot.services.tutor.scripted import ScriptedTutor
+from curiobot.services.world.clocks import Lockstep, Realtime, WorldClock
 from curiobot.services.world.core import WorldCore
-from curiobot.services.world.node import Lockstep, Realtime, WorldClock, WorldNode
+from curiobot.services.world.node import WorldNode
 from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.bus import Bus

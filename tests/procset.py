@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from curiobot.commands.supervisor import Supervisor
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from tests.conftest import CURIOBOT, ROOT, free_port
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared.journal import Journal
 from tests.conftest import run_cli
 from tests.procset import ProcessSet, leftover_processes

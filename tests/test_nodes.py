@@ -13,7 +13,8 @@ import numpy as np
 from curiobot.registry import build
 from curiobot.services.action.node import action_node
 from curiobot.services.motivation.node import motivation_node
-from curiobot.services.world.node import Lockstep, Realtime, WorldNode
+from curiobot.services.world.clocks import Lockstep, Realtime
+from curiobot.services.world.node import WorldNode
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
 from curiobot.shared.config import load_run_config

@@ -23,7 +23,7 @@ import pytest
 from supervisor.xmlrpc import SupervisorTransport
 
 from curiobot.commands.supervisor import Supervisor, socket_for
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from tests.conftest import CURIOBOT, ROOT, free_port, run_cli
 from tests.procset import ProcessSet, leftover_processes, pids_mentioning
 from tests.test_procset import rerun_verify

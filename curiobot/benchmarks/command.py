@@ -40,7 +40,7 @@ from curiobot.services.fusion.core import FusionCore
 from curiobot.services.motivation.bench import bench_learner
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.core import WorldCore
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import checkpoint
 from curiobot.shared.config import FusionConfig, load_run_config
 from curiobot.shared.journal import Journal

@@ -26,7 +26,7 @@ from typing import Any
 from curiobot import registry
 from curiobot.commands.ports import free_port
 from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import open_zenoh_bus

@@ -36,7 +36,7 @@ from pathlib import Path
 from curiobot.commands.browser import Chromium, NoBrowser, step_shown
 from curiobot.commands.ports import free_port
 from curiobot.runner import run
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
 from curiobot.shared.config import DEPLOY, ConfigError, load_run_config

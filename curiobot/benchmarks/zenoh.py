@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 from curiobot.commands import tracing
 from curiobot.commands.ports import free_port
 from curiobot.commands.proctree import cpu_by_process, process_tree
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared.config import DEPLOY
 from curiobot.shared.lazy import lazy_import
 from curiobot.shared.session import zenoh_config

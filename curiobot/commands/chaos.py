@@ -47,7 +47,7 @@ from curiobot.registry import SPECS
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load, summarise
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.shared.config import load_run_config

@@ -58,7 +58,7 @@ from curiobot.commands.viewer import start_viewer
 from curiobot.commands.watch import RunWatch
 from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
 from curiobot.services.recorder.node import MergeFailed, finalise
-from curiobot.services.world.node import Checkpoint
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
 from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value

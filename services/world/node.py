@@ -1,13 +1,7 @@
-"""The world's node: the loop's clock, in lock-step or in real time (DESIGN §3).
-
-Two clocks, chosen at the entry point (``Lockstep`` or ``Realtime``):
-lockstep: raw(t+1) as soon as motor(t) arrives; if it does not arrive within
-``republish`` seconds, raw(t) goes out again, so a restarted service picks the loop up
-(every consumer repeats its answer to a repeated input). realtime: a step every control
-period (ticks_per_step · dt) of wall time with the latest command; a command older than
-``deadman`` steps means stop. The world ends the run (a ``control`` stop) after
-``steps`` steps or at the goal; it checkpoints its state after every step and resumes
-from the checkpoint when restarted.
+"""The world's node: the world core on a bus, stepped by a clock (``clocks.py``: lock-step or
+real time, chosen at the entry point). The world ends the run (a ``control`` stop) after
+``steps`` steps or at the goal; it checkpoints its state after every step (``snapshot.py``)
+and resumes from the checkpoint when restarted.
 """
 
 from __future__ import annotations
@@ -16,173 +10,16 @@ import json
 import logging
 import time
 from pathlib import Path
-from typing import Protocol, TextIO
 
+from curiobot.services.world.clocks import WorldClock
+from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import Bus
 from curiobot.shared.config import RunConfig
 from curiobot.shared.events import goal_reached
-from curiobot.shared.files import replace_atomically
 from curiobot.shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
-STOP = m.Motor(t=-1, translational=0.0, rotational=0.0, gripper="none")
-
-
-class Checkpoint:
-    """The world's state after every step, cheaply: two slots written in turn, in place.
-
-    A rename per step costs about a millisecond here; rewriting an open file costs tens
-    of microseconds. A kill during a write can spoil at most the slot being written, so
-    ``load`` takes the valid slot with the later step. ``path`` itself always holds the
-    latest state, as JSON, when the world stops cleanly (tests and tools read it).
-    """
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._slots = [path.with_suffix(".a"), path.with_suffix(".b")]
-        self._files: list[TextIO | None] = [None, None]
-        self._next = 0
-        self._last: str | None = None
-
-    def save(self, text: str) -> None:
-        """Write the state, as JSON, into the next slot."""
-        i = self._next
-        f = self._files[i]
-        if f is None:
-            f = self._files[i] = open(self._slots[i], "w")
-        try:
-            f.seek(0)
-            f.write(text)
-            f.truncate()
-            f.flush()
-        except OSError as exc:  # a full disk spoils this slot only; the other one holds the step before
-            exc.filename = exc.filename or str(self._slots[i])
-            raise
-        self._next = 1 - i
-        self._last = text
-
-    def load(self) -> dict | None:
-        best = None
-        for slot in (*self._slots, self.path):
-            try:
-                snap = json.loads(slot.read_text())
-            except (OSError, ValueError):
-                continue
-            if best is None or snap["t"] > best["t"]:
-                best = snap
-        return best
-
-    def close(self) -> None:
-        for f in self._files:
-            if f is not None:
-                f.close()
-        if self._last is not None:
-            text = self._last
-            replace_atomically(self.path, lambda tmp: tmp.write_text(text))  # a full disk keeps the old one
-
-
-class WorldClock(Protocol):
-    """When the world steps: on each motor command, on a timer, or both."""
-
-    def attach(self, world: WorldNode) -> None:
-        """Add the clock's ticks to the world's node."""
-
-    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
-        """A motor command arrived."""
-
-    def on_peers(self, world: WorldNode) -> None:
-        """A peer the world waits for came or went (``world.missing`` says who is gone)."""
-
-
-class Lockstep:
-    """raw(t+1) as soon as motor(t) arrives; raw(t) again after ``republish`` s without it.
-
-    While a peer the world waited for at the start is gone (its liveliness token
-    vanished: killed, restarting), the world holds motor(t) and steps on only when the
-    peer is back, so a restarted service (the recorder above all) misses no step it
-    could have seen. Waiting for ``recorded(t)`` as well, the world computes step t+1 (and
-    its checkpoint) as soon as motor(t) arrives and only sends it when ``recorded(t)``
-    comes: the recorder's leg, the loop's longest, hides the world's own work."""
-
-    def __init__(self, republish: float = 0.5, await_recorded: bool = False) -> None:
-        """``await_recorded``: step past t only once the recorder says ``recorded(t)`` too."""
-        self.republish = republish
-        self.held: m.Motor | None = None
-        self.await_recorded = await_recorded
-        self.ready: list[tuple[m.Raw, str | None]] = []
-        """step t+1, computed, waiting for recorded(t): each raw with its checkpoint."""
-        self.recorded = -1
-
-    def attach(self, world: WorldNode) -> None:
-        world.node.every(0.05, lambda: self._watchdog(world))
-        if self.await_recorded:
-            world.bus.subscribe(m.Recorded, lambda msg: self.on_recorded(world, msg))
-
-    def on_recorded(self, world: WorldNode, msg: m.Recorded) -> None:
-        if world.core.t >= msg.t > self.recorded:
-            self.recorded = msg.t
-            if self.ready and self.ready[0][0].t == msg.t + 1 and not world.missing:
-                self._send(world)
-
-    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
-        if msg.t != world.core.t or world.finished():
-            return
-        if world.missing:
-            self.held = msg
-            return
-        self.held = None
-        self.ready = [world.prepare_step(raw) for raw in world.core.on_motor(msg)]
-        if not self.await_recorded or self.recorded >= msg.t:
-            self._send(world)
-
-    def _send(self, world: WorldNode) -> None:
-        ready, self.ready = self.ready, []
-        for raw, snapshot in ready:
-            world.publish_step(raw, snapshot)
-
-    def on_peers(self, world: WorldNode) -> None:
-        if world.missing:
-            return
-        if self.held is not None or (self.ready and self.recorded < self.ready[0][0].t - 1):
-            # raw(t) again rather than the held motor(t) (or the step computed from it): every
-            # service repeats its answer for step t, so a restarted one (the recorder above
-            # all) gets what it missed of it
-            log.info("every peer is back: re-publishing raw(%d)", world.last_raw.t)
-            self.held = None
-            world.publish(world.last_raw)
-        elif self.ready:
-            self._send(world)  # recorded(t) came while a peer was gone
-
-    def _watchdog(self, world: WorldNode) -> None:
-        if not world.finished() and world.node.clock() - world.sent_at > self.republish:
-            log.info("no motor(%d) yet: re-publishing raw(%d)", world.core.t, world.core.t)
-            world.publish(world.last_raw)
-
-
-class Realtime:
-    """A step every ``period`` s with the latest command; one older than ``deadman`` steps means stop."""
-
-    def __init__(self, period: float, deadman: int = 3) -> None:
-        self.period, self.deadman = period, deadman
-        self.latest = STOP
-
-    def attach(self, world: WorldNode) -> None:
-        world.node.every(self.period, lambda: self._step(world))
-
-    def on_motor(self, world: WorldNode, msg: m.Motor) -> None:
-        # motor(t) answers raw(t): one from the world's future is forged or stale-clocked
-        if self.latest.t <= msg.t <= world.core.t:
-            self.latest = msg
-
-    def on_peers(self, world: WorldNode) -> None:
-        """Real time does not wait for anyone: the deadman covers a missing action node."""
-
-    def _step(self, world: WorldNode) -> None:
-        if world.finished():
-            return
-        cmd = self.latest if self.latest.t >= world.core.t - self.deadman else STOP
-        world.publish_step(world.core.step(cmd.translational, cmd.rotational, cmd.gripper))
 
 
 class WorldNode:
