@@ -34,7 +34,7 @@ from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
 from curiobot.shared.bus import Bus
 from curiobot.shared.config import ConfigError, FusionConfig, RunConfig
-from curiobot.shared.keys import flood_limits
+from curiobot.shared.keys import PER_STEP, TOPICS, flood_limits
 from curiobot.shared.node import Node, Service
 from curiobot.shared.router import run_router
 from curiobot.shared.secure import OBSERVER, access_control
@@ -118,6 +118,9 @@ class ServiceSpec:
     router's access-control list lets its user put there and nowhere else."""
     answers_on: tuple[str, ...] = ()
     """the key suffixes it answers queries on (declares a queryable, replies)."""
+    steps_when: Callable[[RunConfig], bool] | None = None
+    """its ``PER_STEP`` keys are put once every step only when this holds (None: always): the
+    scripted tutor's verdict, only while it judges every step."""
     chain: tuple[str, ...] = ()
     """on a lock-step step's critical path: the key suffixes of step t whose later arrival
     starts its answer (its first ``publishes``; the loop's driver answers step t + 1), as
@@ -304,11 +307,17 @@ SPECS: tuple[ServiceSpec, ...] = (
         when=lambda cfg: cfg.tutored,
         person_may_replace=True,
         publishes=("tutor/reward", "tutor/seen"),
+        steps_when=lambda cfg: cfg.judged,
     ),
     ServiceSpec(
         "recorder",
         lambda s, ctx: recorder_node(
-            ctx.cfg, _bus(ctx), ctx.run_dir, ctx.live_port, fresh=ctx.resumed, acks=ctx.mode == "lockstep"
+            ctx.cfg,
+            _bus(ctx),
+            ctx.run_dir,
+            ctx.live_port,
+            fresh=ctx.resumed,
+            acks=step_messages(ctx.cfg) if ctx.mode == "lockstep" else None,
         ),
         priority=5,
         nice=True,
@@ -320,6 +329,21 @@ SPECS: tuple[ServiceSpec, ...] = (
     ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
+
+
+def step_messages(cfg: RunConfig) -> frozenset[type]:
+    """The messages every step of ``cfg``'s set publishes once, which a service that
+    acknowledges steps (the recorder's ``recorded(t)``) waits for: each service's ``PER_STEP``
+    keys (``steps_when`` permitting), its own acknowledgement left out."""
+    return frozenset(
+        TOPICS[key]
+        for s in SPECS
+        if s.wanted(cfg) and not s.acks_steps and (s.steps_when is None or s.steps_when(cfg))
+        for key in s.publishes
+        if key in PER_STEP
+    )
+
+
 NAMES: tuple[str, ...] = tuple(BY_NAME)
 SEEDED: tuple[str, ...] = tuple(s.name for s in SPECS if s.seeded)
 ALWAYS_ALIVE: tuple[str, ...] = tuple(s.name for s in SPECS if s.holds_token and s.when is None)

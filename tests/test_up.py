@@ -29,3 +29,21 @@ def test_the_stop_phases_take_every_service_once_the_clock_first_the_router_last
     clock = next(s.name for s in SPECS if s.drives_loop)
     router = next(s.name for s in SPECS if not s.needs_bus)
     assert clock in phases[0] and phases[-1] == [router]
+
+
+def test_what_a_step_publishes_follows_from_the_registry():
+    """The recorder's ``recorded(t)`` waits for every message of step t: the registry's
+    ``step_messages``, each in-loop service's per-step keys, the scripted tutor's verdict only
+    while it judges every step, and never the acknowledgement itself."""
+    import dataclasses
+
+    from curiobot import registry
+    from curiobot.shared import messages as m
+    from curiobot.shared.config import load_run_config
+
+    plain = registry.step_messages(load_run_config(condition="intrinsic"))
+    assert plain == {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
+    judged = load_run_config(condition="interactive")
+    assert registry.step_messages(judged) == plain | {m.TutorSeen}
+    person = dataclasses.replace(judged, tutor=dataclasses.replace(judged.tutor, scripted=False))
+    assert registry.step_messages(person) == plain and m.Recorded not in plain

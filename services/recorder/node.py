@@ -60,11 +60,12 @@ def recorder_node(
     run_dir: Path | None,
     live_port: int | None = None,
     fresh: bool = False,
-    acks: bool = False,
+    acks: frozenset[type] | None = None,
 ) -> Node:
     """``live_port``: serve the stream live on 127.0.0.1 as well (``curiobot up --view``).
     ``fresh``: a restart, whose journal will be replayed (see the module docstring).
-    ``acks``: publish ``recorded(t)`` for the lock-step world (``Recorder.attach``)."""
+    ``acks``: the messages of a step, once all are in publish ``recorded(t)`` for the lock-step
+    world (``Recorder.attach``; the registry's ``step_messages``)."""
     run_dir = run_dir or Path("runs") / "manual"
     journal: Journal | None = getattr(bus, "journal", None)
     path = run_dir / "recorder.ckpt"

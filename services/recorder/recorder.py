@@ -43,9 +43,6 @@ rr = lazy_import("rerun")  # heavy (~0.3 s): loaded when a recorder starts
 if TYPE_CHECKING:
     import rerun
 
-STEP_MESSAGES = {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}
-"""what every step of a running set publishes (motor(t) comes only after the rest; the
-scripted tutor's verdict is one more)."""
 PATH_CHUNK = 250
 """steps of path a path entity holds at least (``world/path/<k>``; a chunk ends at the first
 send beyond them): each flush re-logs only the newest chunk, so the recorder's work and the
@@ -231,9 +228,9 @@ class Recorder:
         self.rec.log(E.CELL, rr.Points2D.from_fields(radii=[0.01], colors=[[230, 150, 30]]), static=True)
         self._styled: set[str] = set()
 
-    def attach(self, bus, acks: bool = False) -> None:  # noqa: ANN001 (any Bus)
-        """``acks``: publish ``recorded(t)`` once every message of step t is in (a lock-step
-        world waits for it; see ``STEP_MESSAGES``)."""
+    def attach(self, bus, acks: frozenset[type] | None = None) -> None:  # noqa: ANN001 (any Bus)
+        """``acks``: what every step publishes (the registry's ``step_messages``): publish
+        ``recorded(t)`` once each of them is in for step t (a lock-step world waits for it)."""
         for cls, fn in (
             (m.Raw, self.on_raw),
             (m.Percept, self.on_percept),
@@ -246,8 +243,7 @@ class Recorder:
             bus.subscribe(cls, self._once(fn))
         if acks:
             self._ack_to = bus
-            judged = self.cfg.judged
-            self._expected = STEP_MESSAGES | ({m.TutorSeen} if judged else set())
+            self._expected = set(acks)
             for step_cls in self._expected:
                 bus.on_arrival(step_cls, self._arrived)
 
