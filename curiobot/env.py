@@ -48,10 +48,11 @@ from curiobot.registry import build
 from curiobot.services.fusion.core import FusionCore
 from curiobot.services.rewards.core import RewardsCore
 from curiobot.services.world.core import WorldCore
-from curiobot.shared.config import RunConfig, Scenario, WorldConfig, load_run_config
+from curiobot.shared.config import RunConfig, Scenario, WorldConfig
 from curiobot.shared.events import goal_reached
 from curiobot.shared.layout import MOTOR_NAMES, SENSOR_DIM, SENSOR_NAMES, denormalise_motor
 from curiobot.shared.lazy import lazy_import
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.messages import Learning, Percept, Raw
 from curiobot.shared.worlds import OBSTACLE, footprint, load_arena
 

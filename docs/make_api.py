@@ -27,7 +27,8 @@ SECTIONS = ("world", "motivation", "rewards", "action", "tutor")
 API: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("curiobot.services.motivation.learner", ("Learner", "Observation", "LearnerFileError")),
     ("curiobot.shared.messages", ("RegionInfo", "Split", "Raw", "Fiducial", "Blob")),
-    ("curiobot.shared.config", ("MotivationConfig", "RunConfig", "Scenario", "load_run_config", "ConfigError")),
+    ("curiobot.shared.config", ("MotivationConfig", "RunConfig", "Scenario", "ConfigError")),
+    ("curiobot.shared.loading", ("load_run_config", "configured")),
     ("curiobot.services.world.core", ("WorldCore",)),
     ("curiobot.runner", ("run", "RunResult", "Tally")),
     ("curiobot.env", ("PioneerEnv", "make", "register", "draw", "command_of", "gripper_of")),
@@ -171,7 +172,8 @@ def _allowed(f: dataclasses.Field, hint: object) -> str:
 
 def configuration() -> str:
     """Every setting of every section: its name, type, default and what it is."""
-    from curiobot.shared.config import MOVED, RunConfig
+    from curiobot.shared.config import RunConfig
+    from curiobot.shared.loading import MOVED
 
     lines = [
         "# Configuration",

@@ -13,18 +13,10 @@ from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.safety import safe_translational, speed_bound
 from curiobot.services.action.select import MotorSpace, select_exact, select_sampled
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import (
-    ActionConfig,
-    ConfigError,
-    HoldSettings,
-    HorizonSettings,
-    SafetySettings,
-    WorldConfig,
-    configured,
-    load_run_config,
-)
+from curiobot.shared.config import ActionConfig, ConfigError, HoldSettings, HorizonSettings, SafetySettings, WorldConfig
 from curiobot.shared.layout import FRONT_SONARS as FRONT
 from curiobot.shared.layout import INDEX, REAR_SONARS
+from curiobot.shared.loading import configured, load_run_config
 from curiobot.shared.messages import Learning, Percept, Rewards, RewardTerm, Split
 from tests.conftest import world_with
 

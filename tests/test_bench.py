@@ -70,19 +70,44 @@ def test_the_step_breakdown_splits_each_stage_into_parts_that_add_up(tmp_path: P
     for service, rows in events.items():
         (tmp_path / f"{service}-1.trace").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
     out = tracing.breakdown(tracing.load(tmp_path), skip=0.0)
+    # the transport from the producer's put starting: 7 µs of put, then 300 µs
     assert out["stages"]["fusion"] == {
-        "transport": 0.3,
+        "transport": 0.307,
         "callback": 0.02,
         "queue": 0.04,
         "handle": 0.1,
         "encode": 0.003,
-        "put": 0.007,
     }
     # the recorder answers from its callback, 5 µs in; the world steps on recorded(t), not motor(t)
-    recorder = {"transport": 0.3, "callback": 0.005, "queue": 0.0, "handle": 0.0, "encode": 0.002, "put": 0.003}
+    recorder = {"transport": 0.307, "callback": 0.005, "queue": 0.0, "handle": 0.0, "encode": 0.002}
     assert out["stages"]["recorder"] == recorder
-    assert out["stages"]["world"] == out["stages"]["fusion"]
+    assert out["stages"]["world"] == out["stages"]["fusion"] | {"transport": 0.303}  # recorded's put: 3 µs
     assert out["steps"] == 20
+    assert abs(sum(out["parts"].values()) - out["step_ms_mean"]) < 1e-9
+
+
+def test_a_message_that_arrives_before_its_put_returned_leaves_no_part_negative(tmp_path: Path):
+    """On a busy machine a consumer's callback may start before the producer's put has
+    returned (the CI run of 2026-12-24 saw it, under load): every part stays >= 0 and the
+    parts still add up to the step."""
+    events: dict[str, list[list]] = {name: [] for name, *_ in tracing.CHAIN}
+    clock = 0
+    for t in range(10):
+        for service, (*_, cin), cout, after in tracing.CHAIN:
+            # arrives 2 µs after the producer's put started, its put returning 8 µs later
+            events[service] += [
+                ["arrive", cin, t, clock + 2000, clock + 4000],
+                ["deliver", cin, t, clock + 5000, clock + 6000],
+            ]
+            start = clock + 20_000
+            events[service].append(["publish", cout, t + after, start, start + 1000, start + 10_000])
+            clock = start + 1000  # the next stage's input: this put's start
+        if t == 0:
+            events["world"].insert(0, ["publish", "Raw", 0, -1000, 0, 9000])
+    for service, rows in events.items():
+        (tmp_path / f"{service}-1.trace").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    out = tracing.breakdown(tracing.load(tmp_path), skip=0.0)
+    assert all(part >= 0 for stage in out["stages"].values() for part in stage.values()), out["stages"]
     assert abs(sum(out["parts"].values()) - out["step_ms_mean"]) < 1e-9
 
 

@@ -9,8 +9,8 @@ import pytest
 from curiobot import registry
 from curiobot.runner import run
 from curiobot.shared.checkpoint import MAGIC, CheckpointError, load, save
-from curiobot.shared.config import load_run_config
 from curiobot.shared.journal import Journal
+from curiobot.shared.loading import load_run_config
 
 CHECKPOINTED = [s.name for s in registry.SPECS if s.checkpoints]
 CFG = load_run_config(scenario="full", condition="interactive", seed=2)

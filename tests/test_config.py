@@ -6,7 +6,8 @@ import dataclasses
 
 import pytest
 
-from curiobot.shared.config import ConfigError, load_run_config
+from curiobot.shared.config import ConfigError
+from curiobot.shared.loading import load_run_config
 from tests.conftest import ROOT
 
 
@@ -61,7 +62,8 @@ def test_a_negative_revisit_bonus_is_a_config_error():
 
 
 def test_an_unknown_safety_mode_or_no_creep_speed_is_a_config_error():
-    from curiobot.shared.config import ActionConfig, ConfigError, SafetySettings, configured
+    from curiobot.shared.config import ActionConfig, ConfigError, SafetySettings
+    from curiobot.shared.loading import configured
 
     with pytest.raises(
         ConfigError, match=r"\[action.safety\] kind = 'off': must be 'clip', 'restrict' or 'restrict_greedy'"

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 from curiobot.registry import build, loop_specs
 from curiobot.shared import codec
 from curiobot.shared import messages as m
-from curiobot.shared.config import load_run_config
 from curiobot.shared.keys import SUFFIX_OF, TOPICS, Keys
+from curiobot.shared.loading import load_run_config
 from tests.examples import EXAMPLES
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -12,15 +12,8 @@ from curiobot.services.motivation import Learner
 from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, PaperLP, RobustLP, TrendLP
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import (
-    ConfigError,
-    LeaveOneOutErrors,
-    MotivationConfig,
-    RobustProgress,
-    TrendProgress,
-    configured,
-    load_run_config,
-)
+from curiobot.shared.config import ConfigError, LeaveOneOutErrors, MotivationConfig, RobustProgress, TrendProgress
+from curiobot.shared.loading import configured, load_run_config
 
 
 def history(errors) -> ErrorHistory:

@@ -11,8 +11,8 @@ import curiobot
 import curiobot.env  # noqa: F401 (registers the ids)
 from curiobot.env import ENV_ID, PioneerEnv, gripper_of
 from curiobot.registry import build
-from curiobot.shared.config import load_run_config
 from curiobot.shared.layout import denormalise_motor
+from curiobot.shared.loading import load_run_config
 
 
 @pytest.mark.parametrize("scenario", ["full", "gripping", "reach_goal"])

@@ -263,8 +263,8 @@ or of the procedure changes it — then bump ``TEST_VERSION`` and say so."""
 def test_the_learnt_model_is_judged_on_one_test_set_that_covers_the_world():
     from curiobot.experiment import model
     from curiobot.services.motivation.learner import Learner
-    from curiobot.shared.config import load_run_config
     from curiobot.shared.layout import SENSOR_DIM, SM_DIM
+    from curiobot.shared.loading import load_run_config
 
     cfg = load_run_config(scenario="full", seed=3)
     ts = model.test_set(cfg)
@@ -291,7 +291,7 @@ def test_the_model_is_judged_at_fixed_steps_as_if_the_run_had_stopped_there():
     from curiobot.experiment import model
     from curiobot.experiment.matrix import Job, run_job
     from curiobot.runner import run
-    from curiobot.shared.config import load_run_config
+    from curiobot.shared.loading import load_run_config
 
     cfg = load_run_config(scenario="gripping", condition="intrinsic", seed=2)  # a limit of 3,000 steps
     row, _ = run_job(Job("gripping", "intrinsic", 2, cfg=cfg))

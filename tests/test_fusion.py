@@ -7,8 +7,9 @@ import pytest
 
 from curiobot.services.fusion.core import FusionCore
 from curiobot.services.world.core import WorldCore
-from curiobot.shared.config import FusionConfig, WorldConfig, load_run_config
+from curiobot.shared.config import FusionConfig, WorldConfig
 from curiobot.shared.layout import INDEX, SENSOR_LAYOUT, SENSOR_NAMES
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.messages import Blob, Fiducial, Raw
 
 

@@ -17,8 +17,8 @@ from curiobot.services.world.clocks import Lockstep, Realtime
 from curiobot.services.world.node import WorldNode
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
-from curiobot.shared.config import load_run_config
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.node import Node
 
 

@@ -11,7 +11,7 @@ from curiobot.runner import run
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load, splits_at, summarise
 from curiobot.services.recorder.recorder import FLUSH_EVERY, Recorder
-from curiobot.shared.config import load_run_config
+from curiobot.shared.loading import load_run_config
 from tests.conftest import run_cli
 
 

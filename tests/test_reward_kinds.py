@@ -13,7 +13,8 @@ from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.rewards.core import RewardsCore
 from curiobot.shared import messages as m
 from curiobot.shared import reward_kinds
-from curiobot.shared.config import RewardsConfig, load_run_config
+from curiobot.shared.config import RewardsConfig
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.reward_kinds import RewardKind
 
 

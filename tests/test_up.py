@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from curiobot.commands.procset import process_set, stop_phases
 from curiobot.registry import SPECS
-from curiobot.shared.config import DEPLOY, load_run_config
+from curiobot.shared.config import DEPLOY
+from curiobot.shared.loading import load_run_config
 
 
 def names(cfg, person: bool) -> set[str]:
@@ -39,7 +40,7 @@ def test_what_a_step_publishes_follows_from_the_registry():
 
     from curiobot import registry
     from curiobot.shared import messages as m
-    from curiobot.shared.config import load_run_config
+    from curiobot.shared.loading import load_run_config
 
     plain = registry.step_messages(load_run_config(condition="intrinsic"))
     assert plain == {m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor}

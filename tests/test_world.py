@@ -216,7 +216,7 @@ def test_the_jitters_move_the_start_by_the_seed_and_draw_nothing_when_off():
     import dataclasses
 
     from curiobot.services.world.core import WorldCore
-    from curiobot.shared.config import load_run_config
+    from curiobot.shared.loading import load_run_config
     from curiobot.shared.worlds import placement_error
 
     cfg = load_run_config(scenario="full")

@@ -29,7 +29,8 @@ from curiobot.services.action.mirror import RegionMirror
 from curiobot.services.action.select import MotorSpace, select_exact
 from curiobot.services.motivation.learner import Learner
 from curiobot.shared.bins import MotorBins
-from curiobot.shared.config import MotivationConfig, RewardsConfig, configured
+from curiobot.shared.config import MotivationConfig, RewardsConfig
+from curiobot.shared.loading import configured
 from curiobot.shared.messages import Learning
 
 ACTIVITIES = ("noise", "mastered", "learnable")

@@ -42,9 +42,10 @@ from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.core import WorldCore
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import checkpoint
-from curiobot.shared.config import FusionConfig, load_run_config
+from curiobot.shared.config import FusionConfig
 from curiobot.shared.journal import Journal
 from curiobot.shared.lazy import lazy_import
+from curiobot.shared.loading import load_run_config
 
 if TYPE_CHECKING:
     import zenoh

@@ -39,7 +39,8 @@ from curiobot.runner import run
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
-from curiobot.shared.config import DEPLOY, ConfigError, load_run_config
+from curiobot.shared.config import DEPLOY, ConfigError
+from curiobot.shared.loading import load_run_config
 
 
 def bench_liveview(args: argparse.Namespace) -> dict:

@@ -153,7 +153,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     total_cpu = sum(cpu.values())
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
-    round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"] + parts["put"]
+    round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"]
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),

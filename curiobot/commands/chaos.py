@@ -50,9 +50,9 @@ from curiobot.services.recorder.reader import load, summarise
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
-from curiobot.shared.config import load_run_config
 from curiobot.shared.keys import SUFFIX_OF
 from curiobot.shared.layout import SENSOR_DIM, SM_DIM
+from curiobot.shared.loading import load_run_config
 
 KINDS = ("kill", "burst", "stop", "flood", "forge")
 WEIGHTS = (0.3, 0.15, 0.15, 0.1, 0.3)

@@ -14,16 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
-from curiobot.shared.config import (
-    CONDITIONS,
-    ConfigError,
-    RunConfig,
-    deploy_file,
-    is_path,
-    load_run_config,
-    parse_setting,
-    scenario_names,
-)
+from curiobot.shared.config import CONDITIONS, ConfigError, RunConfig, deploy_file, is_path
+from curiobot.shared.loading import load_run_config, parse_setting, scenario_names
 from curiobot.shared.secure import OBSERVER
 
 RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")

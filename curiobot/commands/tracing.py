@@ -10,14 +10,16 @@ A step is a chain: raw(t) -> fusion -> percept(t) -> motivation -> learning(t) -
 rewards(t) -> action -> motor(t) -> recorder -> recorded(t) -> world -> raw(t+1) (the world
 steps on the later of motor(t) and recorded(t)). Each stage splits into consecutive parts:
 
-- ``transport``: from the producer's put returning to the consumer's callback starting
-  (zenoh's client -> router -> client leg, and the wait for a thread to run it);
+- ``transport``: from the producer's put starting to the consumer's callback starting
+  (zenoh's put, its client -> router -> client leg, and the wait for a thread to run the
+  callback; measured from the put's start, since on a busy machine the message may arrive
+  before the producer's put has returned);
 - ``callback``: the bus's zenoh callback (copying the bytes out; the recorder journals and
   decodes there, and sends its acknowledgement from there);
 - ``queue``: from the callback's end to the node loop taking the message from the inbox;
 - ``handle``: from the loop taking it to the answer's publish starting (decode with the
   codec's checks, the journal, the core's work);
-- ``encode`` and ``put``: the answer's codec and zenoh's put.
+- ``encode``: the answer's codec (its put is the next stage's transport).
 
 The parts follow each other along the step's critical path (a stage beside it, such as the
 recorder's when motor(t) reaches the world after recorded(t), counts zero for that step), so
@@ -47,7 +49,7 @@ answer's step after t), from the registry's ``chain``s in its order, the loop's 
 the world answers raw(t+1) on the later of motor(t) and recorded(t)."""
 PRODUCER = {_type(k): s.name for s in registry.SPECS for k in s.publishes}
 """message type -> the service that publishes it."""
-PARTS = ("transport", "callback", "queue", "handle", "encode", "put")
+PARTS = ("transport", "callback", "queue", "handle", "encode")
 
 Events = dict[tuple[str, str, int], list[int]]
 
@@ -84,12 +86,11 @@ def _stage(
     callback_end = min(arrive[1], start)  # the recorder answers from its callback
     queue_end = max(callback_end, min(deliver[0], start))
     parts = {
-        "transport": arrive[0] - sent[2],
+        "transport": arrive[0] - sent[1],
         "callback": callback_end - arrive[0],
         "queue": queue_end - callback_end,
         "handle": start - queue_end,
         "encode": answer[1] - answer[0],
-        "put": answer[2] - answer[1],
     }
     return parts, cin
 
@@ -127,7 +128,7 @@ def breakdown(events: dict[str, Events], skip: float = 0.1) -> dict:
         for (service, *_), parts in zip(CHAIN, _critical(found), strict=True):  # type: ignore[arg-type]
             for p, ns in parts.items():
                 rows[service][p].append(ns)
-        steps.append(world[("publish", "Raw", t + 1)][2] - world[("publish", "Raw", t)][2])
+        steps.append(world[("publish", "Raw", t + 1)][1] - world[("publish", "Raw", t)][1])  # put start to put start
     if not steps:
         raise ValueError("no step of the trace has its whole chain traced")
 

@@ -20,7 +20,7 @@ from curiobot.services.tutor.client import Entry, TutorClient, TutorInputError, 
 from curiobot.services.tutor.screen import TutorScreen
 from curiobot.shared import messages as m
 from curiobot.shared.bins import motor_bins
-from curiobot.shared.config import load_run_config
+from curiobot.shared.loading import load_run_config
 
 
 def _common(suppress: bool) -> argparse.ArgumentParser:

@@ -61,8 +61,9 @@ from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
 from curiobot.shared.bus import TRACE_ENV
-from curiobot.shared.config import DEPLOY, ConfigError, RunConfig, toml_value
+from curiobot.shared.config import DEPLOY, ConfigError, RunConfig
 from curiobot.shared.lazy import require
+from curiobot.shared.loading import toml_value
 from curiobot.shared.secure import CREDENTIALS, read_credentials
 
 log = logging.getLogger("curiobot.up")

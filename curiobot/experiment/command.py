@@ -27,8 +27,9 @@ from curiobot.experiment.matrix import (
     run_matrix,
     write_rows,
 )
-from curiobot.shared.config import CONDITIONS, ConfigError, load_run_config, scenario_names, toml_value
+from curiobot.shared.config import CONDITIONS, ConfigError
 from curiobot.shared.lazy import installed
+from curiobot.shared.loading import load_run_config, scenario_names, toml_value
 
 
 def _names(allowed: list[str] | tuple[str, ...], what: str):

@@ -30,7 +30,8 @@ from curiobot.experiment.model import MODEL_STEPS, ModelProbe, model_error
 from curiobot.runner import run
 from curiobot.services.recorder.recorder import Recorder
 from curiobot.shared import messages as m
-from curiobot.shared.config import ConfigError, RunConfig, load_run_config, toml_value
+from curiobot.shared.config import ConfigError, RunConfig
+from curiobot.shared.loading import load_run_config, toml_value
 
 RESULT_FIELDS = (
     "scenario",

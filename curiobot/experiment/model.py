@@ -49,8 +49,9 @@ from curiobot.services.motivation.learner import Learner
 from curiobot.services.world.core import WorldCore
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
-from curiobot.shared.config import ConfigError, RunConfig, load_run_config
+from curiobot.shared.config import ConfigError, RunConfig
 from curiobot.shared.layout import INDEX, normalise_motor
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.node import Service
 from curiobot.shared.worlds import Arena, floor_bounds, load_arena, placement_error
 

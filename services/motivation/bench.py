@@ -16,7 +16,8 @@ import numpy as np
 from curiobot.services.motivation.expert import predict
 from curiobot.services.motivation.learner import Learner
 from curiobot.shared.bins import motor_bins
-from curiobot.shared.config import MotivationConfig, deploy_file, load_run_config
+from curiobot.shared.config import MotivationConfig, deploy_file
+from curiobot.shared.loading import load_run_config
 
 
 def synthetic(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:

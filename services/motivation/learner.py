@@ -41,7 +41,8 @@ from curiobot.services.motivation.expert import Memory, loo_errors, predict
 from curiobot.services.motivation.progress import ErrorHistory, progress_for
 from curiobot.services.motivation.regions import Region, best_cut, split
 from curiobot.shared.bins import MotorBins, one_bin
-from curiobot.shared.config import LeaveOneOutErrors, MotivationConfig, from_dict
+from curiobot.shared.config import LeaveOneOutErrors, MotivationConfig
+from curiobot.shared.loading import from_dict
 from curiobot.shared.messages import RegionInfo, Split
 
 FORMAT = "curiobot-learner"
