@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
@@ -280,3 +281,45 @@ def test_the_curious_overlay_prefers_the_learnable_and_learns_it_better_than_cha
     shares = np.mean([r.shares for r in curious], axis=0)
     assert shares[2] >= 0.6 and shares[0] <= 0.15
     assert np.mean([r.test_error for r in curious]) < np.mean([r.test_error for r in chance])
+
+
+def test_a_progress_measure_added_as_the_guide_walks_it_is_loaded_and_learnt_with(monkeypatch):
+    """docs/contributing.md, "Add a progress measure": a table of its own in the union of
+    ``[motivation.progress]``'s kinds (here patched in, as editing ``ProgressSettings`` would)
+    and one row in ``MEASURES``; the loader then takes ``progress = "mine"`` with its settings,
+    refuses what it does not take, and the learner values cells with it."""
+    import typing
+    from dataclasses import dataclass
+
+    from curiobot.services.motivation import progress
+    from curiobot.shared import config
+    from curiobot.shared.config import check_settings, span
+
+    @dataclass(frozen=True)
+    class MineProgress:
+        SECTION: ClassVar[str] = "motivation.progress"
+        kind: Literal["mine"] = "mine"
+        bonus: float = span(0.5, 0.0, 10.0)
+
+        def __post_init__(self) -> None:
+            check_settings(self)
+
+    @dataclass(frozen=True)
+    class Mine:
+        bonus: float
+        prior: float = 0.0
+        keep: int = 0
+
+        def __call__(self, history: ErrorHistory) -> tuple[float, float]:
+            return history.stats()[0], self.bonus
+
+    hints = dict(typing.get_type_hints(MotivationConfig))
+    hints["progress"] = hints["progress"] | MineProgress
+    monkeypatch.setitem(config._HINTS, MotivationConfig, hints)
+    monkeypatch.setitem(progress.MEASURES, MineProgress, lambda s: Mine(s.bonus))
+    cfg = load_run_config(settings={"motivation.progress": "mine", "motivation.progress.bonus": 0.25})
+    assert cfg.motivation.progress == MineProgress(bonus=0.25)
+    with pytest.raises(ConfigError, match="kind 'mine' takes no setting 'z'"):
+        load_run_config(settings={"motivation.progress": "mine", "motivation.progress.z": 1.0})
+    learner = Learner(3, 2, cfg.motivation, seed=0)
+    assert learner.observe([0.1, 0.2, 0.3], [0.5, 0.5]).lp == 0.25
