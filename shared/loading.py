@@ -92,7 +92,7 @@ def upgrade(cls: Any, data: Mapping[str, Any]) -> dict[str, Any]:
     for key, value in data.items():
         if key in tables and not isinstance(value, (dict, *tables[key])):
             value = {dataclasses.fields(tables[key][0])[0].name: value}
-        out[key] = value
+        out[key] = dict(value) if isinstance(value, dict) else value  # a copy: the caller's stays as given
     moved = MOVED.get(getattr(cls, "SECTION", ""), {})
     for old in [k for k in out if k in moved]:
         value = out.pop(old)
