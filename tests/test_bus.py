@@ -386,9 +386,13 @@ def test_a_journal_kept_on_arrival_replays_under_the_step_window(port, tmp_path)
         live: list[int] = []
         rx.subscribe(m.Motor, lambda msg: live.append(msg.t))
         time.sleep(0.5)
-        for t in [0, 1, 2, 3, 4, 5000, 10**6, 5, 6, 7, 8, 9]:  # one key: zenoh keeps their order
+        for t in range(5):
             tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
         deadline = time.monotonic() + 10
+        while len(live) < 5 and time.monotonic() < deadline:  # the window's anchor, step 4, before the rest
+            rx.process(timeout=0.1)
+        for t in [5000, 10**6, 5, 6, 7, 8, 9]:  # one key: zenoh keeps their order
+            tx.publish(m.Motor(t=t, translational=0.1, rotational=0.0))
         while len(live) < 10 and time.monotonic() < deadline:
             rx.process(timeout=0.1)
         assert live == list(range(10)) and rx.stats["refused_step_ahead"] == 2

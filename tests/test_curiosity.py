@@ -284,7 +284,7 @@ def test_the_curious_overlay_prefers_the_learnable_and_learns_it_better_than_cha
 
 
 def test_a_progress_measure_added_as_the_guide_walks_it_is_loaded_and_learnt_with(monkeypatch):
-    """docs/contributing.md, "Add a progress measure": a table of its own in the union of
+    """The guide's walk, "Add a progress measure" (contributing.md): a table of its own in the union of
     ``[motivation.progress]``'s kinds (here patched in, as editing ``ProgressSettings`` would)
     and one row in ``MEASURES``; the loader then takes ``progress = "mine"`` with its settings,
     refuses what it does not take, and the learner values cells with it."""
