@@ -121,6 +121,8 @@ class ServiceSpec:
     steps_when: Callable[[RunConfig], bool] | None = None
     """its ``PER_STEP`` keys are put once every step only when this holds (None: always): the
     scripted tutor's verdict, only while it judges every step."""
+    composable: bool = True
+    """may share a process with other services (``up --compose``; ``curiobot.shared.handoff``)."""
     chain: tuple[str, ...] = ()
     """on a lock-step step's critical path: the key suffixes of step t whose later arrival
     starts its answer (its first ``publishes``; the loop's driver answers step t + 1), as
@@ -241,7 +243,7 @@ def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
 
 
 SPECS: tuple[ServiceSpec, ...] = (
-    ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False),
+    ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False, composable=False),
     ServiceSpec(
         "world",
         _world_node,
@@ -324,11 +326,65 @@ SPECS: tuple[ServiceSpec, ...] = (
         serves_live=True,
         journals_arrivals=True,
         acks_steps=True,
+        composable=False,
         publishes=("recorded",),
         chain=("motor",),
     ),
 )
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
+
+
+NOT_COMPOSABLE: dict[str, str] = {
+    "router": "it has no session to share (it is the one the others connect to)",
+    "recorder": "it runs niced, off the loop's critical path, and journals what arrives as it arrives",
+}
+"""why a service runs alone (``ServiceSpec.composable``), as ``up --compose`` says it."""
+HOST = "host"
+"""``up --compose host``: every composable service of the set in one process."""
+
+
+def group(text: str) -> tuple[ServiceSpec, ...]:
+    """The services a program runs: one service (``world``) or a composed group
+    (``world+fusion``), in registry order; a name that is no service, a service named twice
+    and a service that cannot share a process are one-line ConfigErrors."""
+    names = [n.strip() for n in text.split("+")]
+    members = [spec(n) for n in names]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"group {text!r} names a service twice")
+    if len(members) > 1:
+        for s in members:
+            if not s.composable:
+                raise ConfigError(f"{s.name} cannot be composed with other services: {NOT_COMPOSABLE[s.name]}")
+    return tuple(s for s in SPECS if s in members)
+
+
+def composition(text: str) -> list[tuple[ServiceSpec, ...]]:
+    """The groups of ``up --compose``: ``host``, or groups separated by commas
+    (``world+fusion,motivation+rewards+action``), no service in two."""
+    if text.strip() == HOST:
+        return [tuple(s for s in SPECS if s.composable)]
+    groups = [group(part) for part in text.split(",") if part.strip()]
+    if not groups:
+        raise ConfigError("--compose needs groups of services (world+fusion,motivation+rewards+action) or 'host'")
+    seen: set[str] = set()
+    for g in groups:
+        for s in g:
+            if s.name in seen:
+                raise ConfigError(f"{s.name} is in two groups of --compose {text!r}")
+            seen.add(s.name)
+    return groups
+
+
+def carried(members: tuple[ServiceSpec, ...], cfg: RunConfig) -> frozenset[type]:
+    """What goes between ``members`` in-process when they are composed: the loop's per-step
+    messages (``keys.PER_STEP``) whose every publisher in ``cfg``'s set is a member."""
+    names = {s.name for s in members}
+    out = set()
+    for key in PER_STEP:
+        publishers = {s.name for s in SPECS if s.wanted(cfg) and key in s.publishes}
+        if publishers and publishers <= names:
+            out.add(TOPICS[key])
+    return frozenset(out)
 
 
 def step_messages(cfg: RunConfig) -> frozenset[type]:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from . import codec
 from . import messages as m
 from .config import ConfigError
+from .handoff import Handoff
 from .inbox import Item, JournalledInbox
 from .journal import Journal
 from .keys import TOPICS, USER_TYPES, Keys
@@ -220,8 +221,10 @@ class ZenohBus:
         user: str = "observer",
         ahead: int | None = None,
         run: str = "",
+        handoff: Handoff | None = None,
     ) -> None:
-        """``ahead``: the step window (see the attribute); ``run``: the run this bus belongs to."""
+        """``ahead``: the step window (see the attribute); ``run``: the run this bus belongs to;
+        ``handoff``: the services composed with this one in its process (``shared/handoff.py``)."""
         self._zenoh = zenoh
         self.keys = keys or Keys()
         self.user = user
@@ -229,6 +232,11 @@ class ZenohBus:
         (in a secured set, the user it logged in as; the router lets it put on no other)."""
         self.stats: Counter[str] = Counter()
         self.session: Any = zenoh.open(config if config is not None else zenoh_config())
+        self.handoff = handoff
+        """the services composed with this one (None: none): what the hand-off carries goes
+        between them in-process, and never through this session."""
+        if handoff is not None:
+            handoff.join(self)
         self.inbox = JournalledInbox(inbox, self.stats)
         """what zenoh's threads hand to the loop, and the journal beside it."""
         self.window = StepWindow(ahead)
@@ -304,12 +312,28 @@ class ZenohBus:
             encoded = time.perf_counter_ns()
             pub.put(payload)
             self._traced(("publish", cls.__name__, getattr(msg, "t", -1), start, encoded, time.perf_counter_ns()))
+        if self.handoff is not None and cls in self.handoff.carries:
+            self.handoff.deliver(self, msg)
         self.stats["published"] += 1
+
+    def wants(self, cls: type) -> bool:
+        """Whether a handler here takes messages of ``cls`` (the hand-off asks)."""
+        return cls in self._handlers
+
+    def hand(self, msg: object) -> None:
+        """A message of a service composed with this one, as the object it is: queued like one
+        from zenoh (no bytes, no decode; the window, the run check and the journal as for any)."""
+        arrived = time.perf_counter_ns() if self.trace is not None else 0
+        self.inbox.put(("local", type(msg), msg, 0))
+        if self.trace is not None:
+            self._traced(("arrive", type(msg).__name__, getattr(msg, "t", -1), arrived, time.perf_counter_ns()))
 
     def subscribe(self, cls: type, handler: Handler) -> None:
         if any(c is cls for c, _ in self._polled):
             raise ValueError(f"{cls.__name__} is already subscribed polled")
-        if cls not in self._handlers:
+        if cls not in self._handlers and self.handoff is not None and cls in self.handoff.carries:
+            self._handlers[cls] = []  # from the services composed with this one, never from zenoh
+        elif cls not in self._handlers:
             self._handlers[cls] = []
 
             def on_sample(sample: Any, c: type = cls) -> None:
@@ -404,8 +428,9 @@ class ZenohBus:
             return self._deliver_one(item)
         start = time.perf_counter_ns()
         n = self._deliver_one(item)
-        if item[0] == "msg":
-            self._traced(("deliver", item[1].__name__, item[2], start, time.perf_counter_ns()))
+        if item[0] in ("msg", "local"):
+            what = item[2] if item[0] == "msg" else getattr(item[2], "t", -1)
+            self._traced(("deliver", item[1].__name__, what, start, time.perf_counter_ns()))
         return n
 
     def _traced(self, event: tuple[Any, ...]) -> None:
@@ -424,11 +449,14 @@ class ZenohBus:
             answer = self._answers[cls]()
             payload.reply(self.keys.for_type(cls), codec.encode(answer))
             return 0
-        try:
-            msg = codec.decode(cls, payload)
-        except codec.DecodeError as exc:
-            self._malformed(cls, exc)
-            return 0
+        if kind == "local":  # from a service composed with this one: the object itself
+            msg = payload
+        else:
+            try:
+                msg = codec.decode(cls, payload)
+            except codec.DecodeError as exc:
+                self._malformed(cls, exc)
+                return 0
         if not self._admit(cls, msg.t) or not self._this_run(msg):
             return 0
         self.stats["received"] += 1
@@ -561,6 +589,8 @@ class ZenohBus:
             except Exception:  # already gone with a closing session
                 pass
         self._keep.clear()
+        if self.handoff is not None:
+            self.handoff.leave(self)
         self.session.close()
         if self.inbox.journal is not None:
             self.inbox.journal.close()
@@ -572,7 +602,7 @@ class ZenohBus:
         now, off the loop; -1 for one that does not decode)."""
         lines = []
         for kind, name, what, *times in self.trace or ():
-            if kind in ("arrive", "deliver"):
+            if kind in ("arrive", "deliver") and isinstance(what, bytes):  # else handed over in-process: the step
                 try:
                     what = codec.decode(_TYPES[name], what).t
                 except (codec.DecodeError, AttributeError, KeyError):
@@ -617,12 +647,13 @@ def open_zenoh_bus(
     user: str = "observer",
     ahead: int | None = None,
     run: str = "",
+    handoff: Handoff | None = None,
 ) -> ZenohBus:
     """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
     may start before its router); an unreachable router is then a one-line ConfigError.
     With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``user``; a
-    router that is there but refuses the login is a one-line ConfigError at once. ``ahead``
-    and ``run``: the bus's step window and run (``ZenohBus``)."""
+    router that is there but refuses the login is a one-line ConfigError at once. ``ahead``,
+    ``run`` and ``handoff``: the bus's step window, run and composed peers (``ZenohBus``)."""
     deadline = time.monotonic() + wait
     refused_since: float | None = None
     while True:
@@ -634,7 +665,7 @@ def open_zenoh_bus(
         if secure is not None:
             secure_client(conf, Path(secure), user, endpoints)
         try:
-            return ZenohBus(Keys(robot), conf, inbox=inbox, user=user, ahead=ahead, run=run)
+            return ZenohBus(Keys(robot), conf, inbox=inbox, user=user, ahead=ahead, run=run, handoff=handoff)
         except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
             where = ", ".join(endpoints) or str(zenoh_file or DEFAULT_ZENOH_CONFIG)
             now = time.monotonic()

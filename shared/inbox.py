@@ -19,7 +19,8 @@ from typing import Any
 from .journal import Journal
 
 Item = tuple[str, Any, Any, int]
-"""(kind "msg", "query" or "alive", message type, payload, journal record number or 0)."""
+"""(kind "msg", "local", "query" or "alive", message type, payload (a "local" one: the message
+itself, handed over by a composed service), journal record number or 0)."""
 
 
 class JournalledInbox:

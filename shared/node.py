@@ -20,6 +20,7 @@ import logging
 import signal
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -57,10 +58,21 @@ def bind(bus: Bus, service: Service, skip: tuple[type, ...] = ()) -> None:
         bus.subscribe(cls, handle)
 
 
+_NODES: weakref.WeakSet[Node] = weakref.WeakSet()
+"""every node of this process (several when services are composed in it)."""
+
+
+def stop_all() -> None:
+    """Ask every node of this process to stop (SIGTERM of a composed process)."""
+    for node in list(_NODES):
+        node.stop.set()
+
+
 class Node:
     def __init__(self, name: str, bus: Bus, service: Service | None = None, clock: Clock = time.monotonic) -> None:
         self.name, self.bus, self.service, self.clock = name, bus, service, clock
         self.stop = threading.Event()
+        _NODES.add(self)
         self.ticks: list[tuple[float, Callable[[], None]]] = []
         self.on_exit: list[Callable[[], None]] = []
         self._next: list[float] = []
@@ -81,8 +93,10 @@ class Node:
         self._next.append(self.clock() + period)
 
     def run(self) -> int:
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda *_: self.stop.set())
+        if threading.current_thread() is threading.main_thread():
+            # composed, a node runs in a thread of its own and the process's main thread stops them all
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                signal.signal(sig, lambda *_: self.stop.set())
         self.bus.declare_alive(self.name)
         log.info("%s: running", self.name)
         try:

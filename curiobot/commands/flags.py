@@ -15,6 +15,7 @@ from typing import Any
 
 from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.shared.config import CONDITIONS, ConfigError, RunConfig, deploy_file, is_path
+from curiobot.shared.handoff import Handoff
 from curiobot.shared.loading import load_run_config, parse_setting, scenario_names
 from curiobot.shared.secure import OBSERVER
 
@@ -292,12 +293,13 @@ def open_bus(
     discover: bool = False,
     user: str = OBSERVER,
     ahead: int | None = None,
+    handoff: Handoff | None = None,
 ) -> ZenohBus:
     """A client session from the zenoh flags (see ``curiobot.shared.bus.open_zenoh_bus``); with
     ``discover``, and neither --connect nor --zenoh, the running set's own endpoint. A session
     to the running set's router (found, or named by --connect) logs in with the set's own
     credentials, as ``user``, unless --secure names others, and belongs to its run
-    (``ZenohBus.run``); ``ahead``: its step window."""
+    (``ZenohBus.run``); ``ahead``: its step window; ``handoff``: the services composed with it."""
     connect = args.connect
     secure = getattr(args, "secure", None)
     run_dir = getattr(args, "run_dir", None)
@@ -309,4 +311,6 @@ def open_bus(
         secure = running_set_secure(run_dir)
     # a session of the running set's own carries its run's token: commands of another run stop nothing here
     run = str(running_set_run(run_dir).get("run_id", "")) if ours else ""
-    return open_zenoh_bus(robot, args.zenoh, connect, wait=wait, secure=secure, user=user, ahead=ahead, run=run)
+    return open_zenoh_bus(
+        robot, args.zenoh, connect, wait=wait, secure=secure, user=user, ahead=ahead, run=run, handoff=handoff
+    )

@@ -1,5 +1,6 @@
-"""The process set as supervisord runs it: which services, the supervisord configuration
-``up`` writes, and the phases a set is stopped in (world first, recorder and router last)."""
+"""The process set as supervisord runs it: which services in which programs (one service
+each, or a composed group, ``up --compose``), the supervisord configuration ``up`` writes,
+and the phases a set is stopped in (world first, recorder and router last)."""
 
 from __future__ import annotations
 
@@ -9,26 +10,64 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 from curiobot.commands.service import WRITE_FAILED
 from curiobot.commands.supervisor import GONE, Supervisor, socket_for
-from curiobot.registry import SPECS, ServiceSpec
+from curiobot.registry import BY_NAME, SPECS, ServiceSpec, composition
 from curiobot.shared.config import RunConfig
 
 log = logging.getLogger("curiobot.up")
 
 
-def process_set(cfg: RunConfig, person_tutors: bool) -> list[ServiceSpec]:
-    """The services of a set in start order (by priority; registry order among equals)."""
+@dataclass(frozen=True)
+class Program:
+    """One process of a set under supervisord: a service alone, or services composed."""
+
+    members: tuple[ServiceSpec, ...]
+
+    @property
+    def name(self) -> str:
+        """the program's name: its services joined by ``+`` (``curiobot service`` takes it)."""
+        return "+".join(s.name for s in self.members)
+
+    @property
+    def priority(self) -> int:
+        return min(s.priority for s in self.members)
+
+    @property
+    def drives_loop(self) -> bool:
+        return any(s.drives_loop for s in self.members)
+
+    @property
+    def needs_bus(self) -> bool:
+        return all(s.needs_bus for s in self.members)
+
+    @property
+    def serves_live(self) -> bool:
+        return any(s.serves_live for s in self.members)
+
+    @property
+    def nice(self) -> bool:
+        return all(s.nice for s in self.members)
+
+
+def process_set(cfg: RunConfig, person_tutors: bool, compose: str | None = None) -> list[Program]:
+    """The programs of a set in start order (by priority; registry order among equals): each
+    service alone, or with ``compose`` (``up --compose``) the groups it names, each group of
+    the services this set has (a service the set does not run is left out of its group)."""
     replaced = person_tutors and not cfg.tutor.stand_in
     chosen = [s for s in SPECS if s.wanted(cfg) and not (replaced and s.person_may_replace)]
-    return sorted(chosen, key=lambda s: s.priority)
+    groups = [tuple(s for s in g if s in chosen) for g in composition(compose)] if compose else []
+    grouped = {s for g in groups for s in g}
+    programs = [Program(g) for g in groups if g] + [Program((s,)) for s in chosen if s not in grouped]
+    return sorted(programs, key=lambda p: (p.priority, SPECS.index(p.members[0])))
 
 
 def supervisor_conf(
     run_dir: Path,
-    specs: list[ServiceSpec],
+    specs: list[Program],
     service_args: list[str],
     port: int,
     live_port: int | None = None,
@@ -65,8 +104,10 @@ def supervisor_conf(
             cmd = f"{py} -m curiobot service {spec.name} --listen {endpoint} --run-dir {run_dir}"
         if secure is not None:
             cmd += f" --secure {shlex.quote(str(secure))}"
-        if spec.waits_for_peers:
-            cmd += "".join(f" --wait-for {other.name}" for other in specs if other is not spec and other.holds_token)
+        if any(s.waits_for_peers for s in spec.members):
+            # every other service of the set, composed with it or not, holds a token of its own
+            peers = [s.name for p in specs for s in p.members if s.holds_token and not s.waits_for_peers]
+            cmd += "".join(f" --wait-for {name}" for name in peers)
         if spec.serves_live and live_port is not None:
             cmd += f" --live-port {live_port}"
         if spec.nice:
@@ -96,13 +137,18 @@ def supervisor_conf(
 
 
 def stop_phases(names: Iterable[str]) -> list[list[str]]:
-    """The programs of a set in the order they stop (``stop_phase``; registry order within)."""
-    wanted = set(names)
-    specs = [s for s in SPECS if s.name in wanted]
-    return [[s.name for s in specs if stop_phase(s) == p] for p in sorted({stop_phase(s) for s in specs})]
+    """The programs of a set (``Program.name``) in the order they stop: a program's phase is
+    its earliest service's (``stop_phase``; registry order within a phase)."""
+    phase = {}
+    for name in names:
+        members = [BY_NAME[n] for n in name.split("+") if n in BY_NAME]
+        if members:
+            phase[name] = min(stop_phase(s) for s in members)
+    order = sorted(phase, key=lambda n: min(SPECS.index(BY_NAME[m]) for m in n.split("+") if m in BY_NAME))
+    return [[n for n in order if phase[n] == p] for p in sorted(set(phase.values()))]
 
 
-ROUTER = next(s.name for s in SPECS if not s.needs_bus)
+ROUTER = next(s.name for s in SPECS if not s.needs_bus)  # never composed (``ServiceSpec.composable``)
 """the set's program that listens on the port: the one service with no session of its own."""
 
 

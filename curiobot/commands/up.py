@@ -45,6 +45,7 @@ from curiobot.commands.ports import PortGuard, free_port, port_free
 from curiobot.commands.procset import (
     ROUTER,
     STOP_PARTS,
+    Program,
     process_set,
     reap,
     stop_phases,
@@ -56,7 +57,7 @@ from curiobot.commands.service import WRITE_FAILED, exit_now
 from curiobot.commands.supervisor import UP_PID_FILE, Supervisor, alive, end, wait_gone
 from curiobot.commands.viewer import start_viewer
 from curiobot.commands.watch import RunWatch
-from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, ServiceSpec
+from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
@@ -77,6 +78,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(condition=None)  # None here means interactive (see cmd_up)
     p.add_argument("--mode", choices=tuple(CLOCKS), default="realtime", help="world clock")
     p.add_argument("--port", type=port_number, default=7447, help="router port on 127.0.0.1")
+    p.add_argument(
+        "--compose",
+        default=None,
+        metavar="GROUPS",
+        help="run services together in one process each group, handing the loop's messages over "
+        "in-process: groups joined by + and separated by commas (world+fusion,motivation+rewards+action), "
+        "or 'host' for every service but the router and the recorder in one (default: a process a service)",
+    )
     p.add_argument(
         "--stand-in",
         action=argparse.BooleanOptionalAction,
@@ -204,7 +213,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         # so the person's own overlays win)
         args.config = [str(DEPLOY / "overlays" / "stand-in-tutor.toml"), *(args.config or ())]
         cfg = run_config(args, condition="interactive")
-    specs = process_set(cfg, person_tutors=tutor == "person")
+    specs = process_set(cfg, person_tutors=tutor == "person", compose=args.compose)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
     run_dir = run_dir.resolve()
@@ -255,7 +264,7 @@ def _run_set(
     args: argparse.Namespace,
     cfg: RunConfig,
     run_dir: Path,
-    specs: list[ServiceSpec],
+    specs: list[Program],
     secure: Path | None,
     conf: Path,
     stop: StopRequest,
@@ -440,7 +449,7 @@ class StopRequest:
             os.read(self._wake, 512)
 
 
-def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[ServiceSpec], watch: RunWatch, stop: StopRequest) -> int:
+def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[Program], watch: RunWatch, stop: StopRequest) -> int:
     link = Supervisor(run_dir)
     status, ended, started, deaf = 0, "stopped", False, False
     guard = PortGuard(int(watch.endpoint.rsplit(":", 1)[1]))
