@@ -34,7 +34,9 @@ class Program:
 
     @property
     def priority(self) -> int:
-        return min(s.priority for s in self.members)
+        """a group starts at its last member's turn (a group with the world, which waits for
+        every peer, after every other program)."""
+        return max(s.priority for s in self.members)
 
     @property
     def drives_loop(self) -> bool:
