@@ -3,7 +3,8 @@
 The transport measured three ways in the same run: a round trip between two sessions in one
 process (``zenoh_round_trip``), rings of relay processes that do nothing but pass a message on
 (``relay_ring``, the relays in ``curiobot.benchmarks.relays``), and the set itself
-(``_lockstep_set``), untraced, insecure and traced.
+(``lockstep_set``), untraced, insecure, traced and composed (``up --compose host``), against
+the CPU the same loop costs in one process (``inprocess_cpu_ms``).
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from typing import TYPE_CHECKING
 
 from curiobot.commands import tracing
 from curiobot.commands.ports import free_port
-from curiobot.commands.proctree import cpu_by_process, process_tree
+from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
+from curiobot.runner import run
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared.config import DEPLOY
 from curiobot.shared.lazy import lazy_import
+from curiobot.shared.loading import load_run_config
 from curiobot.shared.session import zenoh_config
 
 if TYPE_CHECKING:
@@ -134,13 +137,23 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
     through a router process (a ring of two, the mean of 3,000 laps; its second relay also
     takes both keys, as every ring's last relay does, which may lengthen it a little).
+    ``inprocess_cpu_ms_per_step`` is the CPU a step of the same loop costs in one process
+    (``curiobot run``: no transport, no recorder); ``cpu_ratio_to_inprocess`` the set's CPU a
+    step against it, split (a process a service) and ``*_composed`` with ``--compose host``
+    (the loop's services in one process, beside the router and the recorder), whose
+    ``cpu_ms_composed_*`` are by process. ``rss_mb_*`` is the resident memory of the set's
+    processes together at the end of the steady state (one robot).
     """
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     rtt_before = zenoh_round_trip(free_port())
-    rate, _, cpu = _lockstep_set(steps, trace=False)
-    rate_open, _, cpu_open = _lockstep_set(steps, trace=False, insecure=True)
-    _, traced, _ = _lockstep_set(max(steps // 2, 200), trace=True)
+    inprocess = inprocess_cpu_ms(steps)
+    split = lockstep_set(steps, trace=False)
+    rate, cpu = split.rate, split.cpu
+    composed = lockstep_set(steps, trace=False, compose="host")
+    opened = lockstep_set(steps, trace=False, insecure=True)
+    rate_open, cpu_open = opened.rate, opened.cpu
+    traced = lockstep_set(max(steps // 2, 200), trace=True).breakdown
     rtt_after = zenoh_round_trip(free_port())
     ring = relay_ring(hops).laps_per_second
     rtt_processes = 1e3 / relay_ring(2).laps_per_second  # a round trip between client processes
@@ -154,9 +167,18 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
     round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"]
+    composed_cpu = sum(composed.cpu.values())
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
+        "lockstep_steps_per_second_composed": round(composed.rate, 1),
+        "inprocess_cpu_ms_per_step": round(inprocess, 3),
+        "cpu_ratio_to_inprocess": round(total_cpu / inprocess, 2) if inprocess else None,
+        "cpu_ms_per_step_composed": round(composed_cpu, 3),
+        "cpu_ratio_to_inprocess_composed": round(composed_cpu / inprocess, 2) if inprocess else None,
+        **{f"cpu_ms_composed_{name}": round(ms, 3) for name, ms in sorted(composed.cpu.items())},
+        "rss_mb_split": round(split.rss_mb, 1),
+        "rss_mb_composed": round(composed.rss_mb, 1),
         "lockstep_steps_per_second_insecure": round(rate_open, 1),
         "cpu_ms_per_step_insecure": round(sum(cpu_open.values()), 3),
         "secured_cpu_ratio": round(total_cpu / sum(cpu_open.values()), 3) if cpu_open else None,
@@ -191,11 +213,37 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     }
 
 
-def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[float, dict | None, dict[str, float]]:
+def inprocess_cpu_ms(steps: int) -> float:
+    """CPU milliseconds a step of the loop in this one process (``curiobot run``, full
+    scenario, intrinsic, the set's default seed): what distribution multiplies."""
+    cfg = load_run_config(scenario="full", condition="intrinsic")
+    start = time.process_time()
+    result = run(cfg, steps)
+    return 1e3 * (time.process_time() - start) / max(result.summary()["steps"], 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class SetRun:
+    """One lock-step set's figures (``lockstep_set``)."""
+
+    rate: float
+    """steady-state steps/s."""
+    breakdown: dict | None
+    """where a step went, when traced (``curiobot.commands.tracing``)."""
+    cpu: dict[str, float]
+    """CPU milliseconds a step, by process (``cpu_by_process``)."""
+    rss_mb: float
+    """the resident memory of every process of the set together, at the last sample."""
+
+
+def lockstep_set(
+    steps: int, trace: bool, insecure: bool = False, compose: str | None = None, extra: tuple[str, ...] = ()
+) -> SetRun:
     """Run ``curiobot up --mode lockstep`` for ``steps`` (full scenario, intrinsic; secured
-    unless ``insecure``): its
-    steady-state steps/s, with ``trace`` where its steps went (``curiobot.commands.tracing``), and
-    the CPU milliseconds a step each of its processes spent meanwhile (``cpu_by_process``)."""
+    unless ``insecure``; ``compose``: ``up --compose``; ``extra``: more flags of ``up``): its
+    steady-state steps/s, with ``trace`` where its steps went (``curiobot.commands.tracing``),
+    the CPU milliseconds a step each of its processes spent meanwhile (``cpu_by_process``) and
+    their resident memory."""
     port = free_port()
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
@@ -203,16 +251,21 @@ def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[floa
         command += ["--run-dir", str(run_dir), "--scenario", "full", "--condition", "intrinsic"]
         command += ["--trace"] if trace else []
         command += ["--insecure"] if insecure else []
+        command += ["--compose", compose] if compose else []
+        command += list(extra)
         proc = subprocess.Popen(
             [sys.executable, "-m", "curiobot", *command], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT
         )
         checkpoint, marks = Checkpoint(run_dir / "world.json"), []
         tree: dict[int, str] = {}  # the set's processes, found once it is in its steady state
+        rss = 0.0
         while proc.poll() is None:
             snap = checkpoint.load()
             if snap is not None and snap["t"] >= steps // 10:
                 tree = tree or process_tree(proc.pid)
                 marks.append((time.perf_counter(), snap["t"], cpu_by_process(tree)))
+                if snap["t"] < steps:
+                    rss = sum(mb for pid in tree if (mb := resident_mb(pid)) is not None) or rss
             time.sleep(0.05)
         breakdown = tracing.breakdown(tracing.load(run_dir / "trace")) if trace else None
     # steady state: from step 10% to the first sight of the last step (start-up and the
@@ -221,7 +274,7 @@ def _lockstep_set(steps: int, trace: bool, insecure: bool = False) -> tuple[floa
         last = marks[-1][1]
         marks = marks[: next(i for i, mark in enumerate(marks) if mark[1] == last) + 1]
     if len(marks) < 2:
-        return 0.0, breakdown, {}
+        return SetRun(0.0, breakdown, {}, rss)
     (start, first, cpu_first), (end, final, cpu_final) = marks[0], marks[-1]
     cpu = {name: 1e3 * (cpu_final[name] - cpu_first[name]) / (final - first) for name in cpu_final if name in cpu_first}
-    return (final - first) / (end - start), breakdown, cpu
+    return SetRun((final - first) / (end - start), breakdown, cpu, rss)
