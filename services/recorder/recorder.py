@@ -64,6 +64,10 @@ class ColumnBuffer:
     def add(self, entity: str, kind: str, t: int, payload: Any) -> None:
         self.rows.setdefault((entity, kind), []).append((t, payload))
 
+    def extend(self, entity: str, kind: str, steps: Any, payloads: Any) -> None:
+        """Rows of many steps at once (``payloads[i]`` at ``steps[i]``)."""
+        self.rows.setdefault((entity, kind), []).extend(zip(steps, payloads, strict=True))
+
     def flush(self, rec: rerun.RecordingStream) -> None:
         for (entity, kind), rows in self.rows.items():
             steps = np.array([t for t, _ in rows], dtype=np.int64)
@@ -154,6 +158,10 @@ class Recorder:
         """the chunk before the newest (drawn lighter once the newest is done)."""
         self._period = cfg.world.dt * cfg.world.ticks_per_step
         self._buffer = ColumnBuffer(self._period)
+        self._raws: list[m.Raw] = []
+        """raw readings whose drawing (body, paddles, sonar) waits for the next flush, where it
+        is computed for all of them at once (``_draw_raws``): a step's numpy calls one by one
+        were most of what the recorder's loop spent."""
         self._flushed_at = 0
         self._last_raw_t = 0
         self._t = -1
@@ -321,35 +329,58 @@ class Recorder:
 
     def on_raw(self, raw: m.Raw) -> None:
         t = self._last_raw_t = raw.t
-        x, y, h = raw.pose
+        x, y, _ = raw.pose
         self._poses[t] = (x, y)
         self._poses.pop(t - 64, None)  # the cell label of step t arrives soon after raw(t)
-        self._add(E.ROBOT, "points", t, (x, y))
-        self._add(E.HEADING, "arrows", t, ((x, y), (0.3 * math.cos(h), 0.3 * math.sin(h))))
         if raw.goal != self._goal:
             self._goal = (raw.goal[0], raw.goal[1])
             self._at(t)
             self.rec.log(
                 E.GOAL, rr.Points2D([self._goal], labels=["goal object"], radii=[0.08], colors=[[220, 40, 40]])
             )
-        c, s = math.cos(h), math.sin(h)
-        rot = np.array([[c, -s], [s, c]])
-        body = BODY_OUTLINE @ rot.T + (x, y)
-        self._add(E.BODY, "strips", t, np.stack([body, np.roll(body, -1, axis=0)], axis=1))
-        gap = PADDLE_GAP * (1.0 - 0.8 * raw.gripper)  # the paddles close towards the axis
-        paddles = np.array([[(FRONT_X, gap), (GRIPPER_TIP_X, gap)], [(FRONT_X, -gap), (GRIPPER_TIP_X, -gap)]])
-        self._add(E.PADDLES, "strips", t, paddles @ rot.T + (x, y))
-        ox = x + SONAR_XY[:, 0] * c - SONAR_XY[:, 1] * s
-        oy = y + SONAR_XY[:, 0] * s + SONAR_XY[:, 1] * c
-        r = np.asarray(raw.sonar)
-        ex, ey = ox + r * np.cos(SONAR_ANGLE + h), oy + r * np.sin(SONAR_ANGLE + h)
-        self._add(E.SONAR, "strips", t, np.stack([np.c_[ox, oy], np.c_[ex, ey]], axis=1))
-        if raw.fiducials:
-            f = raw.fiducials[0]
-            self._add(E.FIDUCIAL, "points", t, (x + f.x * c - f.y * s, y + f.x * s + f.y * c))
+        self._raws.append(raw)
         self._path.append((x, y))
         if t - self._flushed_at >= FLUSH_EVERY:
             self.flush()
+
+    def _draw_raws(self) -> None:
+        """The robot of every raw reading since the last flush, at once: its position and
+        heading, its body, its paddles (closing towards the axis), its sonar beams, the
+        fiducial it sees."""
+        raws, self._raws = self._raws, []
+        if not raws:
+            return
+        steps = [r.t for r in raws]
+        pose = np.array([r.pose for r in raws])
+        x, y, h = (pose[:, i, None] for i in range(3))  # (n, 1) each, against a shape's k points
+        c, s = np.cos(h), np.sin(h)
+
+        def placed(lx: np.ndarray, ly: np.ndarray) -> np.ndarray:
+            """Points in the robot frame (n, k), in the world frame as (n, k, 2)."""
+            return np.stack([x + lx * c - ly * s, y + lx * s + ly * c], axis=-1)
+
+        def segments(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+            return np.stack([start, end], axis=2)  # (n, k, 2 ends, 2)
+
+        self._buffer.extend(E.ROBOT, "points", steps, pose[:, :2])
+        self._buffer.extend(E.HEADING, "arrows", steps, np.stack([pose[:, :2], 0.3 * np.c_[c, s]], axis=1))
+        body = placed(BODY_OUTLINE[None, :, 0], BODY_OUTLINE[None, :, 1])
+        self._buffer.extend(E.BODY, "strips", steps, segments(body, np.roll(body, -1, axis=1)))
+        gap = PADDLE_GAP * (1.0 - 0.8 * np.array([[r.gripper] for r in raws]))
+        front = [placed(np.full_like(gap, tip), np.c_[gap, -gap]) for tip in (FRONT_X, GRIPPER_TIP_X)]
+        self._buffer.extend(E.PADDLES, "strips", steps, segments(*front))
+        origin = placed(SONAR_XY[None, :, 0], SONAR_XY[None, :, 1])
+        reach = np.array([r.sonar for r in raws])
+        angle = SONAR_ANGLE + h
+        end = origin + np.stack([reach * np.cos(angle), reach * np.sin(angle)], axis=-1)
+        self._buffer.extend(E.SONAR, "strips", steps, segments(origin, end))
+        seen = [(i, r.fiducials[0]) for i, r in enumerate(raws) if r.fiducials]
+        if seen:
+            at = np.array([i for i, _ in seen])
+            fx, fy = np.array([f.x for _, f in seen]), np.array([f.y for _, f in seen])
+            xs, ys, cs, ss = x[at, 0], y[at, 0], c[at, 0], s[at, 0]
+            where = np.c_[xs + fx * cs - fy * ss, ys + fx * ss + fy * cs]
+            self._buffer.extend(E.FIDUCIAL, "points", [steps[i] for i in at], where)
 
     def sync(self, timeout: float = 10.0) -> int:
         """Send everything buffered and wait until the segment file holds it (a checkpoint's
@@ -361,7 +392,7 @@ class Recorder:
 
     def send_pending(self) -> None:
         """``flush`` if anything is buffered (the node calls it on a timer, for live viewers)."""
-        if self._buffer.rows and not self._closed:
+        if (self._buffer.rows or self._raws) and not self._closed:
             self.flush()
 
     def flush(self) -> None:
@@ -370,6 +401,7 @@ class Recorder:
         The path is drawn as one strip per ``PATH_CHUNK`` steps, each its own entity, so the
         view at step t shows every chunk logged by then: the newest dark, the one before it
         lighter, older ones lightest (each chunk is drawn again at most twice, when it ages)."""
+        self._draw_raws()
         self._buffer.flush(self.rec)
         self._flushed_at = self._last_raw_t
         if len(self._path) > 1 or (self._path and self._path_chunk == 0):
