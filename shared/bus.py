@@ -324,7 +324,7 @@ class ZenohBus:
         """A message of a service composed with this one, as the object it is: queued like one
         from zenoh (no bytes, no decode; the window, the run check and the journal as for any)."""
         arrived = time.perf_counter_ns() if self.trace is not None else 0
-        self.inbox.put(("local", type(msg), msg, 0))
+        self.inbox.put(("object", type(msg), msg, 0))
         if self.trace is not None:
             self._traced(("arrive", type(msg).__name__, getattr(msg, "t", -1), arrived, time.perf_counter_ns()))
 
@@ -372,16 +372,17 @@ class ZenohBus:
         payload = _payload_of(cls, sample)
         if self._shed(cls, payload):
             return
-        self.inbox.arrive(cls, payload)
         hooks = self._arrivals.get(cls)
-        if hooks and self.inbox.write_error is None:
-            try:
-                msg: object = codec.decode(cls, payload)
+        msg: object = None
+        if hooks:
+            try:  # decoded once: the loop delivers this object, not the bytes again
+                msg = codec.decode(cls, payload)
             except codec.DecodeError:
-                pass  # counted and logged when the loop delivers it
-            else:
-                for hook in hooks:
-                    hook(msg)
+                pass  # the bytes go on, to be counted and logged when the loop delivers them
+        self.inbox.arrive(cls, payload, msg)
+        if msg is not None and self.inbox.write_error is None:
+            for hook in hooks or ():
+                hook(msg)
         if self.trace is not None:
             self._traced(("arrive", cls.__name__, payload, arrived, time.perf_counter_ns()))
 
@@ -428,7 +429,7 @@ class ZenohBus:
             return self._deliver_one(item)
         start = time.perf_counter_ns()
         n = self._deliver_one(item)
-        if item[0] in ("msg", "local"):
+        if item[0] in ("msg", "object"):
             what = item[2] if item[0] == "msg" else getattr(item[2], "t", -1)
             self._traced(("deliver", item[1].__name__, what, start, time.perf_counter_ns()))
         return n
@@ -449,7 +450,7 @@ class ZenohBus:
             answer = self._answers[cls]()
             payload.reply(self.keys.for_type(cls), codec.encode(answer))
             return 0
-        if kind == "local":  # from a service composed with this one: the object itself
+        if kind == "object":  # handed over by a composed service, or decoded as it arrived
             msg = payload
         else:
             try:

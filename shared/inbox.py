@@ -19,8 +19,8 @@ from typing import Any
 from .journal import Journal
 
 Item = tuple[str, Any, Any, int]
-"""(kind "msg", "local", "query" or "alive", message type, payload (a "local" one: the message
-itself, handed over by a composed service), journal record number or 0)."""
+"""(kind "msg", "object", "query" or "alive", message type, payload (an "object" one: the message
+itself, handed over by a composed service or decoded as it arrived), journal record number or 0)."""
 
 
 class JournalledInbox:
@@ -43,9 +43,11 @@ class JournalledInbox:
         """Journal every message from now on, as it is handled or ``on_arrival``."""
         self.journal, self.on_arrival = journal, on_arrival
 
-    def arrive(self, cls: type, payload: bytes) -> None:
+    def arrive(self, cls: type, payload: bytes, msg: object = None) -> None:
         """Runs on a zenoh thread: journal the message if it is journalled as it comes, and
-        queue it (journal and inbox in one order: zenoh may call back on several threads)."""
+        queue it (journal and inbox in one order: zenoh may call back on several threads);
+        ``msg``: the payload already decoded, which the loop then takes instead of the bytes."""
+        kind, what = ("msg", payload) if msg is None else ("object", msg)
         if self.on_arrival and self.journal is not None and self.write_error is None:
             with self._lock:
                 try:
@@ -53,9 +55,9 @@ class JournalledInbox:
                 except OSError as exc:  # the node's loop raises it (an exception here would die with the thread)
                     self.write_error = exc
                 else:
-                    self.put(("msg", cls, payload, self.journal.written))
+                    self.put((kind, cls, what, self.journal.written))
         else:
-            self.put(("msg", cls, payload, 0))
+            self.put((kind, cls, what, 0))
 
     def put(self, item: Item) -> None:
         """Into the inbox, from a zenoh thread; a full inbox drops it, counted."""
