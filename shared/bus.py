@@ -305,7 +305,8 @@ class ZenohBus:
             self._publishers[cls] = pub
         trace = self.trace
         if trace is None:
-            pub.put(codec.encode(msg))
+            payload = codec.encode(msg)
+            pub.put(payload)
         else:
             start = time.perf_counter_ns()
             payload = codec.encode(msg)
@@ -313,18 +314,19 @@ class ZenohBus:
             pub.put(payload)
             self._traced(("publish", cls.__name__, getattr(msg, "t", -1), start, encoded, time.perf_counter_ns()))
         if self.handoff is not None and cls in self.handoff.carries:
-            self.handoff.deliver(self, msg)
+            self.handoff.deliver(self, msg, payload)
         self.stats["published"] += 1
 
     def wants(self, cls: type) -> bool:
         """Whether a handler here takes messages of ``cls`` (the hand-off asks)."""
         return cls in self._handlers
 
-    def hand(self, msg: object) -> None:
-        """A message of a service composed with this one, as the object it is: queued like one
-        from zenoh (no bytes, no decode; the window, the run check and the journal as for any)."""
+    def hand(self, msg: object, payload: bytes | None = None) -> None:
+        """A message of a service composed with this one, as the object it is, with the bytes
+        its sender encoded it to (for the journal): queued like one from zenoh (no decode; the
+        window, the run check and the journal as for any)."""
         arrived = time.perf_counter_ns() if self.trace is not None else 0
-        self.inbox.put(("object", type(msg), msg, 0))
+        self.inbox.put(("object", type(msg), (msg, payload), 0))
         if self.trace is not None:
             self._traced(("arrive", type(msg).__name__, getattr(msg, "t", -1), arrived, time.perf_counter_ns()))
 
@@ -430,7 +432,7 @@ class ZenohBus:
         start = time.perf_counter_ns()
         n = self._deliver_one(item)
         if item[0] in ("msg", "object"):
-            what = item[2] if item[0] == "msg" else getattr(item[2], "t", -1)
+            what = item[2] if item[0] == "msg" else getattr(item[2][0], "t", -1)
             self._traced(("deliver", item[1].__name__, what, start, time.perf_counter_ns()))
         return n
 
@@ -450,8 +452,9 @@ class ZenohBus:
             answer = self._answers[cls]()
             payload.reply(self.keys.for_type(cls), codec.encode(answer))
             return 0
+        encoded: bytes | None = payload
         if kind == "object":  # handed over by a composed service, or decoded as it arrived
-            msg = payload
+            msg, encoded = payload
         else:
             try:
                 msg = codec.decode(cls, payload)
@@ -461,7 +464,7 @@ class ZenohBus:
         if not self._admit(cls, msg.t) or not self._this_run(msg):
             return 0
         self.stats["received"] += 1
-        self.inject(msg)
+        self.inject(msg, encoded)
         return 1
 
     def _admit(self, cls: type, t: int, replaying: bool = False) -> bool:
@@ -479,8 +482,9 @@ class ZenohBus:
             self._refuse(cls, f"{'replayed_' if replaying else ''}{reason}", detail)
         return refused is None
 
-    def inject(self, msg: object) -> None:
-        self.inbox.handling(msg)
+    def inject(self, msg: object, payload: bytes | None = None) -> None:
+        """``payload``: ``msg``'s bytes as they came (journalled as they are, not encoded again)."""
+        self.inbox.handling(msg, payload)
         for h in self._handlers.get(type(msg), ()):
             h(msg)
 

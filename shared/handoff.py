@@ -28,7 +28,7 @@ class Member(Protocol):
 
     def wants(self, cls: type) -> bool: ...
 
-    def hand(self, msg: object) -> None: ...
+    def hand(self, msg: object, payload: bytes | None = None) -> None: ...
 
 
 class Handoff:
@@ -48,16 +48,17 @@ class Handoff:
         with self._lock:
             self.members = [m for m in self.members if m is not member]
 
-    def deliver(self, sender: Member, msg: Any) -> int:
-        """Hand ``msg`` to every member that takes its type (the sender too); how many.
-        A message that names its sender (``keys.BY_USER``) names the sender's user, as the
-        router's key would."""
+    def deliver(self, sender: Member, msg: Any, payload: bytes | None = None) -> int:
+        """Hand ``msg`` to every member that takes its type (the sender too), with ``payload``,
+        the bytes it was encoded to for zenoh (each member journals them as they are); how
+        many. A message that names its sender (``keys.BY_USER``) names the sender's user, as
+        the router's key would."""
         cls = type(msg)
         if cls in USER_TYPES and msg.user != sender.user:
-            msg = dataclasses.replace(msg, user=sender.user)
+            msg, payload = dataclasses.replace(msg, user=sender.user), None
         n = 0
         for member in self.members:  # a snapshot: join and leave replace the list
             if member.wants(cls):
-                member.hand(msg)
+                member.hand(msg, payload)
                 n += 1
         return n

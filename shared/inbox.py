@@ -20,7 +20,8 @@ from .journal import Journal
 
 Item = tuple[str, Any, Any, int]
 """(kind "msg", "object", "query" or "alive", message type, payload (an "object" one: the message
-itself, handed over by a composed service or decoded as it arrived), journal record number or 0)."""
+itself, handed over by a composed service or decoded as it arrived, with its bytes or None),
+journal record number or 0)."""
 
 
 class JournalledInbox:
@@ -47,7 +48,7 @@ class JournalledInbox:
         """Runs on a zenoh thread: journal the message if it is journalled as it comes, and
         queue it (journal and inbox in one order: zenoh may call back on several threads);
         ``msg``: the payload already decoded, which the loop then takes instead of the bytes."""
-        kind, what = ("msg", payload) if msg is None else ("object", msg)
+        kind, what = ("msg", payload) if msg is None else ("object", (msg, payload))
         if self.on_arrival and self.journal is not None and self.write_error is None:
             with self._lock:
                 try:
@@ -78,10 +79,14 @@ class JournalledInbox:
         if record:
             self._delivered = record
 
-    def handling(self, msg: object) -> None:
-        """The loop is about to hand ``msg`` to its handlers: journal it now, unless it was as it came."""
+    def handling(self, msg: object, payload: bytes | None = None) -> None:
+        """The loop is about to hand ``msg`` to its handlers: journal it now (``payload``: its
+        bytes as they came, journalled as they are), unless it was as it came."""
         if self.journal is not None and not self.on_arrival:
-            self.journal.append(msg)
+            if payload is None:
+                self.journal.append(msg)
+            else:
+                self.journal.append_bytes(type(msg), payload)
 
     @property
     def handled_upto(self) -> int:
