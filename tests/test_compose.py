@@ -162,29 +162,6 @@ def ends_as_run(ps: ProcessSet, args: tuple[str, ...]) -> dict:
     return inproc
 
 
-@pytest.mark.integration
-@pytest.mark.parametrize("compose", ["host", SPLIT])
-def test_a_composed_lockstep_set_ends_as_the_in_process_run(tmp_path, compose):
-    args = ("--steps", "500", "--seed", "2", "--scenario", "full", "--condition", "interactive")
-    ps = composed_set(tmp_path, compose, args)
-    try:
-        assert ps.wait(180) == 0, ps.output()
-    finally:
-        ps.kill()
-    programs = {p.stem for p in (ps.run_dir / "logs").glob("*.log")} - {"up", "supervisord", "deadman"}
-    assert programs == {
-        "router",
-        "recorder",
-        *compose.replace("host", "world+fusion+motivation+rewards+action+tutor").split(","),
-    }
-    inproc = ends_as_run(ps, args)
-    assert inproc["tutor_rewards"] > 10
-    # every service still says it is alive on its own, and stopped with its own counts
-    logs = "".join((ps.run_dir / "logs" / f"{p}.log").read_text() for p in programs)
-    for name in ("world", "fusion", "motivation", "rewards", "action", "tutor"):
-        assert f"{name}: stopped (" in logs, name
-
-
 KILLED = [
     ("host", "world+fusion+motivation+rewards+action+tutor"),
     (SPLIT, "world+fusion"),
@@ -197,7 +174,9 @@ KILLED = [
 def test_kill_9_of_a_composed_process_loses_nothing(tmp_path, compose, victim):
     """A composed process killed at a seeded random step: supervisord restarts it, every member
     resumes as it would alone (the world from its checkpoint, the others from their journals),
-    and the run ends exactly as in one process."""
+    and the run ends exactly as in one process: the final pose, every step recorded once, the
+    scripted tutor's rewards counted alike. The composed programs are the set's (each with its
+    log), and every member says it stopped, with its own counts."""
     at = int(np.random.default_rng(len(victim)).integers(100, 400))
     args = ("--steps", "600", "--seed", "2", "--scenario", "full", "--condition", "interactive")
     ps = composed_set(tmp_path, compose, args)
@@ -208,7 +187,14 @@ def test_kill_9_of_a_composed_process_loses_nothing(tmp_path, compose, victim):
     finally:
         ps.kill()
     assert f"exited: {victim} (terminated by SIGKILL" in (ps.run_dir / "logs" / "supervisord.log").read_text()
-    ends_as_run(ps, args)
+    inproc = ends_as_run(ps, args)
+    assert inproc["tutor_rewards"] > 10
+    programs = {p.stem for p in (ps.run_dir / "logs").glob("*.log")} - {"up", "supervisord", "deadman"}
+    host = "world+fusion+motivation+rewards+action+tutor"
+    assert programs == {"router", "recorder", *compose.replace("host", host).split(",")}
+    logs = "".join((ps.run_dir / "logs" / f"{p}.log").read_text() for p in programs)
+    for name in ("world", "fusion", "motivation", "rewards", "action", "tutor"):
+        assert f"{name}: stopped (" in logs, name
 
 
 def test_up_refuses_a_group_that_cannot_be_composed_in_one_line(tmp_path):
@@ -219,3 +205,12 @@ def test_up_refuses_a_group_that_cannot_be_composed_in_one_line(tmp_path):
         "critical path, and journals what arrives as it arrives"
     ]
     assert not (tmp_path / "run").exists()
+
+
+def test_service_refuses_a_group_that_cannot_be_composed_in_one_line():
+    out = run_cli("service", "fusion+router")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "curiobot service: error: router cannot be composed with other services: it has no session to share "
+        "(it is the one the others connect to)"
+    ]

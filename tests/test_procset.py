@@ -198,48 +198,58 @@ def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, co
     assert leftover_processes(str(ps.run_dir)) == []
 
 
-@pytest.mark.parametrize("victim", ["fusion", "motivation", "rewards", "action", "tutor", "recorder"])
-def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp_path, victim):
+@pytest.mark.parametrize(
+    "victims", [("fusion", "rewards", "tutor"), ("motivation", "action", "recorder")], ids="+".join
+)
+def test_services_killed_after_their_checkpoints_replay_only_what_came_since(tmp_path, victims):
     """Each checkpoint of a core starts a new journal generation (motivation: its learner's
     file; the recorder: its state and its segment's length; the others:
-    ``curiobot.shared.checkpoint``): killed late in a run, the service resumes from the
-    checkpoint, replays only the records since, and the run still ends exactly as in one
-    process, the recording holding every step once."""
+    ``curiobot.shared.checkpoint``): killed late in a run, one after another (each once the one
+    before has resumed), each service resumes from its checkpoint, replays only the records
+    since, and the run still ends exactly as in one process, the recording holding every step
+    once. Three victims a run: a run each took the suite 50 s a service."""
     import re
 
     from curiobot.shared.journal import Journal
 
-    args = ("--steps", "2500", "--seed", "3", "--scenario", "full", "--condition", "interactive")
+    args = ("--steps", "3500", "--seed", "3", "--scenario", "full", "--condition", "interactive")
     ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
-    checkpoint = ps.run_dir / ("motivation.npz" if victim == "motivation" else f"{victim}.ckpt")
     try:
         ps.wait_step(1000, timeout=120)
-        # kill just after the next checkpoint (one every 2 s; the set's speed decides how many
-        # records a period holds: 2-5 a step, 700-3,500 at 170-350 steps/s)
-        before = checkpoint.stat().st_mtime_ns if checkpoint.exists() else None
-        deadline = time.monotonic() + 10
-        while not checkpoint.exists() or checkpoint.stat().st_mtime_ns == before:
-            assert ps.proc.poll() is None and time.monotonic() < deadline, ps.output()
-            time.sleep(0.02)
-        os.kill(ps.pid_of(victim), signal.SIGKILL)
+        for victim in victims:
+            checkpoint = ps.run_dir / ("motivation.npz" if victim == "motivation" else f"{victim}.ckpt")
+            log_file = ps.run_dir / "logs" / f"{victim}.log"
+            # kill just after the next checkpoint (one every 2 s; the set's speed decides how many
+            # records a period holds: 2-5 a step, 700-3,500 at 170-350 steps/s)
+            before = checkpoint.stat().st_mtime_ns if checkpoint.exists() else None
+            deadline = time.monotonic() + 10
+            while not checkpoint.exists() or checkpoint.stat().st_mtime_ns == before:
+                assert ps.proc.poll() is None and time.monotonic() < deadline, ps.output()
+                time.sleep(0.02)
+            os.kill(ps.pid_of(victim), signal.SIGKILL)
+            deadline = time.monotonic() + 30
+            while "resumed from" not in log_file.read_text():  # back before the next is killed
+                assert ps.proc.poll() is None and time.monotonic() < deadline, ps.output()
+                time.sleep(0.05)
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
-    log = (ps.run_dir / "logs" / f"{victim}.log").read_text()
-    resumed = re.search(
-        r"resumed from \S+ \((?:(\d+) exemplars; )?journal generation (\d+), (\d+) records to replay", log
-    )
-    assert resumed is not None, log[-2000:]
-    exemplars, generation, replayed = (int(g) if g else None for g in resumed.groups())
-    # resumed from a checkpoint taken after step 1000, replaying only the records since: a
-    # fraction of a second's, against 2,000-5,000 for the first 1,000 steps
-    assert generation is not None and replayed is not None
-    assert generation >= 1 and replayed < 500, log[-2000:]
-    if victim == "motivation":
-        assert exemplars is not None and exemplars >= 900, log[-2000:]
-    # its step window restored with it, not left for the first message to set
-    newest = re.search(r"newest step (\d+)\)", log)
-    assert newest is not None and int(newest.group(1)) >= 1000, log[-2000:]
+    for victim in victims:
+        log = (ps.run_dir / "logs" / f"{victim}.log").read_text()
+        resumed = re.search(
+            r"resumed from \S+ \((?:(\d+) exemplars; )?journal generation (\d+), (\d+) records to replay", log
+        )
+        assert resumed is not None, log[-2000:]
+        exemplars, generation, replayed = (int(g) if g else None for g in resumed.groups())
+        # resumed from a checkpoint taken after step 1000, replaying only the records since: a
+        # fraction of a second's, against 2,000-5,000 for the first 1,000 steps
+        assert generation is not None and replayed is not None
+        assert generation >= 1 and replayed < 500, log[-2000:]
+        if victim == "motivation":
+            assert exemplars is not None and exemplars >= 900, log[-2000:]
+        # its step window restored with it, not left for the first message to set
+        newest = re.search(r"newest step (\d+)\)", log)
+        assert newest is not None and int(newest.group(1)) >= 1000, log[-2000:]
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"]
@@ -249,7 +259,7 @@ def test_a_service_killed_after_its_checkpoints_replays_only_what_came_since(tmp
     assert (summary["collisions"], summary["tutor_rewards_sent"]) == (inproc["collisions"], inproc["tutor_rewards"])
     for name in ("fusion", "motivation", "rewards", "action", "tutor", "recorder"):  # every journal compacted
         journal = Journal(ps.run_dir / "journal" / f"{name}.bin")
-        assert journal.generation >= 1 and journal.count < 2500, name
+        assert journal.generation >= 1 and journal.count < 3500, name
         journal.close()
 
 
