@@ -36,8 +36,10 @@ follows a re-published raw, 0.5 s on), so the router of a lock-step set passes a
 STEP_LIMIT = 1000.0
 """messages a second a session may put on a ``PER_STEP`` topic; the router drops the rest.
 ``bench flood``: 10,000 a second on percepts for 10 s cost a lock-step set 0.64 s at 1,000
-(2.29 s at 2,000; without a limit the set froze for the whole flood and ~6 s after). A set
-whose loop runs faster (services composed in one process) needs a higher one."""
+(2.29 s at 2,000; without a limit the set froze for the whole flood and ~6 s after). It
+holds for composed sets too: each composed service keeps its own session, which puts one
+message a step on each of its keys, and a composed lock-step set makes 255-267 steps a second
+(``bench zenoh``). A set that ran past ~800 steps a second would need a higher one."""
 BY_USER: tuple[str, ...] = ("tutor/reward",)
 """topics whose every key ends with the publishing user (``tutor/reward/person``): in a
 secured set only that user may put there, so the key says who sent a message, not a field."""

@@ -156,34 +156,46 @@ CURIOUS = str(Path(__file__).resolve().parents[1] / "deploy" / "overlays" / "cur
 
 
 @pytest.mark.parametrize(
-    "victim, config",
-    [(v, ()) for v in VICTIMS] + [("action", ("--config", STEADY)), ("motivation", ("--config", CURIOUS))],
-    ids=[*VICTIMS, "action-steady-body", "motivation-curious"],
+    "victims, config",
+    [
+        (("world", "rewards", "recorder"), ()),
+        (("fusion", "action"), ()),
+        (("motivation", "tutor"), ()),
+        (("action",), ("--config", STEADY)),
+        (("motivation",), ("--config", CURIOUS)),
+    ],
+    ids=["world+rewards+recorder", "fusion+action", "motivation+tutor", "action-steady-body", "motivation-curious"],
 )
-def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victim, config):
+def test_kill_9_of_a_service_at_a_random_step_loses_nothing(tmp_path, victims, config):
     """Killed at a seeded random step, every service comes back in the state of a never-killed
     one (the world from its checkpoint, the others by replaying their input journal), so the
     lock-step run ends exactly as the in-process run with the same seed, and the recording
     holds each step once. Under the steady body action also holds commands: the hold resumes;
-    under the curious overlay motivation keeps trend LP's longer histories and a cell's expert."""
+    under the curious overlay motivation keeps trend LP's longer histories and a cell's expert.
+    Several victims a run, each at its own step in a stretch of its own (the loop passes the
+    next stretch only once the one before is back): a run each took the suite ~30 s a service."""
 
     import numpy as np
 
-    at = int(np.random.default_rng(VICTIMS.index(victim)).integers(100, 500))
+    stretch = 450 // len(victims)
+    rng = np.random.default_rng(VICTIMS.index(victims[0]))
+    steps = [100 + i * stretch + int(rng.integers(0, stretch - 20)) for i in range(len(victims))]
     args = ("--steps", "700", "--seed", "2", "--scenario", "full", "--condition", "interactive", *config)
     ps = ProcessSet(tmp_path, "--mode", "lockstep", "--tutor", "auto", *args)
     try:
-        ps.wait_step(at)
-        os.kill(ps.pid_of(victim), signal.SIGKILL)
+        for victim, at in zip(victims, steps, strict=True):
+            ps.wait_step(at)
+            os.kill(ps.pid_of(victim), signal.SIGKILL)
         assert ps.wait(180) == 0, ps.output()
     finally:
         ps.kill()
     sup_log = (ps.run_dir / "logs" / "supervisord.log").read_text()
-    assert f"exited: {victim} (terminated by SIGKILL" in sup_log
+    for victim in victims:
+        assert f"exited: {victim} (terminated by SIGKILL" in sup_log
     inproc = json.loads(run_cli("run", *args, "--json").stdout)
     world = json.loads((ps.run_dir / "world.json").read_text())
     assert world["t"] == inproc["steps"]
-    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"], f"killed at step {at}"
+    assert [round(v, 6) for v in world["pose"]] == inproc["final_pose"], f"killed at steps {steps}"
     assert rerun_verify(ps.run_dir / "recording.rrd").returncode == 0
     assert recorded_steps(ps.run_dir / "recording.rrd") == list(range(inproc["steps"] + 1))  # each step once
     summary = json.loads(run_cli("report", str(ps.run_dir / "recording.rrd"), "--json").stdout)
