@@ -11,12 +11,19 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from stable_baselines3.common.logger import Logger
 
 import curiobot.env  # noqa: F401 (registers the ids)
 from curiobot.benchmarks import exploration
 from curiobot.curious import CountBonus, CuriosityWrapper
 
 pytestmark = pytest.mark.integration  # torch and real PPO updates: seconds, not milliseconds
+
+
+def quiet(model: PPO) -> PPO:
+    """No logger output: SB3's default one made an empty /tmp/SB3-<time> folder a run."""
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def _params(model: PPO) -> np.ndarray:
@@ -30,7 +37,7 @@ def test_ppo_trains_a_few_thousand_steps_on_the_pioneer_env(wrap):
     if wrap is not None:
         env = wrap(env, seed=0)
     sb3_check_env(env, warn=False)
-    model = PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=2, seed=0, device="cpu")
+    model = quiet(PPO("MlpPolicy", env, n_steps=512, batch_size=64, n_epochs=2, seed=0, device="cpu"))
     before = _params(model)
     model.learn(total_timesteps=2048)
     assert model.num_timesteps == 2048
@@ -45,7 +52,7 @@ def test_the_same_seed_trains_the_same_policy_with_a_bonus():
 
     def trained() -> np.ndarray:
         env = CountBonus(gymnasium.make("MountainCar-v0"))
-        model = PPO("MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=2, seed=5, device="cpu")
+        model = quiet(PPO("MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=2, seed=5, device="cpu"))
         model.learn(total_timesteps=512)
         return _params(model)
 

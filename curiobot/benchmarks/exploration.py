@@ -90,6 +90,7 @@ def train(task: str, bonus: str, seed: int, steps: int, weight: float = DEFAULT_
     """One PPO run, its bonus (of ``weight``) wrapped over the tracker; seeded throughout."""
     import torch  # heavy (curiobot[rl]): only the bench's worker processes load it
     from stable_baselines3 import PPO  # heavy (curiobot[rl], torch)
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(1)
     start = time.perf_counter()
@@ -100,6 +101,7 @@ def train(task: str, bonus: str, seed: int, steps: int, weight: float = DEFAULT_
     elif bonus == "count":
         env = CountBonus(tracker, seed=seed, weight=weight)
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's own made an empty /tmp/SB3-<time> a run
     model.learn(total_timesteps=steps)
     goal = tracker.first_goal is not None
     seconds = round(time.perf_counter() - start, 1)
