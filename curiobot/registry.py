@@ -121,8 +121,9 @@ class ServiceSpec:
     steps_when: Callable[[RunConfig], bool] | None = None
     """its ``PER_STEP`` keys are put once every step only when this holds (None: always): the
     scripted tutor's verdict, only while it judges every step."""
-    composable: bool = True
-    """may share a process with other services (``up --compose``; ``curiobot.shared.handoff``)."""
+    alone: str = ""
+    """why it never shares a process with other services (``up --compose``, as the refusal
+    says it); empty: it may (``curiobot.shared.handoff``)."""
     chain: tuple[str, ...] = ()
     """on a lock-step step's critical path: the key suffixes of step t whose later arrival
     starts its answer (its first ``publishes``; the loop's driver answers step t + 1), as
@@ -130,6 +131,10 @@ class ServiceSpec:
 
     def wanted(self, cfg: RunConfig) -> bool:
         return self.when is None or self.when(cfg)
+
+    @property
+    def composable(self) -> bool:
+        return not self.alone
 
 
 def _world(cfg: RunConfig, seeds: Seeds) -> Service:
@@ -243,7 +248,14 @@ def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
 
 
 SPECS: tuple[ServiceSpec, ...] = (
-    ServiceSpec("router", _router_node, priority=1, holds_token=False, needs_bus=False, composable=False),
+    ServiceSpec(
+        "router",
+        _router_node,
+        priority=1,
+        holds_token=False,
+        needs_bus=False,
+        alone="it has no session to share (it is the one the others connect to)",
+    ),
     ServiceSpec(
         "world",
         _world_node,
@@ -326,7 +338,7 @@ SPECS: tuple[ServiceSpec, ...] = (
         serves_live=True,
         journals_arrivals=True,
         acks_steps=True,
-        composable=False,
+        alone="it runs niced, off the loop's critical path, and journals what arrives as it arrives",
         publishes=("recorded",),
         chain=("motor",),
     ),
@@ -334,11 +346,6 @@ SPECS: tuple[ServiceSpec, ...] = (
 BY_NAME: dict[str, ServiceSpec] = {s.name: s for s in SPECS}
 
 
-NOT_COMPOSABLE: dict[str, str] = {
-    "router": "it has no session to share (it is the one the others connect to)",
-    "recorder": "it runs niced, off the loop's critical path, and journals what arrives as it arrives",
-}
-"""why a service runs alone (``ServiceSpec.composable``), as ``up --compose`` says it."""
 HOST = "host"
 """``up --compose host``: every composable service of the set in one process."""
 
@@ -354,7 +361,7 @@ def group(text: str) -> tuple[ServiceSpec, ...]:
     if len(members) > 1:
         for s in members:
             if not s.composable:
-                raise ConfigError(f"{s.name} cannot be composed with other services: {NOT_COMPOSABLE[s.name]}")
+                raise ConfigError(f"{s.name} cannot be composed with other services: {s.alone}")
     return tuple(s for s in SPECS if s in members)
 
 

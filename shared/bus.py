@@ -235,8 +235,6 @@ class ZenohBus:
         self.handoff = handoff
         """the services composed with this one (None: none): what the hand-off carries goes
         between them in-process, and never through this session."""
-        if handoff is not None:
-            handoff.join(self)
         self.inbox = JournalledInbox(inbox, self.stats)
         """what zenoh's threads hand to the loop, and the journal beside it."""
         self.window = StepWindow(ahead)
@@ -259,6 +257,8 @@ class ZenohBus:
         self.run = run
         """the run this bus belongs to (``up``'s token, ``Control.run``): every ``Control`` it
         publishes carries it, and one that names another run is refused (empty: no check)."""
+        if handoff is not None:
+            handoff.join(self)  # once it can take what it is handed
 
     def keep_journal(self, journal: Journal, on_arrival: bool = False) -> None:
         """Append every message this bus delivers to ``journal`` first: as it is handled, or
@@ -333,16 +333,14 @@ class ZenohBus:
     def subscribe(self, cls: type, handler: Handler) -> None:
         if any(c is cls for c, _ in self._polled):
             raise ValueError(f"{cls.__name__} is already subscribed polled")
-        if cls not in self._handlers and self.handoff is not None and cls in self.handoff.carries:
-            self._handlers[cls] = []  # from the services composed with this one, never from zenoh
-        elif cls not in self._handlers:
+        if cls not in self._handlers:
             self._handlers[cls] = []
+            if self.handoff is None or cls not in self.handoff.carries:  # carried: from its group, never zenoh
 
-            def on_sample(sample: Any, c: type = cls) -> None:
-                self._enqueue(c, sample)
+                def on_sample(sample: Any, c: type = cls) -> None:
+                    self._enqueue(c, sample)
 
-            sub = self.session.declare_subscriber(self.keys.subscribe_key(cls), on_sample)
-            self._keep.append(sub)
+                self._keep.append(self.session.declare_subscriber(self.keys.subscribe_key(cls), on_sample))
         self._handlers[cls].append(handler)
 
     def subscribe_polled(self, cls: type, handler: Handler, keep: int = 100_000) -> None:

@@ -25,6 +25,7 @@ HEAVY = {
     "distributed",
     "torch",
     "stable_baselines3",
+    "stable_baselines3.common.logger",
 }
 """heavy optional dependencies that may be imported inside a function (each with a reason)."""
 

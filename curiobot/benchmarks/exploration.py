@@ -90,7 +90,7 @@ def train(task: str, bonus: str, seed: int, steps: int, weight: float = DEFAULT_
     """One PPO run, its bonus (of ``weight``) wrapped over the tracker; seeded throughout."""
     import torch  # heavy (curiobot[rl]): only the bench's worker processes load it
     from stable_baselines3 import PPO  # heavy (curiobot[rl], torch)
-    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.logger import Logger  # heavy (curiobot[rl], torch)
 
     torch.set_num_threads(1)
     start = time.perf_counter()

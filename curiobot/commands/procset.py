@@ -150,7 +150,7 @@ def stop_phases(names: Iterable[str]) -> list[list[str]]:
     return [[n for n in order if phase[n] == p] for p in sorted(set(phase.values()))]
 
 
-ROUTER = next(s.name for s in SPECS if not s.needs_bus)  # never composed (``ServiceSpec.composable``)
+ROUTER = next(s.name for s in SPECS if not s.needs_bus)  # never composed (``ServiceSpec.alone``)
 """the set's program that listens on the port: the one service with no session of its own."""
 
 
