@@ -192,6 +192,8 @@ def test_kill_9_of_a_composed_process_loses_nothing(tmp_path, compose, victim):
     programs = {p.stem for p in (ps.run_dir / "logs").glob("*.log")} - {"up", "supervisord", "deadman"}
     host = "world+fusion+motivation+rewards+action+tutor"
     assert programs == {"router", "recorder", *compose.replace("host", host).split(",")}
+    banner = next(line for line in ps.output().splitlines() if line.startswith("  processes"))
+    assert {p.strip(",") for p in banner.split()[1 : len(programs) + 1]} == programs  # up says what runs where
     logs = "".join((ps.run_dir / "logs" / f"{p}.log").read_text() for p in programs)
     for name in ("world", "fusion", "motivation", "rewards", "action", "tutor"):
         assert f"{name}: stopped (" in logs, name

@@ -240,7 +240,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     (run_dir / RUN_FILE).write_text(
         json.dumps({**run, "mode": args.mode, "steps": args.steps, "run_id": run_id}) + "\n"
     )
-    _banner(args, cfg, tutor, run_dir, secure)
+    _banner(args, cfg, tutor, run_dir, secure, specs)
     viewer = None
     if live_port is not None:
         viewer, lines = start_viewer(live_port, run_dir, args.web_port)
@@ -348,7 +348,9 @@ def _secure(args: argparse.Namespace, run_dir: Path) -> Path | None:
     return secure
 
 
-def _banner(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path, secure: Path | None) -> None:
+def _banner(
+    args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path, secure: Path | None, specs: list[Program]
+) -> None:
     print(
         f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
         + (f", {args.steps} steps" if args.steps else "")
@@ -360,6 +362,8 @@ def _banner(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path,
         print(f"  access         secured: every session logs in, each user puts only on its own keys ({secure})")
     print(f"  recording      {run_dir / 'recording.rrd'}  (view: rerun {run_dir / 'recording.rrd'})")
     print(f"  service logs   {run_dir / 'logs'}/")
+    if args.compose:
+        print(f"  processes      {', '.join(p.name for p in specs)}  (--compose: a group's services in one process)")
     if cfg.condition == "interactive" and tutor == "person":
         print(
             f"  tutor          .venv/bin/curiobot tutor   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
