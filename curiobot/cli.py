@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
+import os
 import sys
 
 from curiobot.benchmarks import command as bench
@@ -68,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"curiobot {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `curiobot report … | head`: the reader left, not an error
+        # what is still buffered for the closed pipe goes nowhere, at exit too (Python's recipe)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         if exc.filename is None:  # not about a file: a bug to see whole
             raise
@@ -75,9 +80,6 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
-    except BrokenPipeError:  # e.g. `curiobot report … | head`: the reader left, not an error
-        sys.stdout = None  # no flush at exit into the closed pipe
-        return 0
 
 
 if __name__ == "__main__":

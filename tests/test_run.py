@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 
 import pytest
 
 from curiobot.runner import TIMING_FIELDS
-from tests.conftest import run_cli
+from tests.conftest import CURIOBOT, ROOT, run_cli
 
 
 def summary(*args: str) -> dict:
@@ -253,6 +255,20 @@ def test_a_scenario_and_a_world_of_ones_own_run_by_path_in_process_and_as_a_set(
     (tmp_path / "bad_world.toml").write_text(scenario.replace("worlds/my_rooms.toml", "worlds/nope.toml"))
     bad = run_cli("run", "--scenario", str(tmp_path / "bad_world.toml"), "--steps", "5")
     assert bad.returncode == 2 and "world file" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_reader_that_left_the_pipe_is_no_error():
+    """``curiobot run --json | head -c 0``: the reader has gone before anything is written,
+    and the command ends quietly (no traceback, status 0), as ``cat`` into a closed pipe."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        out = subprocess.run(
+            [*CURIOBOT, "run", "--steps", "5", "--json"], stdout=write, stderr=subprocess.PIPE, text=True, cwd=ROOT
+        )
+    finally:
+        os.close(write)
+    assert (out.returncode, out.stderr) == (0, "")
 
 
 def test_version_is_the_installed_packages():
