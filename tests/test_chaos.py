@@ -47,3 +47,23 @@ def test_twenty_faults_over_a_lockstep_run_end_as_the_in_process_run():
     }
     assert figures["killed"] >= 5 and figures["recovery_s_max"] is not None
     assert figures["replay"] == "curiobot chaos --seed 0 --faults 20 --steps 3000 --scenario full"
+
+
+@pytest.mark.integration
+def test_faults_over_a_composed_set_end_as_the_in_process_run():
+    """The same faults over ``up --compose host``: a kill, a stop or a burst on any loop service
+    strikes the one process they share (once, however many of its services a burst names),
+    floods and forgeries meet members that take a carried key only from their group."""
+    done = run_cli(
+        "chaos", "--seed", "3", "--faults", "10", "--steps", "2000", "--compose", "host", "--json", timeout=900
+    )
+    assert done.returncode == 0, done.stderr
+    figures = json.loads(done.stdout)
+    assert figures["ended_as_in_process"] and figures["mismatches"] == []
+    assert figures["killed"] >= 2 and figures["by_kind"].get("forge", 0) + figures["by_kind"].get("flood", 0) >= 1
+    assert figures["replay"].endswith("--scenario full --compose host")
+
+
+def test_a_composition_chaos_cannot_run_is_one_line():
+    done = run_cli("chaos", "--compose", "world+recorder")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "recorder cannot be composed" in done.stderr

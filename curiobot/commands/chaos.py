@@ -43,7 +43,7 @@ import numpy as np
 from curiobot.commands.flags import count_int, deploy_arg, positive_int, seed_int
 from curiobot.commands.ports import free_port
 from curiobot.commands.supervisor import Supervisor
-from curiobot.registry import SPECS
+from curiobot.registry import SPECS, composition
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load, summarise
@@ -217,8 +217,12 @@ class Chaos:
         port: int,
         scenario: str = "full",
         out=print,  # noqa: ANN001
+        compose: str | None = None,
     ) -> None:
+        """``compose``: the set's ``up --compose`` (a fault on a service then strikes the process
+        it shares with its group)."""
         self.seed, self.steps, self.run_dir, self.port, self.out = seed, steps, run_dir, port, out
+        self.compose = compose
         cfg = load_run_config(scenario=scenario, condition="interactive", seed=seed)
         self.inproc = run(cfg, steps).summary()
         """the reference: the in-process run with the same seed (it may end at the goal before
@@ -239,6 +243,7 @@ class Chaos:
         log = open(self.run_dir.parent / f"{self.run_dir.name}-up.out", "w")
         command = [sys.executable, "-m", "curiobot", "up", "--mode", "lockstep", "--tutor", "auto", *self.args]
         command += ["--run-dir", str(self.run_dir), "--port", str(self.port), "--progress-every", "60"]
+        command += ["--compose", self.compose] if self.compose else []
         up = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             self._strike_all(up)
@@ -295,16 +300,24 @@ class Chaos:
             time.sleep(0.02)
 
     def _pid(self, name: str) -> int:
+        """The pid of the process ``name`` runs in (its own, or its composed group's), 0 if
+        it is not running."""
         try:
-            info = Supervisor(self.run_dir).call("getProcessInfo", name)
+            link = Supervisor(self.run_dir)
+            program = next((p for p in link.processes() or {} if name in p.split("+")), name)
+            info = link.call("getProcessInfo", program)
         except Exception:  # supervisord busy or restarting it: the fault finds nothing to strike
             return 0
         return int(info["pid"]) if info.get("statename") == "RUNNING" else 0
 
     def _strike(self, fault: Fault) -> None:
         if fault.kind in ("kill", "burst", "stop"):
+            struck: set[int] = set()
             for name in fault.targets:
                 pid = self._pid(name)
+                if pid and pid in struck:  # composed with a target struck already: the same process
+                    continue
+                struck.add(pid)
                 if not pid:
                     self.outcome.skipped.append(f"{fault.describe()}: {name} was not running")
                     continue
@@ -388,20 +401,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--run-dir", default=None, help="keep the set's run directory here (default: a temporary one, kept on failure)"
     )
+    p.add_argument(
+        "--compose",
+        default=None,
+        metavar="GROUPS",
+        help="strike a composed set (`up --compose`: groups such as world+fusion,motivation+rewards+action, or "
+        "host); a fault on a service strikes the process of its group",
+    )
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.set_defaults(func=cmd_chaos)
 
 
 def cmd_chaos(args: argparse.Namespace) -> int:
+    if args.compose:
+        composition(args.compose)  # a group that cannot be: one line, before anything starts
     kept = args.run_dir is not None
     parent = Path(args.run_dir).resolve().parent if kept else Path(tempfile.mkdtemp(prefix="curiobot-chaos-"))
     run_dir = Path(args.run_dir).resolve() if kept else parent / "run"
     parent.mkdir(parents=True, exist_ok=True)
     out = (lambda *a, **k: None) if args.json else print
     out(f"curiobot chaos: seed {args.seed}, {args.faults} faults over {args.steps} lock-step steps ({run_dir})")
-    outcome = Chaos(args.seed, args.faults, args.steps, run_dir, free_port(), args.scenario, out=out).go()
+    outcome = Chaos(
+        args.seed, args.faults, args.steps, run_dir, free_port(), args.scenario, out=out, compose=args.compose
+    ).go()
     figures = {"scenario": args.scenario, **outcome.figures()}
     replay = f"curiobot chaos --seed {args.seed} --faults {args.faults} --steps {args.steps} --scenario {args.scenario}"
+    replay += f" --compose {args.compose}" if args.compose else ""
     if args.json:
         print(json.dumps({**figures, "replay": replay}))
     else:
