@@ -350,11 +350,24 @@ HOST = "host"
 """``up --compose host``: every composable service of the set in one process."""
 
 
+JOIN = "+"
+"""what joins the services of a composed program's name (``world+fusion``)."""
+
+
+def program_name(members: tuple[ServiceSpec, ...]) -> str:
+    return JOIN.join(s.name for s in members)
+
+
+def named_in(program: str) -> list[str]:
+    """The service names a program's name holds, as written (unchecked: ``group`` checks)."""
+    return [n.strip() for n in program.split(JOIN)]
+
+
 def group(text: str) -> tuple[ServiceSpec, ...]:
     """The services a program runs: one service (``world``) or a composed group
     (``world+fusion``), in registry order; a name that is no service, a service named twice
     and a service that cannot share a process are one-line ConfigErrors."""
-    names = [n.strip() for n in text.split("+")]
+    names = named_in(text)
     members = [spec(n) for n in names]
     if len(set(names)) != len(names):
         raise ConfigError(f"group {text!r} names a service twice")

@@ -43,7 +43,7 @@ import numpy as np
 from curiobot.commands.flags import count_int, deploy_arg, positive_int, seed_int
 from curiobot.commands.ports import free_port
 from curiobot.commands.supervisor import Supervisor
-from curiobot.registry import SPECS, composition
+from curiobot.registry import SPECS, composition, named_in
 from curiobot.runner import run
 from curiobot.services.recorder import entities as E
 from curiobot.services.recorder.reader import load, summarise
@@ -304,7 +304,7 @@ class Chaos:
         it is not running."""
         try:
             link = Supervisor(self.run_dir)
-            program = next((p for p in link.processes() or {} if name in p.split("+")), name)
+            program = next((p for p in link.processes() or {} if name in named_in(p)), name)
             info = link.call("getProcessInfo", program)
         except Exception:  # supervisord busy or restarting it: the fault finds nothing to strike
             return 0

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from curiobot.commands.service import WRITE_FAILED
 from curiobot.commands.supervisor import GONE, Supervisor, socket_for
-from curiobot.registry import BY_NAME, SPECS, ServiceSpec, composition
+from curiobot.registry import BY_NAME, SPECS, ServiceSpec, composition, named_in, program_name
 from curiobot.shared.config import RunConfig
 
 log = logging.getLogger("curiobot.up")
@@ -30,7 +30,7 @@ class Program:
     @property
     def name(self) -> str:
         """the program's name: its services joined by ``+`` (``curiobot service`` takes it)."""
-        return "+".join(s.name for s in self.members)
+        return program_name(self.members)
 
     @property
     def priority(self) -> int:
@@ -141,12 +141,13 @@ def supervisor_conf(
 def stop_phases(names: Iterable[str]) -> list[list[str]]:
     """The programs of a set (``Program.name``) in the order they stop: a program's phase is
     its earliest service's (``stop_phase``; registry order within a phase)."""
-    phase = {}
+    phase, first = {}, {}
     for name in names:
-        members = [BY_NAME[n] for n in name.split("+") if n in BY_NAME]
+        members = [BY_NAME[n] for n in named_in(name) if n in BY_NAME]
         if members:
             phase[name] = min(stop_phase(s) for s in members)
-    order = sorted(phase, key=lambda n: min(SPECS.index(BY_NAME[m]) for m in n.split("+") if m in BY_NAME))
+            first[name] = min(SPECS.index(s) for s in members)
+    order = sorted(phase, key=first.__getitem__)
     return [[n for n in order if phase[n] == p] for p in sorted(set(phase.values()))]
 
 
