@@ -10,7 +10,7 @@ No other file lists the services or branches on a service's name.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -37,7 +37,7 @@ from curiobot.shared.config import ConfigError, FusionConfig, RunConfig
 from curiobot.shared.keys import PER_STEP, TOPICS, flood_limits
 from curiobot.shared.node import Node, Service
 from curiobot.shared.router import run_router
-from curiobot.shared.secure import OBSERVER, access_control
+from curiobot.shared.secure import OBSERVER, access_control, read_credentials, robot_user
 from curiobot.shared.seeding import service_seeds
 
 Seeds = dict[str, np.random.SeedSequence]
@@ -242,7 +242,8 @@ def _router_node(service: Service | None, ctx: NodeContext) -> Runnable:
         def run(self) -> int:
             listen = list(ctx.listen) if ctx.listen else None
             limits = flood_limits() if ctx.mode in LIMITED else None
-            return run_router(ctx.zenoh_file, listen, secure=ctx.secure, acl=access_list(), limits=limits)
+            users = read_credentials(ctx.secure) if ctx.secure else ()  # a fleet's robot users among them
+            return run_router(ctx.zenoh_file, listen, secure=ctx.secure, acl=access_list(users), limits=limits)
 
     return Router()
 
@@ -434,12 +435,22 @@ PERSON_PUTS: tuple[str, ...] = ("tutor/reward",)
 scripted tutor's verdicts, ``tutor/seen``, nor its rewards, ``tutor/reward/tutor``)."""
 
 
-def access_list() -> dict[str, Any]:
-    """The router's access-control list of a secured set, from what each service publishes."""
+def access_list(users: Iterable[str] = ()) -> dict[str, Any]:
+    """The router's access-control list of a secured set, from what each service publishes;
+    a fleet's robot users among ``users`` (``r1.action``) each on their own robot's keys."""
     return access_control(
         {s.name: s.publishes for s in SPECS if s.needs_bus} | {m.PERSON_USER: PERSON_PUTS, OBSERVER: ()},
         {s.name: s.answers_on for s in SPECS if s.answers_on},
+        tuple(users),
     )
+
+
+def fleet_users(robots: Iterable[str]) -> tuple[str, ...]:
+    """The users of a secured fleet: the router, each robot's own user of each service
+    (``r1.action``: its robot's keys only), and ``person`` and ``observer``, who may reward
+    and look at every robot (a tutor chooses a robot with ``--robot``)."""
+    own = tuple(robot_user(r, s.name) for r in robots for s in SPECS if s.needs_bus)
+    return ("router", *own, m.PERSON_USER, OBSERVER)
 
 
 def spec(name: str) -> ServiceSpec:

@@ -229,7 +229,8 @@ class ZenohBus:
         self.keys = keys or Keys()
         self.user = user
         """who this session publishes as: the last chunk of its keys under ``keys.BY_USER``
-        (in a secured set, the user it logged in as; the router lets it put on no other)."""
+        (in a secured set, the role of the user it logged in as, ``tutor`` for ``tutor`` or a
+        fleet's ``r1.tutor``; the router lets it put on no other)."""
         self.stats: Counter[str] = Counter()
         self.session: Any = zenoh.open(config if config is not None else zenoh_config())
         self.handoff = handoff
@@ -651,12 +652,15 @@ def open_zenoh_bus(
     ahead: int | None = None,
     run: str = "",
     handoff: Handoff | None = None,
+    login: str | None = None,
 ) -> ZenohBus:
     """A session from a config file and endpoints, retrying for ``wait`` seconds (a service
     may start before its router); an unreachable router is then a one-line ConfigError.
-    With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``user``; a
-    router that is there but refuses the login is a one-line ConfigError at once. ``ahead``,
-    ``run`` and ``handoff``: the bus's step window, run and composed peers (``ZenohBus``)."""
+    With ``secure`` (a directory of ``curiobot secure init``) it logs in as ``login`` (default
+    ``user``: a fleet's robot user, ``r1.tutor``, still puts as ``tutor``); a router that is
+    there but refuses the login is a one-line ConfigError at once. ``ahead``, ``run`` and
+    ``handoff``: the bus's step window, run and composed peers (``ZenohBus``)."""
+    login = login or user
     deadline = time.monotonic() + wait
     refused_since: float | None = None
     while True:
@@ -666,7 +670,7 @@ def open_zenoh_bus(
             raise ConfigError(str(exc)) from None
         endpoints = connect or json.loads(conf.get_json("connect/endpoints"))
         if secure is not None:
-            secure_client(conf, Path(secure), user, endpoints)
+            secure_client(conf, Path(secure), login, endpoints)
         try:
             return ZenohBus(Keys(robot), conf, inbox=inbox, user=user, ahead=ahead, run=run, handoff=handoff)
         except zenoh.ZError as exc:  # nothing listening there (yet), or a refused login
@@ -679,7 +683,7 @@ def open_zenoh_bus(
             # a router that is starting may accept connections before it takes sessions: a
             # refusal counts once it lasts REFUSED_FOR (or when there is no time to wait)
             if refused_since is not None and (now - refused_since >= REFUSED_FOR or now >= deadline):
-                how = f"as user {user!r} with {Path(secure) / CREDENTIALS}" if secure else "without credentials"
+                how = f"as user {login!r} with {Path(secure) / CREDENTIALS}" if secure else "without credentials"
                 raise ConfigError(
                     f"the router at {where} refused this session {how}: wrong or missing credentials "
                     "(a secured set needs --secure DIR), or tcp/ where the router speaks tls/"

@@ -15,7 +15,9 @@ The access-control list is built from what each user may publish (the registry k
 and is inserted into the router's session: default deny; every authenticated user may
 subscribe, query and receive under ``curiobot/**``; each may put only on its own keys
 and declare only its own liveliness token; only a service that answers queries may
-declare a queryable and reply, on its own keys.
+declare a queryable and reply, on its own keys. In a fleet (``up --robots``) each robot's
+services have users of their own, ``<robot>.<service>`` (``robot_user``), whose keys are
+those of their robot alone: robot A's action cannot put on robot B's motor key.
 """
 
 from __future__ import annotations
@@ -39,6 +41,29 @@ ROOT = "curiobot"
 """every key of every robot is under ``curiobot/<robot>/``."""
 OBSERVER = "observer"
 """the user of the tools that only look: ``up``'s progress, ``status``, ``topic``."""
+ROBOT_USER = "."
+"""what joins a robot id and a service in a fleet's user (``r1.action``): that user may put
+only on the keys of its own robot (a plain ``action`` on every robot's)."""
+
+
+def robot_user(robot: str, role: str) -> str:
+    """The user a service of ``robot`` logs in as in a fleet (``up --robots``)."""
+    return f"{robot}{ROBOT_USER}{role}"
+
+
+def role_of(user: str) -> tuple[str, str]:
+    """A user's robot and role: ``r1.action`` -> ("r1", "action"); ``action`` -> ("*", "action"),
+    the role on every robot (service names hold no dot; a robot id may)."""
+    robot, sep, role = user.rpartition(ROBOT_USER)
+    return (robot, role) if sep and robot else ("*", user)
+
+
+def login_of(folder: Path, robot: str, role: str) -> str:
+    """Who a session of ``role`` for ``robot`` logs in as with the credentials in ``folder``:
+    the robot's own user when they have one (a fleet's), else the role's."""
+    users = read_credentials(folder)
+    own = robot_user(robot, role)
+    return own if own in users else role
 
 
 def read_credentials(folder: Path) -> dict[str, str]:
@@ -133,15 +158,15 @@ def _is_ip(text: str) -> bool:
     return False
 
 
-def _any_robot(suffix: str) -> str:
-    """The key expression of a topic suffix for every robot id."""
-    return f"{ROOT}/*/{suffix}"
+def _on(robot: str, suffix: str) -> str:
+    """The key expression of a topic suffix for one robot id (``*``: every robot's)."""
+    return f"{ROOT}/{robot}/{suffix}"
 
 
-def _own(suffix: str, user: str) -> str:
-    """The key expression ``user`` may put a topic on, for every robot id: its own key under
-    ``keys.BY_USER`` (so the key names who sent it)."""
-    return _any_robot(f"{suffix}/{user}" if suffix in BY_USER else suffix)
+def _own(robot: str, suffix: str, role: str) -> str:
+    """The key expression a user of ``role`` may put a topic on, for ``robot``: its role's own
+    key under ``keys.BY_USER`` (so the key names who sent it)."""
+    return _on(robot, f"{suffix}/{role}" if suffix in BY_USER else suffix)
 
 
 def _allow(rule_id: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
@@ -155,19 +180,26 @@ LOOK = ["declare_subscriber", "query", "liveliness_query", "declare_liveliness_s
 """what any logged-in session may ask of the router (ingress): listen, query, watch tokens."""
 
 
-def access_control(publishes: Mapping[str, Sequence[str]], answers: Mapping[str, Sequence[str]]) -> dict[str, Any]:
-    """The router's ACL: ``publishes[user]`` the key suffixes the user may put on,
-    ``answers[user]`` those it may answer queries on (any robot id)."""
-    users = sorted(set(publishes) | set(answers))
+def access_control(
+    publishes: Mapping[str, Sequence[str]], answers: Mapping[str, Sequence[str]], users: Sequence[str] = ()
+) -> dict[str, Any]:
+    """The router's ACL: ``publishes[role]`` the key suffixes a role may put on, ``answers[role]``
+    those it may answer queries on. A user named by its role alone may do so on every robot;
+    a robot's own user (``r1.action``, ``role_of``) among ``users`` only on its robot's keys.
+    ``users`` that hold no known role get no rule (the router's own, say)."""
+    roles = set(publishes) | set(answers)
+    fleet = {u for u in users if role_of(u)[0] != "*" and role_of(u)[1] in roles}
+    everyone = sorted(roles | fleet)
     everything = [f"{ROOT}/**"]
     rules = [_allow("receive", "egress", RECEIVE, everything), _allow("look", "ingress", LOOK, everything)]
-    subjects: list[dict[str, Any]] = [{"id": "anyone", "usernames": users}]
+    subjects: list[dict[str, Any]] = [{"id": "anyone", "usernames": everyone}]
     policies: list[dict[str, Any]] = [{"id": "anyone", "rules": ["receive", "look"], "subjects": ["anyone"]}]
-    for user in users:
-        mine = [_allow(f"alive-{user}", "ingress", ["liveliness_token"], [_any_robot(f"alive/{user}")])]
-        if own := [_own(k, user) for k in publishes.get(user, ())]:
+    for user in everyone:
+        robot, role = role_of(user)
+        mine = [_allow(f"alive-{user}", "ingress", ["liveliness_token"], [_on(robot, f"alive/{role}")])]
+        if own := [_own(robot, k, role) for k in publishes.get(role, ())]:
             mine.append(_allow(f"put-{user}", "ingress", ["put"], own))
-        if answered := [_any_robot(k) for k in answers.get(user, ())]:
+        if answered := [_on(robot, k) for k in answers.get(role, ())]:
             mine.append(_allow(f"answer-{user}", "ingress", ["declare_queryable", "reply"], answered))
         rules += mine
         subjects.append({"id": f"user-{user}", "usernames": [user]})

@@ -17,7 +17,7 @@ from curiobot.shared.bus import ZenohBus, open_zenoh_bus
 from curiobot.shared.config import CONDITIONS, ConfigError, RunConfig, deploy_file, is_path
 from curiobot.shared.handoff import Handoff
 from curiobot.shared.loading import load_run_config, parse_setting, scenario_names
-from curiobot.shared.secure import OBSERVER
+from curiobot.shared.secure import OBSERVER, login_of
 
 RUNS = Path(os.environ.get("CURIOBOT_RUNS") or Path.cwd() / "runs")
 """where ``curiobot up`` puts its run directories (``runs/`` where the command is run, or
@@ -286,6 +286,27 @@ def running_set_run(run_dir: str | Path | None) -> dict[str, Any]:
     return found if isinstance(found, dict) else {}
 
 
+def fleet_of(args: argparse.Namespace) -> list[str]:
+    """The robots of the running set in --run-dir (runs/current) when it is a fleet
+    (``up --robots``), else []."""
+    robots = running_set_run(getattr(args, "run_dir", None)).get("robots") or []
+    return [str(r) for r in robots] if isinstance(robots, list) else []
+
+
+def robot_of(args: argparse.Namespace, default: str = "p2dx") -> str:
+    """The robot a tool looks at: --robot; else the robot of a fleet's robot directory given
+    as --run-dir (``runs/current/r1``); else, joining a fleet, a one-line ConfigError that
+    names its robots; else ``default``."""
+    if args.robot:
+        return str(args.robot)
+    found = running_set_run(getattr(args, "run_dir", None))
+    if isinstance(found.get("robot"), str):
+        return str(found["robot"])
+    if (robots := fleet_of(args)) and not args.connect and not args.zenoh:
+        raise ConfigError(f"the set runs a fleet ({', '.join(robots)}): choose a robot with --robot ID")
+    return default
+
+
 def open_bus(
     args: argparse.Namespace,
     robot: str,
@@ -311,6 +332,16 @@ def open_bus(
         secure = running_set_secure(run_dir)
     # a session of the running set's own carries its run's token: commands of another run stop nothing here
     run = str(running_set_run(run_dir).get("run_id", "")) if ours else ""
+    login = login_of(Path(secure), robot, user) if secure is not None else None  # a fleet's robot user
     return open_zenoh_bus(
-        robot, args.zenoh, connect, wait=wait, secure=secure, user=user, ahead=ahead, run=run, handoff=handoff
+        robot,
+        args.zenoh,
+        connect,
+        wait=wait,
+        secure=secure,
+        user=user,
+        ahead=ahead,
+        run=run,
+        handoff=handoff,
+        login=login,
     )

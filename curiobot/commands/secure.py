@@ -25,9 +25,16 @@ DEFAULT_DIR = "secure"
 LOCAL = ["127.0.0.1", "localhost"]
 
 
-def secure_init(folder: Path, addresses: list[str], force: bool = False, certificates: bool = True) -> list[Path]:
-    """Fresh passwords for every user, and (``certificates``) a CA and a router certificate
-    for ``addresses`` (TLS, for a set across hosts)."""
+def secure_init(
+    folder: Path,
+    addresses: list[str],
+    force: bool = False,
+    certificates: bool = True,
+    users: tuple[str, ...] = USERS,
+) -> list[Path]:
+    """Fresh passwords for every user (``users``: a fleet's, ``registry.fleet_users``), and
+    (``certificates``) a CA and a router certificate for ``addresses`` (TLS, for a set across
+    hosts)."""
     folder = Path(folder)
     if (folder / CREDENTIALS).exists() and not force:
         raise ConfigError(
@@ -38,10 +45,24 @@ def secure_init(folder: Path, addresses: list[str], force: bool = False, certifi
         if force:
             for name in ("ca.pem", "ca.key"):
                 (folder / name).unlink(missing_ok=True)
-        made = [write_credentials(folder, USERS)]
+        made = [write_credentials(folder, users)]
         return made + (make_certificates(folder, addresses) if certificates else [])
     except OSError as exc:
         raise ConfigError(f"cannot write {exc.filename or folder}: {exc.strerror}") from None
+
+
+def add_users(folder: Path, users: tuple[str, ...]) -> list[str]:
+    """Give the users the credentials in ``folder`` lack a password of their own (a fleet's
+    robot users, ``up --robots`` with ``--secure DIR``), keeping every password there; the
+    users added."""
+    have = read_credentials(folder)
+    missing = [u for u in users if u not in have]
+    if missing:
+        try:
+            write_credentials(folder, [*have, *missing], keep=have)
+        except OSError as exc:
+            raise ConfigError(f"cannot write {exc.filename or folder}: {exc.strerror}") from None
+    return missing
 
 
 def _export(folder: Path, users: dict[str, str], chosen: list[str], dest: Path) -> int:

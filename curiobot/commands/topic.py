@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from curiobot.commands.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, seconds
+from curiobot.commands.flags import add_run_dir_flag, add_zenoh_flags, count_int, open_bus, robot_of, seconds
 from curiobot.shared.config import ConfigError
 from curiobot.shared.keys import BY_USER, PREFIX, TOPICS
 
@@ -96,7 +96,7 @@ def _listen(bus: Any, window: float) -> None:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    robot = args.robot or "p2dx"
+    robot = robot_of(args)
     seen: dict[str, list[float]] = {suffix: [] for suffix in TOPICS}
     with open_bus(args, robot, discover=True) as bus:
         for suffix, cls in TOPICS.items():
@@ -119,7 +119,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_echo(args: argparse.Namespace) -> int:
-    robot = args.robot or "p2dx"
+    robot = robot_of(args)
     _, cls, user = topic_of(args.key, robot)
     printed = 0
     deadline = time.monotonic() + args.timeout if args.timeout else math.inf
@@ -139,7 +139,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
 
 
 def cmd_hz(args: argparse.Namespace) -> int:
-    robot = args.robot or "p2dx"
+    robot = robot_of(args)
     suffix, cls, user = topic_of(args.key, robot)
     marks: list[tuple[float, int]] = []
     with open_bus(args, robot, discover=True) as bus:

@@ -13,6 +13,7 @@ from curiobot.commands.flags import (
     add_run_dir_flag,
     add_zenoh_flags,
     open_bus,
+    robot_of,
     running_set_run,
     seconds,
 )
@@ -71,7 +72,7 @@ def cmd_tutor(args: argparse.Namespace) -> int:
         )
         return 2
     user = m.TUTOR_USER if args.action == "auto" else m.PERSON_USER  # the scripted tutor, or a person
-    with open_bus(args, args.robot or cfg.robot, discover=True, user=user) as bus:
+    with open_bus(args, robot_of(args, cfg.robot), discover=True, user=user) as bus:
         if args.action == "auto":
             logging.basicConfig(level=logging.INFO, format="%(asctime)s tutor %(levelname)s %(message)s")
             spec = registry.spec("tutor")

@@ -6,6 +6,12 @@ watches it: a crashed service is restarted (autorestart on unexpected exits), th
 ends when the world says so (``--steps`` done or the goal reached), and Ctrl-C,
 SIGTERM or ``curiobot down`` stops every service in order (world first, recorder and
 router last) and shuts supervisord down.
+
+``up --robots N`` (or ids, ``alpha,beta``) starts a fleet on one router: each robot has its
+own keys (``curiobot/<robot>/...``), seed (the run's seed plus its index), programs
+(``r1-world``, ...), run directory (``RUN_DIR/<robot>/``, laid out as a one-robot run's:
+logs, checkpoints, journals, recording, summary) and, secured, its own users, who may put
+on its robot's keys alone. The run is complete when every robot's world has ended.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -35,29 +42,34 @@ from curiobot.commands.flags import (
     add_run_dir_flag,
     add_run_flags,
     add_zenoh_flags,
+    fleet_of,
     open_bus,
     port_number,
+    robot_of,
     run_config,
+    running_set_run,
     seconds,
     settings_of,
 )
 from curiobot.commands.ports import PortGuard, free_port, port_free
 from curiobot.commands.procset import (
+    ROBOT_SEP,
     ROUTER,
     STOP_PARTS,
     Program,
+    fleet_ids,
     process_set,
     reap,
     stop_phases,
     supervisor_conf,
     wait_exited,
 )
-from curiobot.commands.secure import LOCAL, secure_init
+from curiobot.commands.secure import LOCAL, add_users, secure_init
 from curiobot.commands.service import WRITE_FAILED, exit_now
 from curiobot.commands.supervisor import UP_PID_FILE, Supervisor, alive, end, wait_gone
 from curiobot.commands.viewer import start_viewer
 from curiobot.commands.watch import RunWatch
-from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS
+from curiobot.registry import ALWAYS_ALIVE, CLOCKS, SPECS, USERS, fleet_users
 from curiobot.services.recorder.node import MergeFailed, finalise
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
@@ -85,6 +97,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run services together in one process each group, handing the loop's messages over "
         "in-process: groups joined by + and separated by commas (world+fusion,motivation+rewards+action), "
         "or 'host' for every service but the router and the recorder in one (default: a process a service)",
+    )
+    p.add_argument(
+        "--robots",
+        default=None,
+        metavar="N|IDS",
+        help="a fleet on one router: N robots (r0 ... rN-1) or ids separated by commas, each with its "
+        "own keys, seed (--seed plus its index), run directory RUN_DIR/<robot>, recording and, "
+        "secured, users (default: one robot, p2dx)",
+    )
+    p.add_argument(
+        "--view-robot",
+        default=None,
+        metavar="ID",
+        help="--view of a fleet: the robot shown live (default: the first)",
     )
     p.add_argument(
         "--stand-in",
@@ -213,44 +239,64 @@ def cmd_up(args: argparse.Namespace) -> int:
         # so the person's own overlays win)
         args.config = [str(DEPLOY / "overlays" / "stand-in-tutor.toml"), *(args.config or ())]
         cfg = run_config(args, condition="interactive")
-    specs = process_set(cfg, person_tutors=tutor == "person", compose=args.compose)
+    robots = fleet_ids(args.robots) if args.robots is not None else []
+    if robots and args.trace:
+        raise ConfigError("--trace follows one robot's steps: it cannot be given with --robots")
+    if args.view_robot is not None and (not robots or not args.view):
+        raise ConfigError("--view-robot chooses the robot of a fleet's live view: it needs --robots and --view")
+    if args.view_robot is not None and args.view_robot not in robots:
+        raise ConfigError(f"--view-robot {args.view_robot!r} is not in the fleet ({', '.join(robots)})")
+    specs = process_set(cfg, person_tutors=tutor == "person", compose=args.compose, robots=robots)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}"
+    fleet = f"-{len(robots)}robots" if robots else ""
+    run_dir = (
+        Path(args.run_dir) if args.run_dir else RUNS / f"{stamp}-{cfg.scenario.name}-{cfg.condition}-s{cfg.seed}{fleet}"
+    )
     run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir(parents=True, exist_ok=True)
+    # each robot's run directory (the set's own for its one robot) and seed
+    own = {r: run_dir / r for r in robots} if robots else {"": run_dir}
+    seeds = {r: cfg.seed + i for i, r in enumerate(own)}
+    for folder in own.values():
+        (folder / "logs").mkdir(parents=True, exist_ok=True)
     if args.detach:
         return _detach(args, run_dir, stop)
     handler = logging.FileHandler(run_dir / "logs" / "up.log")
     handler.setFormatter(logging.Formatter("%(asctime)s up %(levelname)s %(message)s"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)
-    secure = _secure(args, run_dir)
+    secure = _secure(args, run_dir, robots)
     if args.trace:  # every process started from here on inherits it (supervisord and the services)
         os.environ[TRACE_ENV] = str(run_dir / "trace")
     live_port = (args.grpc_port or free_port()) if args.view else None
+    live_robot = args.view_robot or (robots[0] if robots else "")
     conf = run_dir / "supervisord.conf"
-    conf.write_text(
-        supervisor_conf(run_dir, specs, _service_args(args, cfg, tutor, run_dir), args.port, live_port, secure)
-    )
-    (run_dir / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")  # tutor and status find the set here
+    flags = {r: _service_args(args, cfg, tutor, folder, seeds[r]) for r, folder in own.items()}
+    conf.write_text(supervisor_conf(run_dir, specs, flags, args.port, live_port, secure, live_robot))
     run = {"scenario": cfg.scenario.source or cfg.scenario.name, "condition": cfg.condition, "seed": cfg.seed}
     # run_id: the token every control message of this run carries (a stale or forged stop of
     # another run stops nothing); not a draw of the run itself, which the seed alone decides
     run_id = secrets.token_hex(8)
-    (run_dir / RUN_FILE).write_text(
-        json.dumps({**run, "mode": args.mode, "steps": args.steps, "run_id": run_id}) + "\n"
-    )
-    _banner(args, cfg, tutor, run_dir, secure, specs)
+    about = {**run, "mode": args.mode, "steps": args.steps, "run_id": run_id}
+    for folder in {run_dir, *own.values()}:  # tutor, topic and status find the set (or a robot of it) here
+        (folder / ENDPOINT_FILE).write_text(f"tcp/127.0.0.1:{args.port}\n")
+        if secure is not None:
+            (folder / SECURE_FILE).write_text(f"{secure}\n")
+    (run_dir / RUN_FILE).write_text(json.dumps(about | ({"robots": robots} if robots else {})) + "\n")
+    for robot, folder in own.items():
+        if robot:
+            (folder / RUN_FILE).write_text(json.dumps(about | {"seed": seeds[robot], "robot": robot}) + "\n")
+    _banner(args, cfg, tutor, run_dir, secure, specs, seeds if robots else {})
     viewer = None
     if live_port is not None:
-        viewer, lines = start_viewer(live_port, run_dir, args.web_port)
-        print("\n".join(lines))
+        viewer, lines = start_viewer(live_port, own[live_robot], args.web_port)
+        print("\n".join(lines) + (f"  (robot {live_robot})" if robots else ""))
     print("  stop           Ctrl-C or `make down`", flush=True)
     try:
         if stop.asked:  # stopped while it started: nothing runs yet
             print(f"curiobot up: stopped before the set started ({stop.asked})", flush=True)
             return 130
-        status = _run_set(args, cfg, run_dir, specs, secure, conf, stop)
+        status = _run_set(args, cfg, run_dir, specs, secure, conf, stop, own)
     finally:
         if viewer is not None:
             viewer.terminate()  # its own ^C may have ended it already: then this does nothing
@@ -268,8 +314,10 @@ def _run_set(
     secure: Path | None,
     conf: Path,
     stop: StopRequest,
+    own: dict[str, Path],
 ) -> int:
-    """Start supervisord and the dead-man beside it, watch the set, stop it."""
+    """Start supervisord and the dead-man beside it, watch the set (each robot of a fleet,
+    ``own``: its run directory by id), stop it."""
     # supervisord in a session of its own: a terminal's Ctrl-C reaches `up` (and make, tee),
     # and `up` stops the services itself, in parallel phases (supervisord's own shutdown
     # stops one program a tick, ~1 s each)
@@ -293,20 +341,25 @@ def _run_set(
             stderr=subprocess.STDOUT,
             start_new_session=True,  # neither the terminal's ^C nor up's own end reaches it
         )
-    watch = RunWatch(
-        f"tcp/127.0.0.1:{args.port}",
-        cfg.robot,
-        every=args.progress_every,
-        secure=str(secure) if secure else None,
-    )
+    watches = {
+        robot: RunWatch(
+            f"tcp/127.0.0.1:{args.port}",
+            robot or cfg.robot,
+            every=args.progress_every,
+            secure=str(secure) if secure else None,
+            label=robot,
+        )
+        for robot in own
+    }
     try:
-        return _watch(sup, run_dir, specs, watch, stop)
+        return _watch(sup, run_dir, specs, watches, stop, own)
     finally:
         reap(deadman)  # it sees supervisord gone and exits
 
 
-def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path) -> list[str]:
-    """The flags every service of the set is started with: the run's configuration, whole."""
+def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path, seed: int) -> list[str]:
+    """The flags every service of a robot is started with: the run's configuration, whole,
+    with the robot's ``seed`` (a fleet's robots each their own)."""
     service_args = [
         "--mode",
         args.mode,
@@ -315,7 +368,7 @@ def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir:
         "--condition",
         cfg.condition,
         "--seed",
-        str(cfg.seed),
+        str(seed),
     ]
     if args.steps:
         service_args += ["--steps", str(args.steps)]
@@ -333,40 +386,59 @@ def _service_args(args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir:
     return service_args
 
 
-def _secure(args: argparse.Namespace, run_dir: Path) -> Path | None:
+def _secure(args: argparse.Namespace, run_dir: Path, robots: list[str]) -> Path | None:
     """The credentials of the set (made on first use), or None with ``--insecure``. Made for
-    the run in its own directory, they need no certificates: the set listens on loopback only."""
+    the run in its own directory, they need no certificates: the set listens on loopback only.
+    A fleet's have each robot's own users (``registry.fleet_users``), added to a ``--secure``
+    directory that lacks them."""
     if args.insecure:
         return None
     secure = Path(args.secure).resolve() if args.secure else run_dir / RUN_SECURE_DIR
+    users = fleet_users(robots) if robots else USERS
     if not (secure / CREDENTIALS).exists():
-        made = secure_init(secure, LOCAL, certificates=args.secure is not None)
+        made = secure_init(secure, LOCAL, certificates=args.secure is not None, users=users)
         if args.secure:
             print(f"curiobot up: made the credentials of a secured set in {secure} ({len(made)} files)")
+    elif added := add_users(secure, users):
+        print(f"curiobot up: added {len(added)} users to {secure / CREDENTIALS} ({added[0]} ... {added[-1]})")
     read_credentials(secure)  # a malformed file fails here, before anything starts
-    (run_dir / SECURE_FILE).write_text(f"{secure}\n")  # the tools log in with it
     return secure
 
 
 def _banner(
-    args: argparse.Namespace, cfg: RunConfig, tutor: str, run_dir: Path, secure: Path | None, specs: list[Program]
+    args: argparse.Namespace,
+    cfg: RunConfig,
+    tutor: str,
+    run_dir: Path,
+    secure: Path | None,
+    specs: list[Program],
+    fleet: dict[str, int],
 ) -> None:
+    seeds = f"seeds {min(fleet.values())}-{max(fleet.values())}" if fleet else f"seed {cfg.seed}"
     print(
-        f"curiobot up: {cfg.scenario.name} / {cfg.condition} / seed {cfg.seed}, {args.mode}"
+        f"curiobot up: {cfg.scenario.name} / {cfg.condition} / {seeds}, {args.mode}"
         + (f", {args.steps} steps" if args.steps else "")
+        + (f", {len(fleet)} robots" if fleet else "")
     )
     print(f"  run directory  {run_dir}")
+    if fleet:
+        listed = ", ".join(f"{r} (seed {s})" for r, s in fleet.items())
+        print(f"  robots         {listed}: each in {run_dir}/<robot>/, its keys under curiobot/<robot>/")
     if secure is None:
         print(f"  access         OPEN (--insecure): anyone who reaches 127.0.0.1:{args.port} may publish on every key")
     else:
         print(f"  access         secured: every session logs in, each user puts only on its own keys ({secure})")
-    print(f"  recording      {run_dir / 'recording.rrd'}  (view: rerun {run_dir / 'recording.rrd'})")
-    print(f"  service logs   {run_dir / 'logs'}/")
+    where = f"{run_dir}/<robot>" if fleet else str(run_dir)
+    print(f"  recording      {where}/recording.rrd  (view: rerun {where}/recording.rrd)")
+    print(f"  service logs   {where}/logs/")
     if args.compose:
-        print(f"  processes      {', '.join(p.name for p in specs)}  (--compose: a group's services in one process)")
+        shown = [p.name for p in specs if not fleet or p.robot in ("", next(iter(fleet)))]
+        more = f", ... ({len(specs)} in all)" if fleet else ""
+        print(f"  processes      {', '.join(shown)}{more}  (--compose: a group's services in one process)")
     if cfg.condition == "interactive" and tutor == "person":
+        choose = " --robot ID" if fleet else ""
         print(
-            f"  tutor          .venv/bin/curiobot tutor   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
+            f"  tutor          .venv/bin/curiobot tutor{choose}   (it finds this set; or --connect tcp/127.0.0.1:{args.port})"
         )
 
 
@@ -422,9 +494,11 @@ def _point_current(run_dir: Path) -> None:
 
 
 def _write_failure(run_dir: Path, name: str) -> str:
-    """The line in which a service said which file it could not write."""
+    """The line in which a service said which file it could not write (a fleet's program
+    ``r1-world`` in ``r1/logs/world.log``)."""
+    robot, _, services = name.rpartition(ROBOT_SEP)
     try:
-        lines = (run_dir / "logs" / f"{name}.log").read_text(errors="replace").splitlines()
+        lines = (run_dir / robot / "logs" / f"{services}.log").read_text(errors="replace").splitlines()
     except OSError:
         lines = []
     said = [line.split(" ERROR ", 1)[-1].split("; the service stops")[0] for line in lines if "cannot write" in line]
@@ -453,14 +527,23 @@ class StopRequest:
             os.read(self._wake, 512)
 
 
-def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[Program], watch: RunWatch, stop: StopRequest) -> int:
+def _watch(
+    sup: subprocess.Popen,
+    run_dir: Path,
+    specs: list[Program],
+    watches: dict[str, RunWatch],
+    stop: StopRequest,
+    own: dict[str, Path],
+) -> int:
     link = Supervisor(run_dir)
     status, ended, started, deaf = 0, "stopped", False, False
-    guard = PortGuard(int(watch.endpoint.rsplit(":", 1)[1]))
+    guard = PortGuard(int(next(iter(watches.values())).endpoint.rsplit(":", 1)[1]))
+    clocks = [s.name for s in specs if s.drives_loop]  # a world a robot
     try:
         while sup.poll() is None and not stop.asked:
             stop.wait(0.3)
-            watch.poll()
+            for watch in watches.values():
+                watch.poll()
             info = link.processes()
             if info is None:
                 if started and link.failures >= 10 and not deaf:  # ~3 s: say so, once (logs/up.log has each)
@@ -484,8 +567,8 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[Program], watch: Ru
                 )
                 status, ended = 1, "write failed"
                 break
-            clock = next((info[s.name] for s in specs if s.drives_loop and s.name in info), None)
-            if clock and clock["statename"] == "EXITED" and clock["exitstatus"] == 0:
+            done = [c for c in clocks if info.get(c, {}).get("statename") == "EXITED" and info[c]["exitstatus"] == 0]
+            if clocks and len(done) == len(clocks):  # every robot's world has ended its run
                 wait_exited(link, [s.name for s in specs if s.needs_bus and s.name in info], timeout=20)
                 print("curiobot up: run complete", flush=True)
                 ended = "complete"
@@ -497,31 +580,64 @@ def _watch(sup: subprocess.Popen, run_dir: Path, specs: list[Program], watch: Ru
     finally:
         print("curiobot up: stopping services" + (f" ({stop.asked})" if stop.asked else ""), flush=True)
         marks = [time.monotonic()]
-        watch.poll()
+        for watch in watches.values():
+            watch.poll()
         end(sup.pid, link, stop_phases(s.name for s in specs))
         marks.append(time.monotonic())
         reap(sup)
         marks.append(time.monotonic())
-        watch.close()  # an open zenoh session would keep the interpreter from exiting
+        for watch in watches.values():
+            watch.close()  # an open zenoh session would keep the interpreter from exiting
         marks.append(time.monotonic())
-        try:
-            recording = finalise(run_dir)
-        except MergeFailed as exc:
-            print(f"curiobot up: error: {exc}", flush=True)
-            recording, status = None, 1
+        recordings: dict[str, Path | None] = {}
+        for robot, folder in own.items():
+            try:
+                recordings[robot] = finalise(folder)
+            except MergeFailed as exc:
+                print(f"curiobot up: error: {exc}", flush=True)
+                recordings[robot], status = None, 1
         marks.append(time.monotonic())
         parts = ", ".join(f"{w} {b - a:.2f} s" for w, a, b in zip(STOP_PARTS, marks, marks[1:]))
         log.info("stopped in %.2f s: %s", marks[-1] - marks[0], parts)
-        summary = _from_world(watch.summary(), run_dir)
-        record = {"ended": ended, "status": status, **summary, "recording": str(recording) if recording else None}
-        (run_dir / SUMMARY_FILE).write_text(json.dumps(record, indent=1) + "\n")
-        width = max(map(len, summary))
-        for key, value in summary.items():
-            print(f"  {key:<{width}}  {value}", flush=True)
-        if recording is not None:
-            print(f"curiobot up: recording {recording}", flush=True)
+        summaries = {}
+        for robot, folder in own.items():
+            summaries[robot] = _from_world(watches[robot].summary(), folder)
+            record = {"ended": ended, "status": status, **summaries[robot], "recording": _path(recordings[robot])}
+            (folder / SUMMARY_FILE).write_text(json.dumps(record, indent=1) + "\n")
+        if "" in own:  # one robot: its summary is the set's
+            for line in _table({"": summaries[""]}):
+                print(line, flush=True)
+            if recordings[""] is not None:
+                print(f"curiobot up: recording {recordings['']}", flush=True)
+        else:
+            fleet = {
+                "ended": ended,
+                "status": status,
+                "robots": {r: {**summaries[r], "recording": _path(recordings[r])} for r in own},
+            }
+            (run_dir / SUMMARY_FILE).write_text(json.dumps(fleet, indent=1) + "\n")
+            for line in _table(summaries):
+                print(line, flush=True)
+            print(f"curiobot up: recordings {run_dir}/<robot>/recording.rrd", flush=True)
         print(f"curiobot up: summary {run_dir / SUMMARY_FILE}", flush=True)
     return status
+
+
+def _path(path: Path | None) -> str | None:
+    return str(path) if path is not None else None
+
+
+def _table(summaries: dict[str, dict[str, object]]) -> list[str]:
+    """The summary's lines: a key and its value a line, and in a fleet a column a robot."""
+    keys = list(next(iter(summaries.values())))
+    width = max(map(len, keys))
+    if list(summaries) == [""]:
+        return [f"  {key:<{width}}  {value}" for key, value in summaries[""].items()]
+    cols = {r: max(len(r), *(len(str(s.get(k))) for k in keys)) for r, s in summaries.items()}
+    lines = ["  " + " " * width + "".join(f"  {r:>{cols[r]}}" for r in summaries)]
+    for key in keys:
+        lines.append(f"  {key:<{width}}" + "".join(f"  {str(s.get(key)):>{cols[r]}}" for r, s in summaries.items()))
+    return lines
 
 
 def _from_world(summary: dict[str, object], run_dir: Path) -> dict[str, object]:
@@ -581,35 +697,63 @@ def cmd_down(args: argparse.Namespace) -> int:
         return 0
     link = Supervisor(run_dir)
     end(sup_pid, link, stop_phases(link.processes() or [s.name for s in SPECS]))
-    try:
-        recording = finalise(run_dir)
-    except MergeFailed as exc:
-        print(f"curiobot down: error: {exc}", file=sys.stderr)
-        return 1
-    print(f"curiobot down: stopped {run_dir}" + (f"; recording {recording}" if recording else ""))
+    robots = running_set_run(run_dir).get("robots") or []  # a fleet: a recording a robot
+    said = []
+    for folder in [run_dir / str(r) for r in robots] or [run_dir]:
+        try:
+            recording = finalise(folder)
+        except MergeFailed as exc:
+            print(f"curiobot down: error: {exc}", file=sys.stderr)
+            return 1
+        said += [str(recording)] if recording else []
+    print(f"curiobot down: stopped {run_dir}" + (f"; recording {', '.join(said)}" if said else ""))
     return 0
 
 
 def cmd_status(args: argparse.Namespace) -> int:
+    """Which services of the set are alive, its step and steps/s; in a fleet (``up --robots``)
+    every robot's, or --robot's alone."""
     if args.port and not args.connect:
         args.connect = [f"tcp/127.0.0.1:{args.port}"]
-    seen: list[tuple[float, int]] = []
-    with open_bus(args, args.robot or "p2dx", discover=True) as bus:
-        bus.subscribe(m.Raw, lambda raw: seen.append((time.monotonic(), raw.t)))
-        alive = bus.alive(timeout=1.0)
+    fleet = fleet_of(args) if not args.robot else []
+    robots = fleet or [robot_of(args)]
+    seen: dict[str, list[tuple[float, int]]] = {r: [] for r in robots}
+    buses = []
+    try:
+        for robot in robots:  # a session a robot: a bus has one robot's keys
+            buses.append(bus := open_bus(args, robot, discover=True))
+            bus.subscribe(m.Raw, _marker(seen[robot]))
+        alive = {r: bus.alive(timeout=1.0) for r, bus in zip(robots, buses, strict=True)}
         deadline = time.monotonic() + args.window
         while time.monotonic() < deadline:
-            bus.process(timeout=0.1)
+            for bus in buses:
+                bus.process(timeout=0.1 / len(buses))
+    finally:
+        for bus in buses:
+            bus.close()
+    report = {r: _status(alive[r], seen[r]) for r in robots}
+    if args.json:
+        print(json.dumps({"robots": report} if fleet else report[robots[0]]))
+        return 0
+    for robot in robots:
+        status = report[robot]
+        if fleet:
+            print(f"robot    {robot}")
+        print(f"alive    {', '.join(status['alive']) or '(none)'}")
+        print(f"missing  {', '.join(status['missing']) or '(none)'}")
+        print(f"step     {status['step'] if status['step'] is not None else '(no world/raw seen)'}")
+        print(f"steps/s  {status['steps_per_second'] if status['steps_per_second'] is not None else '-'}")
+    return 0
+
+
+def _marker(marks: list[tuple[float, int]]) -> Callable[[m.Raw], None]:
+    """A handler that notes when each raw reading came and its step."""
+    return lambda raw: marks.append((time.monotonic(), raw.t))
+
+
+def _status(alive: list[str], seen: list[tuple[float, int]]) -> dict[str, Any]:
     rate = None
     if len(seen) >= 2 and seen[-1][0] > seen[0][0]:
         rate = round((seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0]), 1)
     missing = [s for s in ALWAYS_ALIVE if s not in alive]
-    status = {"alive": alive, "missing": missing, "step": seen[-1][1] if seen else None, "steps_per_second": rate}
-    if args.json:
-        print(json.dumps(status))
-    else:
-        print(f"alive    {', '.join(alive) or '(none)'}")
-        print(f"missing  {', '.join(missing) or '(none)'}")
-        print(f"step     {status['step'] if seen else '(no world/raw seen)'}")
-        print(f"steps/s  {rate if rate is not None else '-'}")
-    return 0
+    return {"alive": alive, "missing": missing, "step": seen[-1][1] if seen else None, "steps_per_second": rate}

@@ -42,11 +42,14 @@ class RunWatch:
         out=print,  # noqa: ANN001
         secure: str | None = None,
         ahead: int | None = None,
+        label: str = "",
     ) -> None:
         """``ahead`` (default ``WATCH_WINDOW``): a message further ahead of the world's newest
         step the watch has taken is refused, so a forged far-future step cannot make the
-        progress line or the summary say what did not happen."""
+        progress line or the summary say what did not happen. ``label``: what its progress
+        line starts with (a fleet's robot id)."""
         self.endpoint, self.robot, self.every, self.out = endpoint, robot, every, out
+        self.label = label
         self.secure, self.ahead = secure, WATCH_WINDOW if ahead is None else ahead
         self.bus: ZenohBus | None = None
         self.tally = Tally()
@@ -128,8 +131,9 @@ class RunWatch:
         t, rate = self.tally, self.rate
         goal = f"goal at step {t.goal_step}" if t.goal_step is not None else "goal not yet"
         speed = f"{rate:.1f} steps/s" if rate is not None else "- steps/s"
+        who = f"{self.label}  " if self.label else ""
         return (
-            f"curiobot up: step {t.steps}  {speed}  regions {t.regions}  collisions {t.collisions}  "
+            f"curiobot up: {who}step {t.steps}  {speed}  regions {t.regions}  collisions {t.collisions}  "
             f"grips {t.grips}  {goal}"
         )
 
