@@ -164,3 +164,21 @@ def test_the_recorder_bench_reads_the_recorders_memory_every_2000_steps():
     assert 50 < figures["recorder_mb_at_2000"] < 2000 and 50 < figures["recorder_mb_at_4000"] < 2000
     ratio = figures["recorder_mb_at_4000"] / figures["recorder_mb_at_2000"]
     assert figures["ratio_4000_to_2000"] == pytest.approx(ratio, abs=0.002)
+
+
+def test_the_fleet_bench_counts_a_period_met_when_the_answer_came_before_the_next_step():
+    from curiobot.benchmarks.fleet import lateness, periods_met
+
+    raws = {0: 0.0, 1: 0.5, 2: 1.0, 3: 1.9}
+    motors = {0: 0.1, 1: 0.6, 2: 1.95}  # motor(2) after raw(3): a period missed
+    assert periods_met(raws, motors) == [True, True, False]  # raw(3)'s own answer is not yet due
+    assert periods_met({0: 0.0, 2: 1.0}, {0: 0.1}) == []  # no next step heard: nothing to judge
+    assert lateness(raws, 0.5) == pytest.approx([1.0, 1.0, 1.8])
+
+
+def test_the_fleet_bench_refuses_a_bad_fleet_size_in_one_line():
+    from tests.conftest import run_cli
+
+    out = run_cli("bench", "fleet", "--fleet", "1,0")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines()[-1].endswith("--fleet '1,0': 0 must be at least 1")

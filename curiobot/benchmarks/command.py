@@ -1,7 +1,8 @@
 """Benchmarks: commands that print figures (``curiobot bench NAME``, ``make bench``).
 
 One table, ``BENCHES``: the world with fusion, the learner, action selection, the whole
-loop in one process, the process set over zenoh, the three-activity curiosity test and
+loop in one process, the process set over zenoh, a fleet of robots on one router, the
+three-activity curiosity test and
 what the services' checkpoints cost, and how far the live web viewer lags the robot. Each returns a flat dict of
 figures; ``print_report`` shows it as a table. On a noisy machine compare ratios
 measured in one run, not absolute numbers across runs.
@@ -29,10 +30,11 @@ import numpy as np
 from curiobot import registry
 from curiobot.benchmarks.activities import bench_curiosity
 from curiobot.benchmarks.exploration import bench_exploration
+from curiobot.benchmarks.fleet import bench_fleet
 from curiobot.benchmarks.load import bench_flood, bench_recorder
 from curiobot.benchmarks.session import bench_demo, bench_liveview
 from curiobot.benchmarks.zenoh import bench_zenoh
-from curiobot.commands.flags import nonnegative_float, positive_int, seed_int
+from curiobot.commands.flags import nonnegative_float, positive_float, positive_int, seed_int
 from curiobot.commands.ports import free_port
 from curiobot.runner import run
 from curiobot.services.action.bench import bench_action
@@ -208,6 +210,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "stop": bench_stop,
     "recorder": bench_recorder,
     "flood": bench_flood,
+    "fleet": bench_fleet,
     "liveview": bench_liveview,
     "demo": bench_demo,
     "exploration": bench_exploration,
@@ -230,7 +233,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--first-seed", type=seed_int, default=None, help="exploration: the first seed (0)")
     p.add_argument("--weight", type=nonnegative_float, default=None, help="exploration: the bonuses' weight (1.0)")
     p.add_argument("--workers", type=positive_int, default=None, help="exploration: processes (2)")
+    p.add_argument(
+        "--fleet", type=fleet_sizes, default=None, metavar="N,N,...", help="fleet: the fleet sizes (1,2,5,10)"
+    )
+    p.add_argument(
+        "--seconds", type=positive_float, default=None, help="fleet: seconds of real time, the largest fleet (60)"
+    )
     p.set_defaults(func=cmd_bench)
+
+
+def fleet_sizes(text: str) -> tuple[int, ...]:
+    """``--fleet 1,2,5``: fleet sizes, each 1 or more."""
+    try:
+        sizes = tuple(positive_int(part) for part in text.split(","))
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"--fleet {text!r}: {exc}") from None
+    return sizes
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
