@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from curiobot.experiment.events import grip_cells, lp_around_grips, triggered_average, verdict
+from curiobot.experiment.events import (
+    closing_rise,
+    closing_verdict,
+    grip_cells,
+    lp_around_grips,
+    triggered_average,
+    verdict,
+)
 from curiobot.experiment.matrix import Trace
 
 
@@ -44,3 +51,21 @@ def test_grips_without_history_either_side_are_left_out_and_the_result_is_seeded
     # 40 steps before a grip the cell stood ~0.2 below its value just before it; at chance steps, not
     assert len(curves["offsets"]) == 101 and curves["grips"][10] < curves["chance"][10] - 0.1
     assert lp_around_grips([Trace()]) == {"grips": 0, "runs": 0, "window": 50}
+
+
+def test_closing_late_more_than_early_is_found_with_its_interval_and_a_flat_run_is_not():
+    rng = np.random.default_rng(0)
+    rising = [
+        Trace(closes=sorted(rng.choice(300, 30, replace=False).tolist() + list(range(600, 900, 2)))) for _ in range(8)
+    ]
+    found = closing_rise(rising, steps=900)
+    assert found["runs"] == 8 and found["runs_rising"] == 8
+    assert found["early_share"] == 0.1 and found["late_share"] == 0.5
+    assert found["ci_low"] == found["ci_high"] == found["late_minus_early"] == 0.4  # every run alike
+    assert "beyond the interval" in closing_verdict(found) and "not beyond" not in closing_verdict(found)
+    flat = [Trace(closes=sorted(rng.choice(900, 300, replace=False).tolist())) for _ in range(20)]
+    steady = closing_rise(flat, steps=900)
+    assert steady["ci_low"] < 0 < steady["ci_high"]
+    assert "not beyond the interval" in closing_verdict(steady)
+    assert closing_rise(flat, steps=900) == steady  # seeded
+    assert closing_verdict(closing_rise([], steps=900)) == "no gripping run"

@@ -194,8 +194,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     ]
     if gripping:  # Fig. 2's figures are data: written with or without the plots
         found = events.lp_around_grips(gripping)
-        (out / "fig2.json").write_text(json.dumps({"condition": shown, **found}, indent=1) + "\n")
+        limit = min(int(r["step_limit"]) for r in rows if r["scenario"] == "gripping")  # every run's thirds
+        closing = events.closing_rise(gripping, limit)
+        fig2 = {"condition": shown, **found, "closing": closing}
+        (out / "fig2.json").write_text(json.dumps(fig2, indent=1) + "\n")
         summary += f"\n### Fig. 2: learning progress around grips ({shown})\n\n{events.verdict(found)}\n"
+        summary += f"\n### Fig. 2: closing the gripper, early and late ({shown})\n\n{events.closing_verdict(closing)}\n"
         (out / "summary.md").write_text(summary)
     if not installed("matplotlib"):
         print(

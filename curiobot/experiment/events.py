@@ -131,6 +131,48 @@ def triggered_average(traces: list[Trace], window: int = 50, seed: int = 0) -> d
     return {"offsets": offsets, "grips": grips, "chance": chance}
 
 
+def closing_rise(traces: list[Trace], steps: int, seed: int = 0) -> dict[str, float | int]:
+    """Fig. 2's other half: does a run close the gripper more often late than early? Each
+    run's share of closing commands in the last third of its ``steps`` minus that in the
+    first third (thirds fixed before any run was looked at: no seeds chose them), the mean
+    over runs with a bootstrap 95% interval over runs, and how many runs rose."""
+    third = steps // 3
+    early, late = [], []
+    for trace in traces:
+        closes = np.asarray(trace.closes, dtype=np.int64)
+        early.append(float(((closes >= 0) & (closes < third)).sum() / third))
+        late.append(float(((closes >= steps - third) & (closes < steps)).sum() / third))
+    e, la = np.array(early), np.array(late)
+    if len(e) == 0:
+        return {"runs": 0, "steps": steps}
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(e), size=(DRAWS, len(e)))
+    lo, hi = np.quantile((la - e)[picks].mean(axis=1), [0.025, 0.975])
+    return {
+        "runs": len(e),
+        "steps": steps,
+        "early_share": float(e.mean()),
+        "late_share": float(la.mean()),
+        "late_minus_early": float((la - e).mean()),
+        "ci_low": float(lo),
+        "ci_high": float(hi),
+        "runs_rising": int(np.sum(la > e)),
+    }
+
+
+def closing_verdict(found: dict[str, float | int]) -> str:
+    if not found.get("runs"):
+        return "no gripping run"
+    third = int(found["steps"]) // 3
+    rises = "beyond the interval" if found["ci_low"] > 0 else "not beyond the interval"
+    return (
+        f"share of closing commands over {found['runs']} runs: {found['early_share']:.3f} in steps 0-{third - 1}, "
+        f"{found['late_share']:.3f} in the last {third}; late minus early {found['late_minus_early']:+.3f} "
+        f"[{found['ci_low']:+.3f}, {found['ci_high']:+.3f}], rising in {found['runs_rising']} of {found['runs']} runs "
+        f"— {rises}"
+    )
+
+
 def verdict(found: dict[str, object]) -> str:
     if not found.get("grips"):
         return "no grip with enough of its cell's history on both sides"
