@@ -13,6 +13,7 @@ import pytest
 
 from curiobot import registry
 from curiobot.commands.procset import fleet_ids, process_set, stop_phases, supervisor_conf
+from curiobot.commands.secure import add_users
 from curiobot.commands.supervisor import Supervisor
 from curiobot.services.world.snapshot import Checkpoint
 from curiobot.shared import messages as m
@@ -90,6 +91,24 @@ def test_a_fleets_users_put_on_their_own_robots_keys_alone(tmp_path):
     assert login_of(tmp_path, "r1", "observer") == "observer"
     write_credentials(tmp_path, registry.USERS)
     assert login_of(tmp_path, "p2dx", "action") == "action"
+
+
+def test_secure_init_makes_a_fleets_users_and_up_adds_those_a_directory_lacks(tmp_path):
+    done = run_cli("secure", "init", "--dir", str(tmp_path / "fleet"), "--robots", "2")
+    assert done.returncode == 0, done.stderr
+    assert set(read_credentials(tmp_path / "fleet")) == set(registry.fleet_users(["r0", "r1"]))
+    assert "curiobot up --robots 2 --secure" in done.stdout
+    bad = run_cli("secure", "init", "--dir", str(tmp_path / "bad"), "--robots", "a/b")
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "robot id 'a/b'" in bad.stderr
+    one = tmp_path / "one"
+    one.mkdir()
+    write_credentials(one, registry.USERS)
+    before = read_credentials(one)
+    added = add_users(one, registry.fleet_users(["r0"]))
+    assert added == [f"r0.{s.name}" for s in registry.SPECS if s.needs_bus]
+    after = read_credentials(one)
+    assert {u: after[u] for u in before} == before  # every password kept
+    assert add_users(one, registry.fleet_users(["r0"])) == []  # nothing more to add
 
 
 def test_the_tools_ask_which_robot_of_a_fleet_in_one_line(tmp_path):

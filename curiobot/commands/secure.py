@@ -10,7 +10,8 @@ import argparse
 import subprocess
 from pathlib import Path
 
-from curiobot.registry import USERS
+from curiobot.commands.procset import fleet_ids
+from curiobot.registry import USERS, fleet_users
 from curiobot.shared.config import ConfigError
 from curiobot.shared.secure import (
     CA_CERT,
@@ -103,6 +104,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "default 127.0.0.1 and localhost)",
     )
     i.add_argument("--force", action="store_true", help="replace existing credentials, CA and certificate")
+    i.add_argument(
+        "--robots",
+        default=None,
+        metavar="N|IDS",
+        help="the users of a fleet (`up --robots`): each robot's own user of each service, "
+        "<robot>.<service>, which may put on that robot's keys alone (default: one robot's users)",
+    )
     r = ssub.add_parser("rotate", parents=[common], help="new passwords (and a new router certificate)")
     r.add_argument("users", nargs="*", metavar="USER", help=f"whose password (default: all of {', '.join(USERS)})")
     r.add_argument(
@@ -124,10 +132,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_secure(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if args.action == "init":
-        made = secure_init(folder, args.address or LOCAL, force=args.force)
+        robots = fleet_ids(args.robots) if args.robots is not None else []
+        whose = fleet_users(robots) if robots else USERS
+        made = secure_init(folder, args.address or LOCAL, force=args.force, users=whose)
         for path in made:
             print(f"wrote {path}")
-        print(f"users: {', '.join(USERS)}; start a secured set with `curiobot up --secure {folder}`")
+        fleet = f" --robots {args.robots}" if robots else ""
+        listed = ", ".join(whose) if len(whose) <= 12 else f"{', '.join(whose[:6])}, ... ({len(whose)} users)"
+        print(f"users: {listed}; start a secured set with `curiobot up{fleet} --secure {folder}`")
         return 0
     users = read_credentials(folder)
     if args.action == "export":
