@@ -288,8 +288,11 @@ def running_set_run(run_dir: str | Path | None) -> dict[str, Any]:
 
 def fleet_of(args: argparse.Namespace) -> list[str]:
     """The robots of the running set in --run-dir (runs/current) when it is a fleet
-    (``up --robots``), else []."""
-    robots = running_set_run(getattr(args, "run_dir", None)).get("robots") or []
+    (``up --robots``) and the tool joins it (not --connect elsewhere, nor --zenoh), else []."""
+    run_dir = getattr(args, "run_dir", None)
+    if args.zenoh or (args.connect and args.connect != running_set_endpoint(run_dir)):
+        return []
+    robots = running_set_run(run_dir).get("robots") or []
     return [str(r) for r in robots] if isinstance(robots, list) else []
 
 
@@ -302,7 +305,7 @@ def robot_of(args: argparse.Namespace, default: str = "p2dx") -> str:
     found = running_set_run(getattr(args, "run_dir", None))
     if isinstance(found.get("robot"), str):
         return str(found["robot"])
-    if (robots := fleet_of(args)) and not args.connect and not args.zenoh:
+    if robots := fleet_of(args):
         raise ConfigError(f"the set runs a fleet ({', '.join(robots)}): choose a robot with --robot ID")
     return default
 
