@@ -290,7 +290,9 @@ def cmd_up(args: argparse.Namespace) -> int:
     viewer = None
     if live_port is not None:
         viewer, lines = start_viewer(live_port, own[live_robot], args.web_port)
-        print("\n".join(lines) + (f"  (robot {live_robot})" if robots else ""))
+        if robots:  # which robot of the fleet it shows
+            lines[0] += f"  (robot {live_robot})"
+        print("\n".join(lines))
     print("  stop           Ctrl-C or `make down`", flush=True)
     try:
         if stop.asked:  # stopped while it started: nothing runs yet
