@@ -85,7 +85,7 @@ def test_composed_programs_follow_the_set_and_stop_in_their_earliest_members_pha
 
 def test_the_world_composed_waits_for_every_other_service_composed_or_not(tmp_path):
     cfg = load_run_config(scenario="full", condition="interactive")
-    conf = supervisor_conf(tmp_path, process_set(cfg, False, SPLIT), [], 7447)
+    conf = supervisor_conf(tmp_path, process_set(cfg, False, SPLIT), {"": []}, 7447)
     world = next(line for line in conf.splitlines() if "service world+fusion " in line)
     waits = [w.split()[0] for w in world.split("--wait-for ")[1:]]
     assert sorted(waits) == ["action", "fusion", "motivation", "recorder", "rewards", "tutor"]

@@ -111,9 +111,7 @@ def periods_met(raws: Mapping[int, float], motors: Mapping[int, float]) -> list[
 
 def lateness(raws: Mapping[int, float], period: float) -> list[float]:
     """How far each step came after the one before, in control periods (1.0: on time)."""
-    times = [raws[t] for t in sorted(raws) if t - 1 in raws]
-    before = [raws[t - 1] for t in sorted(raws) if t - 1 in raws]
-    return [(a - b) / period for a, b in zip(times, before, strict=True)]
+    return [(raws[t] - raws[t - 1]) / period for t in sorted(raws) if t - 1 in raws]
 
 
 def _observe(bus: ZenohBus) -> tuple[dict[int, float], dict[int, float]]:

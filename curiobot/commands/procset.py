@@ -31,6 +31,13 @@ FLEET_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,31}")
 """a fleet's robot id: a key chunk, a supervisord program's prefix and a user's (``r1.action``)."""
 
 
+def robot_and_services(name: str) -> tuple[str, str]:
+    """A program's name read back: its robot's id (empty: the set's one robot) and its services
+    (``r1-world+fusion`` -> ("r1", "world+fusion"))."""
+    robot, _, services = name.rpartition(ROBOT_SEP)
+    return robot, services
+
+
 @dataclass(frozen=True)
 class Program:
     """One process of a set under supervisord: a service alone, or services composed, of the
@@ -119,17 +126,16 @@ MAX_FLEET = 64
 def supervisor_conf(
     run_dir: Path,
     specs: list[Program],
-    service_args: list[str] | Mapping[str, list[str]],
+    service_args: Mapping[str, list[str]],
     port: int,
     live_port: int | None = None,
     secure: Path | None = None,
     live_robot: str = "",
 ) -> str:
-    """supervisord's configuration of the set: ``service_args`` the flags of every service,
-    or by robot id in a fleet, whose robot ``r1``'s services run in ``run_dir/r1`` (their
-    logs in its ``logs/``); the recorder of ``live_robot`` serves ``live_port``."""
+    """supervisord's configuration of the set: ``service_args`` the flags of every service of
+    a robot, by its id (``""``: the set's one robot); a fleet's robot ``r1``'s services run in
+    ``run_dir/r1`` (their logs in its ``logs/``); the recorder of ``live_robot`` serves ``live_port``."""
     endpoint = f"tcp/127.0.0.1:{port}"
-    flags = {"": service_args} if isinstance(service_args, list) else service_args
     py = sys.executable
     lines = [
         "[unix_http_server]",
@@ -155,7 +161,7 @@ def supervisor_conf(
             robot = f" --robot {spec.robot}" if spec.robot else ""
             cmd = (
                 f"{py} -m curiobot service {spec.services} --connect {endpoint} --run-dir {own}{robot} "
-                f"{' '.join(flags[spec.robot])}"
+                f"{' '.join(service_args[spec.robot])}"
             )
         else:
             # --run-dir names the set on its command line too (leftover checks, cleanup)
@@ -201,7 +207,7 @@ def stop_phases(names: Iterable[str]) -> list[list[str]]:
     together in each)."""
     phase, first = {}, {}
     for name in names:
-        members = [BY_NAME[n] for n in named_in(name.rpartition(ROBOT_SEP)[2]) if n in BY_NAME]
+        members = [BY_NAME[n] for n in named_in(robot_and_services(name)[1]) if n in BY_NAME]
         if members:
             phase[name] = min(stop_phase(s) for s in members)
             first[name] = min(SPECS.index(s) for s in members)

@@ -53,13 +53,13 @@ from curiobot.commands.flags import (
 )
 from curiobot.commands.ports import PortGuard, free_port, port_free
 from curiobot.commands.procset import (
-    ROBOT_SEP,
     ROUTER,
     STOP_PARTS,
     Program,
     fleet_ids,
     process_set,
     reap,
+    robot_and_services,
     stop_phases,
     supervisor_conf,
     wait_exited,
@@ -498,7 +498,7 @@ def _point_current(run_dir: Path) -> None:
 def _write_failure(run_dir: Path, name: str) -> str:
     """The line in which a service said which file it could not write (a fleet's program
     ``r1-world`` in ``r1/logs/world.log``)."""
-    robot, _, services = name.rpartition(ROBOT_SEP)
+    robot, services = robot_and_services(name)
     try:
         lines = (run_dir / robot / "logs" / f"{services}.log").read_text(errors="replace").splitlines()
     except OSError:
