@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from curiobot.experiment.matrix import Trace
+from curiobot.experiment.stats import bootstrap_ci
 
 DRAWS = 2000
 
@@ -145,9 +146,7 @@ def closing_rise(traces: list[Trace], steps: int, seed: int = 0) -> dict[str, fl
     e, la = np.array(early), np.array(late)
     if len(e) == 0:
         return {"runs": 0, "steps": steps}
-    rng = np.random.default_rng(seed)
-    picks = rng.integers(0, len(e), size=(DRAWS, len(e)))
-    lo, hi = np.quantile((la - e)[picks].mean(axis=1), [0.025, 0.975])
+    lo, hi = bootstrap_ci(la - e, stat=np.mean, seed=seed)
     return {
         "runs": len(e),
         "steps": steps,
