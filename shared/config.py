@@ -387,6 +387,16 @@ class SafetySettings:
     """where it is allowed backward: "always", "object" (only while the goal object is seen
     ahead, so the robot may back off it to come at it again but not creep back into a wall)
     or "never" (the backward bound falls to 0 at the rear margin)."""
+    creep_gap: float = span(0.0, 0.0, 1.0)
+    """m: where the creep applies, it goes no nearer than this to what the sonars see: in one
+    step the robot creeps at most (clearance - creep_gap) / the control period, so it comes to
+    rest this far short instead of pushing into it; forward while the goal object is seen
+    ahead it still creeps to contact (how a grip begins). 0: the creep goes on to contact
+    (the paper's filter)."""
+    gap_corners: bool = True
+    """with ``corner_sonars`` and a ``creep_gap``: the creep keeps the gap from what the corner
+    sonars see in the body's way too; false: from what the ±10°, ±30° (±150°, ±170°) cones
+    see only, so a corner may still creep on to contact."""
     corner_sonars: bool = False
     """the sonars at the body's corners (±50° ahead, ±130° behind) bound the speed as well,
     where what they see lies within the body's width (projected on the direction of travel);

@@ -659,6 +659,55 @@ def test_with_corner_sonars_what_a_corner_sees_in_the_bodys_way_bounds_the_speed
             assert safe_translational(v, tuple(s), corners, world) == v
 
 
+def test_with_a_creep_gap_the_robot_comes_to_rest_short_of_a_wall_but_creeps_on_to_the_object():
+    from curiobot.services.action.safety import allowed_translational
+
+    world = WorldConfig(ticks_per_step=5)  # the shipped 0.5 s control period
+    period = world.dt * world.ticks_per_step
+    gapped, plain = SafetySettings(creep_gap=0.04), SafetySettings()
+    for clearance, v, sonars in ((0.05, 0.3, FRONT), (0.05, -0.3, REAR_SONARS), (0.03, 0.3, FRONT)):
+        s = [1.0] * 25
+        for i in sonars:
+            s[i] = clearance / world.sonar_range
+        assert abs(safe_translational(v, tuple(s), plain, world)) == plain.creep_speed  # on to contact
+        moved = abs(safe_translational(v, tuple(s), gapped, world)) * period  # m in one control period
+        assert moved == pytest.approx(max(0.0, clearance - gapped.creep_gap))  # to the gap, no nearer
+        assert clearance - moved >= min(clearance, gapped.creep_gap) - 1e-12  # never nearer
+        if v > 0:  # what is allowed is the same bound
+            assert allowed_translational(tuple(s), gapped, world)[1] == pytest.approx(
+                (1 + moved / period / world.max_translational) / 2
+            )
+    wall = [1.0] * 25
+    for i in FRONT:
+        wall[i] = 0.03 / world.sonar_range
+    ahead = _seen(list(wall), 0.3, 0.05, world)  # the goal object just ahead: creep to contact (a grip)
+    assert safe_translational(0.3, tuple(ahead), gapped, world) == gapped.creep_speed
+    far = [1.0] * 25  # in the open, and beyond the margin, the gap changes nothing
+    assert safe_translational(0.3, tuple(far), gapped, world) == safe_translational(0.3, tuple(far), plain, world)
+    behind = [1.0] * 25
+    for i in REAR_SONARS:
+        behind[i] = 0.05 / world.sonar_range
+    never = SafetySettings(creep_gap=0.04, reverse_creep="never")  # no creep, nothing to shorten
+    assert safe_translational(-0.3, tuple(behind), never, world) == 0.0
+    with pytest.raises(ConfigError, match="creep_gap"):
+        SafetySettings(creep_gap=-0.01)
+
+
+def test_a_creep_gap_is_kept_from_what_a_corner_sonar_sees_unless_gap_corners_is_off():
+    from curiobot.services.action.safety import FRONT_CORNERS, corner_clearance
+
+    world = WorldConfig(ticks_per_step=5)
+    corner = [1.0] * 25
+    corner[FRONT_CORNERS[0]] = 0.05 / world.sonar_range  # 5 cm off the front-left corner, in the way
+    near = corner_clearance(tuple(corner), True, world)
+    assert near < 0.05
+    kept = SafetySettings(corner_sonars=True, creep_gap=0.04)
+    cones_only = SafetySettings(corner_sonars=True, creep_gap=0.04, gap_corners=False)
+    period = world.dt * world.ticks_per_step
+    assert safe_translational(0.3, tuple(corner), kept, world) == pytest.approx(max(0.0, near - 0.04) / period)
+    assert safe_translational(0.3, tuple(corner), cones_only, world) == cones_only.creep_speed  # on to contact
+
+
 def test_an_input_of_a_step_already_answered_changes_nothing_and_gets_the_same_answer():
     """Issue 33: a learning or reward message about a step action has answered (a repeat, or
     a forgery inside the bus's window) is not taken into the mirror."""

@@ -12,7 +12,10 @@ too (most stalls left under "restrict" are greedy creeps into a wall or an obsta
 With ``corner_sonars = true`` the sonars at the body's corners (±50° ahead, ±130°
 behind) bound the speed too, where what they see lies within the body's width: the point
 each reports, projected on the direction of travel (the stalls left after that were the
-body's corners meeting what the ±30° and ±150° cones do not see).
+body's corners meeting what the ±30° and ±150° cones do not see). With ``creep_gap`` > 0 the
+creep stops that far short of what the sonars see instead of going on to contact (forward
+toward the goal object seen ahead it still goes on: a grip begins so); a measured ablation
+(docs/research-log.md), not the default.
 
 ``[action.safety] kind`` says how: "clip" (the paper's filter, the default) chooses a command in
 the whole motor space and clips its speed to the bound; "restrict" chooses only among the
@@ -50,14 +53,22 @@ def speed_bound(clearance: float, cfg: SafetySettings, creep: bool = True) -> fl
     return max(slowest, cfg.gain * (clearance - cfg.margin))
 
 
-def bound(s: tuple[float, ...], ahead: bool, cfg: SafetySettings, world: WorldConfig, creep: bool = True) -> float:
+def bound(
+    s: tuple[float, ...], ahead: bool, cfg: SafetySettings, world: WorldConfig, creep: bool = True, gap: float = 0.0
+) -> float:
     """The speed bound (m/s, >= 0) ahead (or back) at S(t) (sonar / range), by the front (rear)
     sonars, never below the creep speed if ``creep``; with ``corner_sonars`` the corner
-    sonars on that side count too (``corner_clearance``)."""
-    clearance = min(s[i] for i in (FRONT_SONARS if ahead else REAR_SONARS)) * world.sonar_range
-    if cfg.corner_sonars:
-        clearance = min(clearance, corner_clearance(s, ahead, world))
-    return speed_bound(clearance, cfg, creep)
+    sonars on that side count too (``corner_clearance``). With ``gap`` > 0 (m) the creep takes
+    the robot no nearer than that to what the sonars see in one control period (the cones', and
+    the corners' with ``gap_corners``)."""
+    cones = min(s[i] for i in (FRONT_SONARS if ahead else REAR_SONARS)) * world.sonar_range
+    clearance = min(cones, corner_clearance(s, ahead, world)) if cfg.corner_sonars else cones
+    bounded = speed_bound(clearance, cfg, creep)
+    if creep and gap > 0.0:  # the creep ends the gap short of what the sonars see
+        kept = clearance if cfg.gap_corners else cones
+        short = min(cfg.creep_speed, max(0.0, (kept - gap) / (world.dt * world.ticks_per_step)))
+        bounded = max(cfg.gain * (clearance - cfg.margin), short)
+    return bounded
 
 
 def corner_clearance(s: tuple[float, ...], ahead: bool, world: WorldConfig) -> float:
@@ -96,12 +107,13 @@ CREEP_WHERE: dict[str, Callable[[tuple[float, ...], WorldConfig], bool]] = {
 
 def forward_bound(s: tuple[float, ...], cfg: SafetySettings, world: WorldConfig) -> float:
     """The bound towards the front sonars (the creep speed where ``forward_creep`` says)."""
-    return bound(s, True, cfg, world, creep=CREEP_WHERE[cfg.forward_creep](s, world))
+    gap = cfg.creep_gap if cfg.creep_gap > 0.0 and not object_ahead(s, world) else 0.0
+    return bound(s, True, cfg, world, creep=CREEP_WHERE[cfg.forward_creep](s, world), gap=gap)
 
 
 def backward_bound(s: tuple[float, ...], cfg: SafetySettings, world: WorldConfig) -> float:
     """The bound towards the rear sonars (the creep speed where ``reverse_creep`` says)."""
-    return bound(s, False, cfg, world, creep=CREEP_WHERE[cfg.reverse_creep](s, world))
+    return bound(s, False, cfg, world, creep=CREEP_WHERE[cfg.reverse_creep](s, world), gap=cfg.creep_gap)
 
 
 def safe_translational(v: float, s: tuple[float, ...], cfg: SafetySettings, world: WorldConfig) -> float:
