@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from curiobot.commands.ports import free_port as free_port
 from curiobot.services.world.core import WorldCore
 from curiobot.shared.config import Scenario, WorldConfig
 from curiobot.shared.worlds import arena_from_dict
@@ -40,12 +40,6 @@ def world_with(
     }
     scen = Scenario(name="test", robot=robot, goal=goal, **scenario)
     return WorldCore(cfg or WorldConfig(), scen, 0, arena=arena_from_dict(data))
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def run_cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProcess:

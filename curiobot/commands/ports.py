@@ -3,16 +3,42 @@ another process taking a set's port while it runs (``up``)."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import socket
 from pathlib import Path
 from typing import Any
 
+LISTEN_SPAN = 8000
+"""ports below the kernel's ephemeral range that ``free_port`` chooses among."""
+_drawn = itertools.count()
+
+
+def _ephemeral_low() -> int:
+    """The first port of the kernel's range for outgoing connections (Linux; 32768 elsewhere)."""
+    try:
+        return int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
 
 def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """A port on 127.0.0.1 that nothing listens on, for a listener started later. It lies below
+    the kernel's ephemeral range: a port the kernel handed out (``bind(0)``) may meanwhile
+    become the source port of some session's outgoing connection, and the listener then
+    fails with "address in use" (the peer ring of ``bench zenoh`` did). Successive calls in a
+    process give different ports, so several listeners can be chosen before any binds."""
+    low = _ephemeral_low() - LISTEN_SPAN
+    if low < 1024:  # no room below the ephemeral range: let the kernel choose
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            return int(s.getsockname()[1])
+    start = os.getpid() * 7919
+    for _ in range(LISTEN_SPAN):
+        port = low + (start + next(_drawn)) % LISTEN_SPAN
+        if port_free(port):
+            return port
+    raise OSError(f"no free port in {low}..{low + LISTEN_SPAN - 1}")
 
 
 def port_free(port: int) -> bool:
