@@ -69,9 +69,14 @@ class ColumnBuffer:
         self.rows.setdefault((entity, kind), []).extend(zip(steps, payloads, strict=True))
 
     def flush(self, rec: rerun.RecordingStream) -> None:
+        timelines: dict[tuple[int, ...], list] = {}  # most entities of a batch share its steps: one pair each
         for (entity, kind), rows in self.rows.items():
-            steps = np.array([t for t, _ in rows], dtype=np.int64)
-            indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * self.dt)]
+            key = tuple(t for t, _ in rows)
+            indexes = timelines.get(key)
+            if indexes is None:
+                steps = np.array(key, dtype=np.int64)
+                indexes = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=steps * self.dt)]
+                timelines[key] = indexes
             payloads = [p for _, p in rows]
             n = len(rows)
             if kind == "scalars":
