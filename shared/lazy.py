@@ -1,8 +1,8 @@
 """Heavy optional modules, imported on first use (the importlib ``LazyLoader`` recipe).
 
-``curiobot`` imports every command's module at start, so a module-level
-``import rerun`` would cost every command (``run``, ``status``, a restarted service)
-~0.3 s it does not need. ``lazy_import`` puts a module object in its place that loads
+``curiobot`` imports the module of the command it runs (``curiobot.cli``), and a service's
+process every service's through the registry, so a module-level ``import rerun`` would
+cost every command (``run``, ``status``, a restarted service) ~0.3 s it does not need. ``lazy_import`` puts a module object in its place that loads
 itself on first attribute access.
 """
 

@@ -154,16 +154,23 @@ def test_a_stage_beside_the_critical_path_counts_zero():
 
 
 @pytest.mark.integration
-def test_the_recorder_bench_reads_the_recorders_memory_every_2000_steps():
+def test_the_recorder_bench_reads_the_recorders_memory_every_so_many_steps():
     from tests.conftest import run_cli
 
-    done = run_cli("bench", "recorder", "--steps", "4000", "--json")
+    done = run_cli("bench", "recorder", "--steps", "1200", "--every", "600", "--json")
     assert done.returncode == 0, done.stderr
     figures = json.loads(done.stdout)
-    assert figures["steps"] == 4000
-    assert 50 < figures["recorder_mb_at_2000"] < 2000 and 50 < figures["recorder_mb_at_4000"] < 2000
-    ratio = figures["recorder_mb_at_4000"] / figures["recorder_mb_at_2000"]
-    assert figures["ratio_4000_to_2000"] == pytest.approx(ratio, abs=0.002)
+    assert figures["steps"] == 1200
+    assert 50 < figures["recorder_mb_at_600"] < 2000 and 50 < figures["recorder_mb_at_1200"] < 2000
+    ratio = figures["recorder_mb_at_1200"] / figures["recorder_mb_at_600"]
+    assert figures["ratio_1200_to_600"] == pytest.approx(ratio, abs=0.002)
+    assert not any(key.startswith("recorder_mb_at_") and key[15:] not in ("600", "1200") for key in figures)
+
+
+def test_the_loops_own_cpu_a_step_is_measured_from_the_sets_steady_state():
+    from curiobot.benchmarks.zenoh import inprocess_cpu_ms
+
+    assert 0 < inprocess_cpu_ms(60) < 1000  # 0: the step the steady state starts at was never seen
 
 
 def test_the_fleet_bench_counts_a_period_met_when_the_answer_came_before_the_next_step():

@@ -278,6 +278,41 @@ def test_version_is_the_installed_packages():
     assert out.returncode == 0 and out.stdout.strip() == f"curiobot {importlib.metadata.version('curiobot')}"
 
 
+def test_each_module_of_the_command_table_registers_the_sub_commands_it_names():
+    import argparse
+    import importlib
+
+    from curiobot import cli
+
+    whole = cli.build_parser()
+    chosen = next(a for a in whole._actions if isinstance(a, argparse._SubParsersAction)).choices
+    assert list(chosen) == ["run", *(name for names in cli.COMMANDS.values() for name in names)]
+    for module, names in cli.COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(module).register(sub)
+        assert tuple(sub.choices) == names, module
+        alone = cli.build_parser([names[0], "--help"])  # what a command line naming it builds
+        only = next(a for a in alone._actions if isinstance(a, argparse._SubParsersAction)).choices
+        assert list(only) == list(names)
+
+
+def test_a_command_imports_only_its_own_module():
+    """``curiobot run`` and a service's process load neither the benchmarks nor the tutor's
+    screen (each command took every command's imports, 1.2 s, a process set eight times)."""
+    probe = (
+        "import sys\n"
+        "from curiobot.cli import build_parser\n"
+        "args = build_parser(sys.argv[1:]).parse_args(sys.argv[1:])\n"
+        "loaded = {'curiobot.benchmarks.command', 'curiobot.commands.tutor', 'prompt_toolkit'} & set(sys.modules)\n"
+        "print(args.command, sorted(loaded))\n"
+    )
+    for argv, said in ((["run", "--steps", "1"], "run []"), (["service", "fusion"], "service []")):
+        out = subprocess.run([*CURIOBOT[:-2], "-c", probe, *argv], capture_output=True, text=True, cwd=ROOT)
+        assert out.stdout.strip() == said, out.stderr
+    out = run_cli("tutor", "send", "--help")  # and a command still has all it needs
+    assert out.returncode == 0 and out.stdout.startswith("usage: curiobot tutor send")
+
+
 def test_the_tally_counts_stalls_against_the_goal_object_apart():
     from curiobot.runner import Tally
     from curiobot.shared import messages as m

@@ -229,6 +229,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=[*BENCHES, "all"], help="what to measure")
     p.add_argument("--steps", type=positive_int, default=None, help="steps to measure over (bench-specific default)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument(
+        "--every",
+        type=positive_int,
+        default=None,
+        metavar="STEPS",
+        help="recorder: steps between memory figures (2000)",
+    )
     p.add_argument("--seeds", type=positive_int, default=None, help="exploration: seeds a cell (10)")
     p.add_argument("--first-seed", type=seed_int, default=None, help="exploration: the first seed (0)")
     p.add_argument("--weight", type=nonnegative_float, default=None, help="exploration: the bonuses' weight (1.0)")

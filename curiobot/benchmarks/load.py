@@ -5,8 +5,8 @@ over a long run?) and ``bench flood`` (does the loop keep moving while a key is 
 It runs ``curiobot up --mode lockstep`` (full scenario, random actions, so the run does not
 end at the goal) for ``--steps`` steps (default 20,000) and reads the recorder process's
 resident memory (``VmRSS``) from /proc every 0.2 s beside the world's step (its checkpoint
-``world.json``). The figures are the memory at each 2,000 steps and the ratio of the last to
-the first: a recorder that keeps what it must on disk and bounded buffers in memory stays
+``world.json``). The figures are the memory at each 2,000 steps (``--every``) and the ratio of
+the last to the first: a recorder that keeps what it must on disk and bounded buffers in memory stays
 within a few percent of its memory at step 2,000.
 """
 
@@ -42,6 +42,7 @@ EVERY = 2_000
 
 def bench_recorder(args: argparse.Namespace) -> dict:
     steps = args.steps or 20_000
+    every = getattr(args, "every", None) or EVERY
     marks: dict[int, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
@@ -57,8 +58,8 @@ def bench_recorder(args: argparse.Namespace) -> dict:
             if recorder is None or resident_mb(recorder) is None:  # found once it runs (again, after a restart)
                 recorder = {name: pid for pid, name in process_tree(up.pid).items()}.get(RECORDER)
             rss = resident_mb(recorder) if recorder is not None else None
-            if rss is not None and t >= EVERY:
-                marks.setdefault(t // EVERY * EVERY, rss)  # the first sight of each 2,000 steps
+            if rss is not None and t >= every:
+                marks.setdefault(t // every * every, rss)  # the first sight of each 2,000 steps (--every)
             time.sleep(0.2)
         seconds = time.perf_counter() - started
         reached = (world.load() or {"t": 0})["t"]

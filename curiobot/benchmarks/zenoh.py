@@ -26,6 +26,8 @@ from curiobot.commands.ports import free_port
 from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
 from curiobot.runner import run
 from curiobot.services.world.snapshot import Checkpoint
+from curiobot.shared import messages as m
+from curiobot.shared.bus import LocalBus
 from curiobot.shared.config import DEPLOY
 from curiobot.shared.lazy import lazy_import
 from curiobot.shared.loading import load_run_config
@@ -138,7 +140,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     through a router process (a ring of two, the mean of 3,000 laps; its second relay also
     takes both keys, as every ring's last relay does, which may lengthen it a little).
     ``inprocess_cpu_ms_per_step`` is the CPU a step of the same loop costs in one process
-    (``curiobot run``: no transport, no recorder); ``cpu_ratio_to_inprocess`` the set's CPU a
+    (``curiobot run``: no transport, no recorder), the median of three runs, one before the
+    sets, one between the split and the composed, one after them (``*_runs``: this machine
+    moves that figure ±15% from one run to the next); ``cpu_ratio_to_inprocess`` the set's CPU a
     step against it, split (a process a service) and ``*_composed`` with ``--compose host``
     (the loop's services in one process, beside the router and the recorder), whose
     ``cpu_ms_composed_*`` are by process. ``rss_mb_*`` is the resident memory of the set's
@@ -147,10 +151,13 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     steps = args.steps or 3000
     hops = 6  # raw -> percept -> learning -> rewards -> motor -> recorded, each through the router
     rtt_before = zenoh_round_trip(free_port())
-    inprocess = inprocess_cpu_ms(steps)
+    loops = [inprocess_cpu_ms(steps)]
     split = lockstep_set(steps, trace=False)
     rate, cpu = split.rate, split.cpu
+    loops.append(inprocess_cpu_ms(steps))
     composed = lockstep_set(steps, trace=False, compose="host")
+    loops.append(inprocess_cpu_ms(steps))
+    inprocess = statistics.median(loops)
     opened = lockstep_set(steps, trace=False, insecure=True)
     rate_open, cpu_open = opened.rate, opened.cpu
     traced = lockstep_set(max(steps // 2, 200), trace=True).breakdown
@@ -173,6 +180,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "lockstep_steps_per_second": round(rate, 1),
         "lockstep_steps_per_second_composed": round(composed.rate, 1),
         "inprocess_cpu_ms_per_step": round(inprocess, 3),
+        "inprocess_cpu_ms_per_step_runs": [round(ms, 3) for ms in loops],
         "cpu_ratio_to_inprocess": round(total_cpu / inprocess, 2) if inprocess else None,
         "cpu_ms_per_step_composed": round(composed_cpu, 3),
         "cpu_ratio_to_inprocess_composed": round(composed_cpu / inprocess, 2) if inprocess else None,
@@ -215,11 +223,20 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
 
 def inprocess_cpu_ms(steps: int) -> float:
     """CPU milliseconds a step of the loop in this one process (``curiobot run``, full
-    scenario, intrinsic, the set's default seed): what distribution multiplies."""
+    scenario, intrinsic, the set's default seed): what distribution multiplies. Over the
+    sets' own steady state, from step ``steps // 10`` to the last (``lockstep_set``): a step
+    over the learner's first, small memory costs less than a later one."""
     cfg = load_run_config(scenario="full", condition="intrinsic")
-    start = time.process_time()
-    result = run(cfg, steps)
-    return 1e3 * (time.process_time() - start) / max(result.summary()["steps"], 1)
+    first = steps // 10
+    marks: list[float] = []
+
+    def mark(bus: LocalBus) -> None:
+        bus.subscribe(m.Raw, lambda raw: marks.append(time.process_time()) if raw.t == first else None)
+
+    result = run(cfg, steps, observers=(mark,))
+    end = time.process_time()
+    last = result.summary()["steps"]
+    return 1e3 * (end - marks[0]) / (last - first) if marks and last > first else 0.0
 
 
 @dataclasses.dataclass(frozen=True)
