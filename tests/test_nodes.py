@@ -108,7 +108,17 @@ def test_the_world_decides_the_goal_on_its_own_state_not_on_a_percept(tmp_path):
     assert resumed.goal and resumed.finished()  # a world killed after the goal stays at its end
 
 
-def test_world_ends_the_run_after_its_steps_with_a_stop():
+def elapse(world: WorldNode, clock: FakeClock, seconds: float) -> None:
+    """Move the clock on by ``seconds``, ticking the world's node every 10 ms as its loop would."""
+    end = clock.now + seconds
+    while clock.now < end:
+        clock.now = min(end, clock.now + 0.01)
+        world.node.tick()
+
+
+def test_world_ends_the_run_after_its_steps_with_a_stop_once_the_last_step_is_answered():
+    from curiobot.services.world.node import STOP_AFTER, STOP_GRACE
+
     bus = LocalBus()
     world, clock, raws = world_on(bus, Lockstep(), steps=2)
     controls: list[m.Control] = []
@@ -117,19 +127,56 @@ def test_world_ends_the_run_after_its_steps_with_a_stop():
     for t in range(4):
         bus.publish(m.Motor(t=t, translational=0.0, rotational=0.0))
         bus.process()
-    assert world.core.t == 2  # motor(2) is not applied: the budget is spent
-    clock.now += 0.1
-    world.node.tick()  # notices the end, schedules the stop a second later
+    assert world.core.t == 2  # motor(2) is not applied: the budget is spent, but it answers step 2
+    elapse(world, clock, 0.06)  # the end noticed, and its last step answered
     assert not world.node.stop.is_set()
-    clock.now += 1.1
-    world.node.tick()
+    elapse(world, clock, STOP_GRACE + 0.05)
     bus.process()
-    assert world.node.stop.is_set()
+    assert world.node.stop.is_set() and STOP_GRACE + 0.11 < STOP_AFTER  # the grace, not the second
     assert [(c.command, c.t) for c in controls] == [("stop", 2)]
-    clock.now += 5
-    world.node.tick()
+    elapse(world, clock, 5)
     bus.process()
     assert [r.t for r in raws] == [0, 1, 2]  # no re-publishing after the end
+    assert len(controls) == 1
+
+
+def test_a_lockstep_world_awaiting_the_recorder_ends_once_the_last_step_is_recorded():
+    from curiobot.services.world.node import STOP_AFTER, STOP_GRACE
+
+    for recorded in (True, False):
+        bus = LocalBus()
+        world, clock, _ = world_on(bus, Lockstep(await_recorded=True), steps=1)
+        world.start()
+        for t in range(2):
+            if t == 0 or recorded:
+                bus.publish(m.Recorded(t))  # the recorder's word on step t (the world awaits it)
+            bus.publish(m.Motor(t=t, translational=0.0, rotational=0.0))
+            bus.process()
+        assert world.core.t == 1 and world.finished()
+        elapse(world, clock, STOP_GRACE + 0.11)
+        # recorded(1) settles the last step; motor(1) alone does not, and the world waits it out
+        assert world.node.stop.is_set() is recorded
+        elapse(world, clock, STOP_AFTER - STOP_GRACE)
+        assert world.node.stop.is_set()
+
+
+def test_a_last_step_nobody_answers_ends_the_run_a_second_after_it():
+    from curiobot.services.world.node import STOP_AFTER
+
+    for clock_kind in (Lockstep(), Realtime(period=0.5, deadman=3)):
+        bus = LocalBus()
+        world, clock, _ = world_on(bus, clock_kind, steps=1)
+        world.start()
+        if isinstance(clock_kind, Lockstep):
+            bus.publish(m.Motor(t=0, translational=0.0, rotational=0.0))
+            bus.process()
+        else:
+            elapse(world, clock, 0.5)
+        assert world.finished()
+        elapse(world, clock, STOP_AFTER - 0.1)
+        assert not world.node.stop.is_set(), clock_kind
+        elapse(world, clock, 0.2)
+        assert world.node.stop.is_set(), clock_kind
 
 
 def test_world_resumes_from_its_checkpoint(tmp_path):

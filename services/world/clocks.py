@@ -57,6 +57,11 @@ class WorldClock(Protocol):
     def on_peers(self, world: Stepped) -> None:
         """A peer the world waits for came or went (``world.missing`` says who is gone)."""
 
+    def settled(self, world: Stepped) -> bool:
+        """Whether everything the last step makes has been answered as this clock waits for
+        it (the world may then end the run without waiting out ``STOP_AFTER``)."""
+        ...
+
 
 class Lockstep:
     """raw(t+1) as soon as motor(t) arrives; raw(t) again after ``republish`` s without it.
@@ -76,6 +81,8 @@ class Lockstep:
         self.ready: list[tuple[m.Raw, str | None]] = []
         """step t+1, computed, waiting for recorded(t): each raw with its checkpoint."""
         self.recorded = -1
+        self.answered = -1
+        """the newest step whose motor command came (the last step's too, which moves nothing)."""
 
     def attach(self, world: Stepped) -> None:
         world.node.every(0.05, lambda: self._watchdog(world))
@@ -89,7 +96,10 @@ class Lockstep:
                 self._send(world)
 
     def on_motor(self, world: Stepped, msg: m.Motor) -> None:
-        if msg.t != world.core.t or world.finished():
+        if msg.t != world.core.t:
+            return
+        self.answered = max(self.answered, msg.t)
+        if world.finished():
             return
         if world.missing:
             self.held = msg
@@ -117,6 +127,13 @@ class Lockstep:
         elif self.ready:
             self._send(world)  # recorded(t) came while a peer was gone
 
+    def settled(self, world: Stepped) -> bool:
+        """The last step answered: its motor command in and, awaiting the recorder, its
+        ``recorded(t)``, which comes once every message of the step has (the scripted tutor's
+        reward and verdict among them: the hub's ``rewards(t)`` waits for the verdict)."""
+        t = world.core.t
+        return world.finished() and self.answered >= t and (not self.await_recorded or self.recorded >= t)
+
     def _watchdog(self, world: Stepped) -> None:
         if not world.finished() and world.node.clock() - world.sent_at > self.republish:
             log.info("no motor(%d) yet: re-publishing raw(%d)", world.core.t, world.core.t)
@@ -140,6 +157,10 @@ class Realtime:
 
     def on_peers(self, world: Stepped) -> None:
         """Real time does not wait for anyone: the deadman covers a missing action node."""
+
+    def settled(self, world: Stepped) -> bool:
+        """Never said: a real-time run ends ``STOP_AFTER`` after its last step."""
+        return False
 
     def _step(self, world: Stepped) -> None:
         if world.finished():

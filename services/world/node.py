@@ -20,6 +20,12 @@ from curiobot.shared.events import goal_reached
 from curiobot.shared.node import Clock, Node
 
 log = logging.getLogger("curiobot.world")
+STOP_AFTER = 1.0
+"""s after the last step before the world asks everyone to stop, so that the last step's
+messages reach everyone; in lock-step sooner, ``STOP_GRACE`` after the clock has seen the
+last step answered (``WorldClock.settled``): a second of every set's end, waited for nothing."""
+STOP_GRACE = 0.1
+"""s between the last step answered (lock-step) and the stop."""
 
 
 class WorldNode:
@@ -48,7 +54,9 @@ class WorldNode:
             self.last_raw = self.core.sense()
             log.info("resumed at step %d from %s", self.core.t, run_dir)
         self.sent_at = 0.0
-        self._done = False
+        self._done_at: float | None = None
+        self._settled_at: float | None = None
+        self._stopping = False
         self.peers: tuple[str, ...] = ()
         self.missing: set[str] = set()
         """peers the world waited for at the start whose token is gone now."""
@@ -131,12 +139,19 @@ class WorldNode:
         self.publish(raw, snapshot)
 
     def _check_done(self) -> None:
-        if self.finished() and not self._done:
-            self._done = True
+        """Once the run is complete, ask everyone to stop when its last step's messages have
+        reached them: ``STOP_GRACE`` after the clock says the step is answered, or at most
+        ``STOP_AFTER`` after it."""
+        if not self.finished() or self._stopping:
+            return
+        now = self.node.clock()
+        if self._done_at is None:
+            self._done_at = now
             log.info("run complete at step %d (goal %s)", self.core.t, self.goal)
-            # Let the last step's messages reach everyone before asking them to stop.
-            self.node.every(1.0, self._send_stop)
-
-    def _send_stop(self) -> None:
-        self.bus.publish(m.Control(t=self.core.t, command="stop", scenario=self.cfg.scenario.name))
-        self.node.stop.set()
+        if self._settled_at is None and self.clock.settled(self):
+            self._settled_at = now
+        settled = self._settled_at is not None and now - self._settled_at >= STOP_GRACE
+        if settled or now - self._done_at >= STOP_AFTER:
+            self._stopping = True
+            self.bus.publish(m.Control(t=self.core.t, command="stop", scenario=self.cfg.scenario.name))
+            self.node.stop.set()
