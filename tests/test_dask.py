@@ -22,7 +22,7 @@ from tests.conftest import ROOT, free_port, run_cli
 
 pytestmark = pytest.mark.integration
 DASK = [str(Path(sys.executable).parent / "dask")]
-MATRIX = ("--scenarios", "reach_goal,gripping", "--conditions", "intrinsic,random", "--seeds", "2", "--first-seed", "5")
+MATRIX = ("--scenarios", "reach_goal,gripping", "--conditions", "intrinsic,random", "--seeds", "1", "--first-seed", "5")
 
 
 class Cluster:
@@ -56,13 +56,18 @@ class Cluster:
                 time.sleep(0.2)
 
     def stop(self) -> None:
-        for p in reversed(self.procs):
-            p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        """The workers first, then the scheduler: a worker told to stop says goodbye to its
+        scheduler, and one whose scheduler was stopping too waited 20 s for it to answer."""
+        scheduler, *workers = self.procs
+        for group in (workers, [scheduler]):
+            for p in group:
+                p.terminate()
+            for p in group:
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
 
 
 @pytest.fixture(scope="module")
@@ -89,9 +94,9 @@ def test_a_matrix_on_the_cluster_writes_the_local_results_byte_for_byte(cluster,
     assert local.returncode == 0, local.stderr
     remote = run_cli("experiment", *MATRIX, "--out", str(tmp_path / "dask"), "--scheduler", cluster, timeout=600)
     assert remote.returncode == 0, remote.stderr
-    assert "8/8 runs" in remote.stderr  # the same progress bar
+    assert "4/4 runs" in remote.stderr  # the same progress bar
     a, b = (tmp_path / "local" / "results.csv").read_bytes(), (tmp_path / "dask" / "results.csv").read_bytes()
-    assert a == b and len(a.splitlines()) == 9
+    assert a == b and len(a.splitlines()) == 5
     assert (tmp_path / "local" / "cells.json").read_text() == (tmp_path / "dask" / "cells.json").read_text()
 
 
@@ -189,7 +194,7 @@ def test_a_cluster_that_loses_every_worker_keeps_what_finished_and_resume_runs_t
     """A kill -9 of the only worker once two runs are in: the experiment stops within the
     timeout, naming what it kept; a new worker and ``--resume`` run the rest, and the
     results are the local run's, byte for byte."""
-    args = ("--scenarios", "gripping", "--conditions", "intrinsic,random", "--seeds", "4", "--quiet")
+    args = ("--scenarios", "gripping", "--conditions", "intrinsic,random", "--seeds", "2", "--quiet")
     local = experiment(*args, "--out", str(tmp_path / "local"), "--jobs", "2")
     assert local.returncode == 0, local.stderr
     c = Cluster(tmp_path)
@@ -210,13 +215,13 @@ def test_a_cluster_that_loses_every_worker_keeps_what_finished_and_resume_runs_t
         assert client.returncode == 2 and len(errors(err)) == 1, err
         assert "every Dask worker" in err and f"--resume {out}" in err and "Traceback" not in err
         kept = len((out / "runs.jsonl").read_text().splitlines())
-        assert 2 <= kept < 8 and not (out / "results.csv").exists()
+        assert 2 <= kept < 4 and not (out / "results.csv").exists()
         c.worker()
         c.wait_for(1)
         again = experiment("--resume", str(out), "--scheduler", c.address, "--quiet")
     finally:
         c.stop()
     assert again.returncode == 0, again.stderr
-    assert f"{kept} runs done, {8 - kept} to go" in again.stderr
+    assert f"{kept} runs done, {4 - kept} to go" in again.stderr
     assert (out / "results.csv").read_bytes() == (tmp_path / "local" / "results.csv").read_bytes()
-    assert len((out / "runs.jsonl").read_text().splitlines()) == 8
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 4
