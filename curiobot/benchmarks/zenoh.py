@@ -142,7 +142,7 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     ``inprocess_cpu_ms_per_step`` is the CPU a step of the same loop costs in one process
     (``curiobot run``: no transport, no recorder), the median of three runs, one before the
     sets, one between the split and the composed, one after them (``*_runs``: this machine
-    moves that figure ±15% from one run to the next); ``cpu_ratio_to_inprocess`` the set's CPU a
+    moved that figure by up to 40% within one bench run); ``cpu_ratio_to_inprocess`` the set's CPU a
     step against it, split (a process a service) and ``*_composed`` with ``--compose host``
     (the loop's services in one process, beside the router and the recorder), whose
     ``cpu_ms_composed_*`` are by process. ``rss_mb_*`` is the resident memory of the set's
