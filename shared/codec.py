@@ -6,6 +6,8 @@ messages are maps without ``_type``. ``decode(cls, data)`` either returns a vali
 wrong type tag, missing or unknown field, wrong value type, wrong vector length, a
 non-finite float where none is allowed, a string outside its choices, an integer
 outside its range (steps, regions, bins and dimensions: ``messages.INT_BOUNDS``).
+A generated fast path (``_build_fast``) takes what ``encode`` writes; anything else goes
+to the checker, which decides and says what is wrong.
 """
 
 from __future__ import annotations
@@ -119,7 +121,10 @@ def decode(cls: type[T], data: bytes) -> T:
     tag = body.pop("_type", None)
     if tag != cls.__name__:
         raise DecodeError(f"expected a {cls.__name__} message, got type tag {tag!r}")
-    try:
+    fast: T | None = _fast(cls)(body)
+    if fast is not None:
+        return fast
+    try:  # the checker says what is wrong (or takes what the fast path leaves to it: an int for a float)
         out: T = _checker(cls)(body)
         return out
     except _Invalid as bad:
@@ -264,6 +269,83 @@ def _str_checker(choices: tuple[str, ...] | None) -> Checker:
     return check
 
 
+def _build_fast(cls: Any) -> Checker:
+    """The checker's fast path for ``cls``, generated as one straight-line function (once
+    per class): it returns the message when the body is valid as ``encode`` writes it,
+    else None, and then ``_build_checker``'s checker decides, and says what is wrong. It
+    takes a subset of what the checker takes (an int where a float goes, for one, is left
+    to the checker) and makes the same message, built without the dataclass's ``__init__``
+    (a frozen dataclass's sets each field through ``object.__setattr__``, which cost as much
+    as the checks). A decode takes 0.4-0.6 of its time with the checker alone (a Raw ~16 µs
+    against ~39 here); a lock-step set, where every service decodes what it takes, spends
+    0.91 of its CPU (docs/benchmarks.md)."""
+    env: dict[str, Any] = {"_new": object.__new__, "_set": object.__setattr__, "_isfinite": math.isfinite, "_cls": cls}
+    hints = typing.get_type_hints(cls)
+    fields = dataclasses.fields(cls)
+    env["_names"] = frozenset(f.name for f in fields)
+    lines = ["def fast(body):", "    if type(body) is not dict or body.keys() != _names:", "        return None"]
+    for i, f in enumerate(fields):
+        lines.append(f"    v{i} = body[{f.name!r}]")
+        lines += _fast_lines(hints[f.name], f, f"v{i}", 1, env)
+    values = ", ".join(f"{f.name!r}: v{i}" for i, f in enumerate(fields))
+    lines += ["    obj = _new(_cls)", f"    _set(obj, '__dict__', {{{values}}})"]
+    if hasattr(cls, "check"):
+        lines += ["    try:", "        obj.check()", "    except ValueError:", "        return None"]
+    lines.append("    return obj")
+    exec("\n".join(lines), env)  # noqa: S102 (source made here from the message classes alone)
+    fast: Checker = env["fast"]
+    return fast
+
+
+def _fast_lines(hint: Any, f: dataclasses.Field[Any] | None, var: str, depth: int, env: dict[str, Any]) -> list[str]:
+    """Lines that check ``var`` against ``hint`` (as ``_field_checker`` does) and leave in it
+    the value the message holds, or return None."""
+    pad, fail = "    " * depth, "    " * (depth + 1) + "return None"
+    meta = f.metadata if f is not None else {}
+    origin = typing.get_origin(hint)
+    if origin in (types.UnionType, typing.Union):
+        inner = [a for a in typing.get_args(hint) if a is not type(None)][0]
+        return [f"{pad}if {var} is not None:", *_fast_lines(inner, f, var, depth + 1, env)]
+    if origin is tuple:
+        inner = typing.get_args(hint)[0]
+        lines = [f"{pad}if type({var}) is not list:", fail]
+        if meta.get("length") is not None:
+            lines += [f"{pad}if len({var}) != {int(meta['length'])}:", fail]
+        if meta.get("max_length") is not None:
+            lines += [f"{pad}if len({var}) > {int(meta['max_length'])}:", fail]
+        item = f"x{depth}"
+        if dataclasses.is_dataclass(inner):
+            items = f"items{depth}"
+            lines += [f"{pad}{items} = []", f"{pad}for {item} in {var}:"]
+            lines += _fast_lines(inner, None, item, depth + 1, env)
+            lines += [f"{pad}    {items}.append({item})", f"{pad}{var} = tuple({items})"]
+        else:  # a vector of plain values: each checked as it stands (the items of a tuple have no metadata)
+            lines += [f"{pad}for {item} in {var}:", *_fast_lines(inner, None, item, depth + 1, env)]
+            lines.append(f"{pad}{var} = tuple({var})")
+        return lines
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        name = f"_fast_{hint.__name__}"
+        env[name] = _fast(hint)
+        return [f"{pad}{var} = {name}({var})", f"{pad}if {var} is None:", fail]
+    if hint is float:
+        finite = "" if meta.get("nonfinite") else f" or not _isfinite({var})"
+        return [f"{pad}if type({var}) is not float{finite}:", fail]
+    if hint is bool:
+        return [f"{pad}if type({var}) is not bool:", fail]
+    if hint is int:
+        bounds = m.INT_BOUNDS.get(f.name, INT64) if f is not None else INT64
+        low, high = int(meta.get("min", bounds[0])), int(meta.get("max", bounds[1]))
+        return [f"{pad}if type({var}) is not int or not {low} <= {var} <= {high}:", fail]
+    if hint is str:
+        if meta.get("choices") is None:
+            return [f"{pad}if type({var}) is not str:", fail]
+        choices = f"_choices_{len(env)}"
+        env[choices] = frozenset(meta["choices"])
+        return [f"{pad}if type({var}) is not str or {var} not in {choices}:", fail]
+    raise TypeError(f"codec cannot validate {hint!r}")
+
+
 # Built once per message class (types hash by identity; the wrappers keep mypy's Hashable check quiet).
 _plain_fields: Callable[[Any], tuple[tuple[str, int], ...]] = cache(_fields_of)
 _checker: Callable[[Any], Checker] = cache(_build_checker)
+_fast: Callable[[Any], Checker] = cache(_build_fast)

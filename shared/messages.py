@@ -11,6 +11,7 @@ calls it on decode (the in-process bus skips it: messages built by cores are tru
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -152,7 +153,8 @@ class Percept:
 
     def check(self) -> None:
         """ValueError unless every value of S(t) lies in [0, 1] (the codec checks on decode)."""
-        if any(not 0.0 <= v <= 1.0 for v in self.s):
+        s = self.s  # C-level passes (a generator over the 25 values cost as much as the rest of a decode)
+        if s and not (0.0 <= min(s) and max(s) <= 1.0 and not math.isnan(sum(s))):  # a NaN anywhere makes the sum NaN
             raise ValueError("percept s values must lie in [0, 1]")
 
 

@@ -89,6 +89,48 @@ def test_random_bytes_give_the_typed_error_or_a_valid_message(data, cls):
     assert isinstance(out, cls)
 
 
+REPLACEMENTS = st.sampled_from(
+    [0, -1, 1, 7, 2**31, 2**63 - 1, -(2**63), 0.0, 0.5, -0.5, 1.0, 2.0, 1e300, math.nan, math.inf, -math.inf]
+    + [True, False, None, "", "wall", "close", "cat", [], [0.5], [0.5] * 25, [1] * 25, [True] * 3, {}, {"a": 1}]
+)
+
+
+@settings(max_examples=600, deadline=None)
+@given(data=st.data())
+def test_the_fast_path_takes_only_what_the_checker_takes_and_makes_the_same_message(data):
+    """``codec._fast`` is a second, generated validator: on any body, one field or item
+    replaced at any depth (an int where a float goes, NaN, a wrong length, an unknown
+    choice, a nested message broken), it makes exactly the checker's message or leaves the
+    body to the checker; and it takes every message as ``encode`` writes it."""
+    msg = data.draw(st.sampled_from(EXAMPLES), label="example")
+    cls = type(msg)
+    body = msgpack.unpackb(codec.encode(msg))
+    body.pop("_type")
+    assert codec._fast(cls)(dict(body)) is not None, "the fast path refuses what encode writes"
+    node, key = body, None
+    while True:  # walk down to a field or an item, then replace (or delete) it
+        keys = list(node) if isinstance(node, dict) else list(range(len(node)))
+        if not keys:
+            break
+        key = data.draw(st.sampled_from(keys), label="key")
+        child = node[key]
+        if not isinstance(child, dict | list) or not child or data.draw(st.booleans(), label="stop here"):
+            break
+        node = child
+    if key is not None:
+        if isinstance(node, dict) and data.draw(st.booleans(), label="delete"):
+            del node[key]
+        else:
+            node[key] = data.draw(REPLACEMENTS, label="value")
+    fast = codec._fast(cls)(msgpack.unpackb(msgpack.packb(body)))
+    try:
+        checked = codec._checker(cls)(msgpack.unpackb(msgpack.packb(body)))
+    except codec._Invalid:
+        assert fast is None
+        return
+    assert fast is None or codec.encode(fast) == codec.encode(checked)
+
+
 def _mutations(body: dict):
     """Every field replaced by a value of the wrong kind."""
     for key, value in body.items():
