@@ -24,8 +24,29 @@ def test_the_relay_ring_passes_a_message_round_its_processes_and_leaves_none_beh
     # or duplicated beyond the start-up's strays, and the last relay took all three keys
     assert all(laps + laps // 10 + 1 <= n <= laps + laps // 10 + 100 for n in ring.forwarded)
     assert 3 * (laps + laps // 10 + 1) <= ring.seen <= 3 * (laps + laps // 10 + 100)
+    # the CPU of the timed laps, by process: every relay's (and the router's) counted
+    assert set(ring.cpu_us_per_lap) == {"relay0", "relay1", "relay2"} | (set() if peers else {"router"})
+    assert all(us >= 0 for us in ring.cpu_us_per_lap.values()) and ring.cpu_us_per_lap["relay0"] > 0
+    relay_us, router_us = ring.hop_cpu_us()
+    assert relay_us == ring.cpu_us_per_lap["relay1"]  # relay 1 neither starts the ring nor takes every key
+    assert router_us is None if peers else router_us == ring.cpu_us_per_lap["router"] / 3
     left = subprocess.run(["pgrep", "-f", "curiobot.benchmarks.command import relay"], capture_output=True, text=True)
     assert left.stdout == ""
+
+
+def test_the_recording_figure_is_the_recorders_own_work_on_the_loops_messages(monkeypatch):
+    """``recording_cpu_ms``: every message the loop published from the steady state on is
+    decoded and handled by a real Recorder, whose recording is written to its end."""
+    from curiobot.benchmarks import zenoh as bench
+    from curiobot.services.recorder.recorder import Recorder
+
+    handled: list[str] = []
+    closed: list[bool] = []
+    original_flush, original_close = Recorder.flush, Recorder.close
+    monkeypatch.setattr(Recorder, "flush", lambda self: (handled.append("flush"), original_flush(self))[1])
+    monkeypatch.setattr(Recorder, "close", lambda self: (closed.append(True), original_close(self))[1])
+    ms = bench.recording_cpu_ms(200)
+    assert ms > 0 and closed == [True] and handled  # buffered rows were sent, the file closed
 
 
 def test_the_checkpoint_bench_measures_every_checkpointed_core():

@@ -35,7 +35,8 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, 
     receives (zenoh callback, queue, main thread) and publish it on ``bench/ring/<i+1>``. The
     last relay also takes every key of the ring, as the recorder takes every message of a
     step. Relay 0 (``laps`` > 0) sends the first message, times ``laps`` laps after a tenth
-    as many to warm up and prints laps/s; the others print how many messages they passed on
+    as many to warm up (printing ``timing`` as the timed laps begin) and prints laps/s, then
+    waits for a line on its standard input before it stops the ring; the others print how many messages they passed on
     (the last, also how many it took on every key). ``messages``: the message is a Percept, which every
     relay decodes (with the codec's checks) and encodes again, and the last decodes all it
     takes on zenoh's thread, as the recorder does. ``peers``: every relay's port; the relays
@@ -84,9 +85,11 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, 
             raise SystemExit("the ring did not close within 50 s")
         for k in range(100, 100 + warm + laps):
             if k == 100 + warm:
+                print("timing", flush=True)  # the bench reads every relay's CPU now, and again at the end
                 start = time.perf_counter()
             lap(k, timeout=5)
         print(f"laps_per_second {laps / (time.perf_counter() - start)}", flush=True)
+        sys.stdin.readline()  # the bench has read the CPU figures: the ring may stop
         out.put(b"stop")
     else:
         forwarded = 0

@@ -19,13 +19,15 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from curiobot.commands import tracing
 from curiobot.commands.ports import free_port
 from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
 from curiobot.runner import run
+from curiobot.services.recorder.recorder import Recorder
 from curiobot.services.world.snapshot import Checkpoint
+from curiobot.shared import codec
 from curiobot.shared import messages as m
 from curiobot.shared.bus import LocalBus
 from curiobot.shared.config import DEPLOY
@@ -76,6 +78,17 @@ class Ring:
     """messages each of relays 1..hops-1 passed on (the start-up's strays and warm-up included)."""
     seen: int
     """messages the last relay took on every key of the ring."""
+    cpu_us_per_lap: dict[str, float]
+    """CPU microseconds a timed lap cost each process (all its threads), ``router`` and
+    ``relay<i>``: a middle relay's is one message taken as a service takes it and one put."""
+
+    def hop_cpu_us(self) -> tuple[float | None, float | None]:
+        """(a middle relay's CPU a lap, the router's a message it routes), the median over
+        the relays that neither start the ring nor take every key; None without them."""
+        hops = len(self.forwarded) + 1
+        middle = [self.cpu_us_per_lap[f"relay{i}"] for i in range(1, hops - 1) if f"relay{i}" in self.cpu_us_per_lap]
+        router = self.cpu_us_per_lap.get("router")
+        return (statistics.median(middle) if middle else None, router / hops if router is not None else None)
 
 
 def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool = False) -> Ring:
@@ -89,6 +102,7 @@ def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool 
     ports = tuple(free_port() for _ in range(hops)) if peers else ()
     relays = [sys.executable, "-m", "curiobot.benchmarks.relays"]
     procs = [] if peers else [subprocess.Popen([*relays, "router", endpoint], stdout=subprocess.PIPE, text=True)]
+    names = [] if peers else ["router"]
 
     def line(proc: subprocess.Popen) -> str:
         assert proc.stdout is not None
@@ -101,20 +115,37 @@ def relay_ring(hops: int, laps: int = 3000, messages: bool = False, peers: bool 
             args = [endpoint, str(i), str(hops), "--laps", str(laps if i == 0 else 0)]
             args += ["--messages"] if messages else []
             args += ["--peers", ",".join(map(str, ports))] if ports else []
-            procs.append(subprocess.Popen([*relays, "relay", *args], stdout=subprocess.PIPE, text=True))
+            stdin = subprocess.PIPE if i == 0 else None
+            procs.append(subprocess.Popen([*relays, "relay", *args], stdin=stdin, stdout=subprocess.PIPE, text=True))
+            names.append(f"relay{i}")
             if i:
                 line(procs[-1])
         driver = procs[-1]
-        lines = [line(driver) for _ in range(2)]
+        tree = {proc.pid: name for proc, name in zip(procs, names, strict=True)}
+        lines = [line(driver) for _ in range(2)]  # ready, timing
+        before = cpu_by_process(tree)
+        lines.append(line(driver))
+        after = cpu_by_process(tree)
+        assert driver.stdin is not None
+        driver.stdin.write("stop\n")
+        driver.stdin.flush()
         driver.wait(timeout=120)
-        if driver.returncode != 0 or not lines[1].startswith("laps_per_second"):
+        if driver.returncode != 0 or not lines[2].startswith("laps_per_second"):
             raise RuntimeError(f"the relay ring failed (relay 0 exited {driver.returncode})")
         counts = [proc.communicate(timeout=30)[0].split() for proc in procs[-hops:-1]]  # relays 1..hops-1
-        return Ring(float(lines[1].split()[1]), tuple(int(c[1]) for c in counts), int(counts[-1][3]))
+        cpu = {name: 1e6 * (after[name] - before[name]) / laps for name in after if name in before}
+        return Ring(float(lines[2].split()[1]), tuple(int(c[1]) for c in counts), int(counts[-1][3]), cpu)
     finally:
         for proc in procs:
             proc.kill()
             proc.wait()
+
+
+COMPOSED_HOPS = 6
+"""what a lock-step step of ``up --compose host`` must send over zenoh, each a hop of the
+ring (a put, a route, a take): raw, percept, learning, rewards and motor from the composed
+process to the recorder, which every message reaches, and recorded(t) back to the world
+(the logs' counts agree: over 500 steps the recorder took 2,506 and put 501)."""
 
 
 def bench_zenoh(args: argparse.Namespace) -> dict:
@@ -136,6 +167,15 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     only less work. The set is secured, as ``up`` is by default (logins, the router's
     access-control list); ``*_insecure`` is the same untraced run with ``--insecure``, and
     ``secured_cpu_ratio`` what the security costs in CPU a step.
+    ``ring_cpu_us_per_hop_relay`` is the CPU a middle relay of the ring spends a lap (one
+    message taken as a service takes it, one put), ``ring_cpu_us_per_message_router`` the
+    router's a message it routes: the transport's own cost of a message, which no change in
+    the services can take off. ``composed_floor_cpu_ms_per_step`` is the least a composed
+    step can cost on this machine: the loop's CPU a step, the recorder's own work
+    (``recording_cpu_ms_per_step``: the same steps' messages decoded, handled and written to
+    a recording in one process), ``COMPOSED_HOPS`` hops at those figures and ``up``'s watcher
+    as the composed set spent it, with no journal, hand-off, acknowledgement or checkpoint;
+    ``composed_floor_ratio_to_inprocess`` that against the loop.
     ``zenoh_rtt_ms_between_processes`` is a round trip between two client processes
     through a router process (a ring of two, the mean of 3,000 laps; its second relay also
     takes both keys, as every ring's last relay does, which may lengthen it a little).
@@ -158,11 +198,14 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     composed = lockstep_set(steps, trace=False, compose="host")
     loops.append(inprocess_cpu_ms(steps))
     inprocess = statistics.median(loops)
+    recording = recording_cpu_ms(steps)
     opened = lockstep_set(steps, trace=False, insecure=True)
     rate_open, cpu_open = opened.rate, opened.cpu
     traced = lockstep_set(max(steps // 2, 200), trace=True).breakdown
     rtt_after = zenoh_round_trip(free_port())
-    ring = relay_ring(hops).laps_per_second
+    ring_run = relay_ring(hops)
+    ring = ring_run.laps_per_second
+    hop_us, routed_us = ring_run.hop_cpu_us()
     rtt_processes = 1e3 / relay_ring(2).laps_per_second  # a round trip between client processes
     codec_ring = relay_ring(hops, messages=True).laps_per_second
     peer_ring = relay_ring(hops, peers=True).laps_per_second
@@ -175,6 +218,11 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
     cpu_bound = 1e3 * cores / total_cpu if total_cpu else None
     round_trip_parts = parts["transport"] + parts["callback"] + parts["queue"]
     composed_cpu = sum(composed.cpu.values())
+    # the least a composed step can cost here: the loop's own work and the recorder's, the hops
+    # it must make (at the ring's CPU a hop and a routed message) and up's watcher as measured
+    floor = None
+    if hop_us is not None and routed_us is not None:
+        floor = inprocess + recording + COMPOSED_HOPS * (hop_us + routed_us) / 1e3 + composed.cpu.get("up", 0.0)
     return {
         "steps": steps,
         "lockstep_steps_per_second": round(rate, 1),
@@ -185,6 +233,9 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "cpu_ms_per_step_composed": round(composed_cpu, 3),
         "cpu_ratio_to_inprocess_composed": round(composed_cpu / inprocess, 2) if inprocess else None,
         **{f"cpu_ms_composed_{name}": round(ms, 3) for name, ms in sorted(composed.cpu.items())},
+        "recording_cpu_ms_per_step": round(recording, 3),
+        "composed_floor_cpu_ms_per_step": round(floor, 3) if floor is not None else None,
+        "composed_floor_ratio_to_inprocess": round(floor / inprocess, 2) if floor is not None and inprocess else None,
         "rss_mb_split": round(split.rss_mb, 1),
         "rss_mb_composed": round(composed.rss_mb, 1),
         "lockstep_steps_per_second_insecure": round(rate_open, 1),
@@ -200,6 +251,10 @@ def bench_zenoh(args: argparse.Namespace) -> dict:
         "ring_steps_per_second": round(ring, 1),
         "ring_fraction_of_ceiling": round(ring / ceiling, 2) if ceiling else None,
         "fraction_of_ring": round(rate / ring, 2),
+        # what one message costs in CPU where the transport alone decides it: a process that takes
+        # it as a service does (zenoh's callback, a queue, its loop) and puts one, and the router
+        "ring_cpu_us_per_hop_relay": round(hop_us, 1) if hop_us is not None else None,
+        "ring_cpu_us_per_message_router": round(routed_us, 1) if routed_us is not None else None,
         "ring_with_codec_steps_per_second": round(codec_ring, 1),
         "ring_of_peers_steps_per_second": round(peer_ring, 1),
         "traced_step_ms": traced["step_ms_mean"],
@@ -237,6 +292,42 @@ def inprocess_cpu_ms(steps: int) -> float:
     end = time.process_time()
     last = result.summary()["steps"]
     return 1e3 * (end - marks[0]) / (last - first) if marks and last > first else 0.0
+
+
+RECORDED = (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.TutorReward, m.TutorAck)
+"""what the recorder records (``Recorder.attach``)."""
+
+
+def recording_cpu_ms(steps: int) -> float:
+    """CPU milliseconds a step of the recorder's own work, in this one process: the loop's
+    messages over the sets' steady state (from step ``steps // 10``, as ``inprocess_cpu_ms``),
+    each decoded from its bytes as the recorder takes it, handled and sent to a recording,
+    Rerun's threads included and the file written to its end; no transport, no journal."""
+    cfg = load_run_config(scenario="full", condition="intrinsic")
+    first = steps // 10
+    taken: list[tuple[type, bytes]] = []
+
+    def keep(bus: LocalBus) -> None:
+        def take(msg: Any) -> None:
+            if msg.t >= first:
+                taken.append((type(msg), codec.encode(msg)))
+
+        for cls in RECORDED:
+            bus.subscribe(cls, take)
+
+    run(cfg, steps, observers=(keep,))
+    recorded = sum(cls is m.Raw for cls, _ in taken)
+    with tempfile.TemporaryDirectory() as tmp:
+        recorder = Recorder(cfg, Path(tmp) / "recording.rrd")
+        bus = LocalBus()
+        recorder.attach(bus)
+        start = time.process_time()
+        for cls, data in taken:
+            bus.publish(codec.decode(cls, data))
+            bus.process()
+        recorder.close()
+        spent = time.process_time() - start
+    return 1e3 * spent / recorded if recorded else 0.0
 
 
 @dataclasses.dataclass(frozen=True)
