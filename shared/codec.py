@@ -110,8 +110,9 @@ class _Invalid(Exception):
         self.path: list[str] = []
 
 
-def decode(cls: type[T], data: bytes) -> T:
-    """Unpack and validate one ``cls`` message, or raise ``DecodeError``."""
+def decode(cls: type[T], data: bytes, fast: bool = True) -> T:
+    """Unpack and validate one ``cls`` message, or raise ``DecodeError``. ``fast=False``: the
+    checker alone, the reference the fast path is held to (``curiobot bench codec`` times both)."""
     try:
         body = msgpack.unpackb(data, raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types on garbage
@@ -121,9 +122,9 @@ def decode(cls: type[T], data: bytes) -> T:
     tag = body.pop("_type", None)
     if tag != cls.__name__:
         raise DecodeError(f"expected a {cls.__name__} message, got type tag {tag!r}")
-    fast: T | None = _fast(cls)(body)
-    if fast is not None:
-        return fast
+    quick: T | None = _fast(cls)(body) if fast else None
+    if quick is not None:
+        return quick
     try:  # the checker says what is wrong (or takes what the fast path leaves to it: an int for a float)
         out: T = _checker(cls)(body)
         return out
@@ -276,9 +277,9 @@ def _build_fast(cls: Any) -> Checker:
     takes a subset of what the checker takes (an int where a float goes, for one, is left
     to the checker) and makes the same message, built without the dataclass's ``__init__``
     (a frozen dataclass's sets each field through ``object.__setattr__``, which cost as much
-    as the checks). A decode takes 0.4-0.6 of its time with the checker alone (a Raw ~16 µs
-    against ~39 here); a lock-step set, where every service decodes what it takes, spends
-    0.91 of its CPU (docs/benchmarks.md)."""
+    as the checks). A decode takes 0.45-0.61 of the checker's time, by message type
+    (``curiobot bench codec``); a lock-step set, where every service decodes what it takes,
+    spends 0.91 of its CPU (docs/benchmarks.md)."""
     env: dict[str, Any] = {"_new": object.__new__, "_set": object.__setattr__, "_isfinite": math.isfinite, "_cls": cls}
     hints = typing.get_type_hints(cls)
     fields = dataclasses.fields(cls)

@@ -49,6 +49,18 @@ def test_the_recording_figure_is_the_recorders_own_work_on_the_loops_messages(mo
     assert ms > 0 and closed == [True] and handled  # buffered rows were sent, the file closed
 
 
+def test_the_codec_bench_times_every_step_message_both_ways():
+    from tests.conftest import run_cli
+
+    done = run_cli("bench", "codec", "--steps", "200", "--json")
+    assert done.returncode == 0, done.stderr
+    figures = json.loads(done.stdout)
+    for name in ("Raw", "Percept", "Learning", "Rewards", "Motor"):
+        decode, checker = figures[f"decode_us_{name}"], figures[f"checker_us_{name}"]
+        assert decode > 0 and checker > 0 and figures[f"encode_us_{name}"] > 0 and figures[f"bytes_{name}"] > 10
+        assert abs(figures[f"decode_share_{name}"] - decode / checker) < 0.01  # of the unrounded times
+
+
 def test_the_checkpoint_bench_measures_every_checkpointed_core():
     from curiobot import registry
     from tests.conftest import run_cli

@@ -107,6 +107,8 @@ def test_the_fast_path_takes_only_what_the_checker_takes_and_makes_the_same_mess
     body = msgpack.unpackb(codec.encode(msg))
     body.pop("_type")
     assert codec._fast(cls)(dict(body)) is not None, "the fast path refuses what encode writes"
+    encoded = codec.encode(msg)  # and decode's two paths make the same message of it
+    assert codec.encode(codec.decode(cls, encoded, fast=False)) == codec.encode(codec.decode(cls, encoded)) == encoded
     node, key = body, None
     while True:  # walk down to a field or an item, then replace (or delete) it
         keys = list(node) if isinstance(node, dict) else list(range(len(node)))

@@ -1,7 +1,7 @@
 """Benchmarks: commands that print figures (``curiobot bench NAME``, ``make bench``).
 
 One table, ``BENCHES``: the world with fusion, the learner, action selection, the whole
-loop in one process, the process set over zenoh, a fleet of robots on one router, the
+loop in one process, the codec's encoding and decoding, the process set over zenoh, a fleet of robots on one router, the
 three-activity curiosity test and
 what the services' checkpoints cost, and how far the live web viewer lags the robot. Each returns a flat dict of
 figures; ``print_report`` shows it as a table. On a noisy machine compare ratios
@@ -29,6 +29,7 @@ import numpy as np
 
 from curiobot import registry
 from curiobot.benchmarks.activities import bench_curiosity
+from curiobot.benchmarks.decoding import bench_codec
 from curiobot.benchmarks.exploration import bench_exploration
 from curiobot.benchmarks.fleet import bench_fleet
 from curiobot.benchmarks.load import bench_flood, bench_recorder
@@ -204,6 +205,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict]] = {
     "learner": bench_learner,
     "action": bench_action,
     "loop": bench_loop,
+    "codec": bench_codec,
     "zenoh": bench_zenoh,
     "curiosity": bench_curiosity,
     "checkpoint": bench_checkpoint,
