@@ -29,21 +29,10 @@ def bench_codec(args: argparse.Namespace) -> dict:
     ``decode_share_*`` the one against the other, ``encode_us_*`` a publish's encoding.
     The median of ``REPEATS`` passes; compare within one run."""
     steps = args.steps or 2000
-    cfg = load_run_config(scenario="full", condition="intrinsic")
-    first = steps // 10
-    messages: dict[type, list[Any]] = {cls: [] for cls in MEASURED}
-
-    def keep(bus: LocalBus) -> None:
-        def take(msg: Any) -> None:
-            if msg.t >= first:
-                messages[type(msg)].append(msg)
-
-        for cls in MEASURED:
-            bus.subscribe(cls, take)
-
-    run(cfg, steps, observers=(keep,))
+    messages = steady_messages(steps, MEASURED)
     out: dict[str, Any] = {"steps": steps}
-    for cls, msgs in messages.items():
+    for cls in MEASURED:
+        msgs = [msg for msg in messages if type(msg) is cls]
         if not msgs:
             continue
         data = [codec.encode(msg) for msg in msgs]
@@ -56,6 +45,26 @@ def bench_codec(args: argparse.Namespace) -> dict:
         out[f"encode_us_{name}"] = round(_per_item(codec.encode, msgs), 2)
         out[f"bytes_{name}"] = round(statistics.mean(map(len, data)), 1)
     return out
+
+
+def steady_messages(steps: int, classes: tuple[type, ...]) -> list[Any]:
+    """The messages of ``classes`` that the loop (``curiobot run``, full, intrinsic, the
+    default seed) publishes from step ``steps // 10`` on, in order: the process sets'
+    steady state, as ``bench zenoh`` measures it."""
+    cfg = load_run_config(scenario="full", condition="intrinsic")
+    first = steps // 10
+    taken: list[Any] = []
+
+    def keep(bus: LocalBus) -> None:
+        def take(msg: Any) -> None:
+            if msg.t >= first:
+                taken.append(msg)
+
+        for cls in classes:
+            bus.subscribe(cls, take)
+
+    run(cfg, steps, observers=(keep,))
+    return taken
 
 
 def _per_item(fn: Callable[[Any], Any], items: list[Any]) -> float:

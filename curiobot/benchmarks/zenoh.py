@@ -19,8 +19,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from curiobot.benchmarks.decoding import steady_messages
 from curiobot.commands import tracing
 from curiobot.commands.ports import free_port
 from curiobot.commands.proctree import cpu_by_process, process_tree, resident_mb
@@ -304,18 +305,7 @@ def recording_cpu_ms(steps: int) -> float:
     each decoded from its bytes as the recorder takes it, handled and sent to a recording,
     Rerun's threads included and the file written to its end; no transport, no journal."""
     cfg = load_run_config(scenario="full", condition="intrinsic")
-    first = steps // 10
-    taken: list[tuple[type, bytes]] = []
-
-    def keep(bus: LocalBus) -> None:
-        def take(msg: Any) -> None:
-            if msg.t >= first:
-                taken.append((type(msg), codec.encode(msg)))
-
-        for cls in RECORDED:
-            bus.subscribe(cls, take)
-
-    run(cfg, steps, observers=(keep,))
+    taken = [(type(msg), codec.encode(msg)) for msg in steady_messages(steps, RECORDED)]
     recorded = sum(cls is m.Raw for cls, _ in taken)
     with tempfile.TemporaryDirectory() as tmp:
         recorder = Recorder(cfg, Path(tmp) / "recording.rrd")
