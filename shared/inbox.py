@@ -28,7 +28,10 @@ class JournalledInbox:
     """A bounded queue from zenoh's threads to the loop, with the journal beside it."""
 
     def __init__(self, size: int, stats: Counter[str]) -> None:
-        self._queue: queue.Queue[Item] = queue.Queue(maxsize=size)
+        # a SimpleQueue (C) bounded by its size: a hand-off and its wake-up cost ~0.4 of a
+        # Queue's, whose Condition is Python (each message of a step passes through an inbox)
+        self._queue: queue.SimpleQueue[Item] = queue.SimpleQueue()
+        self._size = size
         self.stats = stats
         self.journal: Journal | None = None
         """every message delivered is appended here first (``curiobot.shared.journal``)."""
@@ -61,11 +64,13 @@ class JournalledInbox:
             self.put((kind, cls, what, 0))
 
     def put(self, item: Item) -> None:
-        """Into the inbox, from a zenoh thread; a full inbox drops it, counted."""
-        try:
-            self._queue.put_nowait(item)
-        except queue.Full:
+        """Into the inbox, from a zenoh thread; a full inbox drops it, counted (two threads
+        putting at once may each find room for the last place: the bound holds to within
+        the threads zenoh calls back on)."""
+        if self._queue.qsize() >= self._size:
             self.stats["dropped_overflow"] += 1
+        else:
+            self._queue.put_nowait(item)
 
     def take(self, timeout: float | None) -> Item | None:
         """The next item, waiting up to ``timeout`` (0 or None: not at all); None if none came."""
