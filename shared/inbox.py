@@ -28,8 +28,8 @@ class JournalledInbox:
     """A bounded queue from zenoh's threads to the loop, with the journal beside it."""
 
     def __init__(self, size: int, stats: Counter[str]) -> None:
-        # a SimpleQueue (C) bounded by its size: a hand-off and its wake-up cost ~0.4 of a
-        # Queue's, whose Condition is Python (each message of a step passes through an inbox)
+        # a SimpleQueue (C) bounded by its size, not a Queue, whose put and timed get go through
+        # a Condition written in Python: a lock-step set spent 0.77-0.80 of the CPU (docs/benchmarks.md)
         self._queue: queue.SimpleQueue[Item] = queue.SimpleQueue()
         self._size = size
         self.stats = stats

@@ -47,10 +47,10 @@ def relay(endpoint: str, i: int, n: int, laps: int = 0, messages: bool = False, 
     else:
         conf = zenoh_config(connect=[endpoint])
     session = zenoh.open(conf)
-    inbox: queue.Queue = queue.Queue()
+    inbox: queue.SimpleQueue = queue.SimpleQueue()  # as a service's inbox (shared/inbox.py)
     session.declare_subscriber(f"{RING_KEY}/{i}", lambda s: inbox.put(s.payload.to_bytes()))
     if i == n - 1:
-        seen: queue.Queue = queue.Queue()
+        seen: queue.SimpleQueue = queue.SimpleQueue()
 
         def take(sample: Any) -> None:
             payload = sample.payload.to_bytes()
