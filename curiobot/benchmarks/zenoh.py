@@ -295,17 +295,13 @@ def inprocess_cpu_ms(steps: int) -> float:
     return 1e3 * (end - marks[0]) / (last - first) if marks and last > first else 0.0
 
 
-RECORDED = (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.TutorReward, m.TutorAck)
-"""what the recorder records (``Recorder.attach``)."""
-
-
 def recording_cpu_ms(steps: int) -> float:
     """CPU milliseconds a step of the recorder's own work, in this one process: the loop's
     messages over the sets' steady state (from step ``steps // 10``, as ``inprocess_cpu_ms``),
     each decoded from its bytes as the recorder takes it, handled and sent to a recording,
     Rerun's threads included and the file written to its end; no transport, no journal."""
     cfg = load_run_config(scenario="full", condition="intrinsic")
-    taken = [(type(msg), codec.encode(msg)) for msg in steady_messages(steps, RECORDED)]
+    taken = [(type(msg), codec.encode(msg)) for msg in steady_messages(steps, Recorder.RECORDED)]
     recorded = sum(cls is m.Raw for cls, _ in taken)
     with tempfile.TemporaryDirectory() as tmp:
         recorder = Recorder(cfg, Path(tmp) / "recording.rrd")

@@ -15,7 +15,7 @@ import logging
 import math
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -138,6 +138,9 @@ LIVE_MEMORY = "256MiB"
 
 
 class Recorder:
+    RECORDED: ClassVar[tuple[type, ...]] = (m.Raw, m.Percept, m.Learning, m.Rewards, m.Motor, m.TutorReward, m.TutorAck)
+    """the messages a recorder records (``attach`` subscribes to each, in this order)."""
+
     def __init__(self, cfg: RunConfig, path: Path, live_port: int | None = None, footer: bool = True) -> None:
         """``live_port``: also serve the stream, live, to viewers on 127.0.0.1:live_port (gRPC);
         the file gets exactly the same data (one stream, two sinks). ``footer``: end the file
@@ -244,15 +247,16 @@ class Recorder:
     def attach(self, bus, acks: frozenset[type] | None = None) -> None:  # noqa: ANN001 (any Bus)
         """``acks``: what every step publishes (the registry's ``step_messages``): publish
         ``recorded(t)`` once each of them is in for step t (a lock-step world waits for it)."""
-        for cls, fn in (
-            (m.Raw, self.on_raw),
-            (m.Percept, self.on_percept),
-            (m.Learning, self.on_learning),
-            (m.Rewards, self.on_rewards),
-            (m.Motor, self.on_motor),
-            (m.TutorReward, self.on_tutor),
-            (m.TutorAck, self.on_ack),
-        ):
+        handlers = (
+            self.on_raw,
+            self.on_percept,
+            self.on_learning,
+            self.on_rewards,
+            self.on_motor,
+            self.on_tutor,
+            self.on_ack,
+        )
+        for cls, fn in zip(self.RECORDED, handlers, strict=True):
             bus.subscribe(cls, self._once(fn))
         if acks:
             self._ack_to = bus
