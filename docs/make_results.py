@@ -41,6 +41,11 @@ results are not reported on (seeds 100–119 unless a page says otherwise); a di
 only beyond the spread (its 95% bootstrap interval excludes 0). What was tried and not kept is
 in the [research log](../research-log.md), with the commit that holds its folders.
 
+A folder's settings are what its command changed from the defaults of its commit. Since
+4327f7f (issue 27) the defaults' scripted tutor is the rich one watching every step: the
+interactive cells of an older folder were the plain tutor's, which
+`--config deploy/overlays/plain-tutor.toml` brings back.
+
 This page is generated from the folders by `python docs/make_results.py`; a test fails when it
 is stale.
 """
