@@ -12,11 +12,14 @@ committed index is what this script writes, so it cannot go stale.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 import shlex
 import sys
 from pathlib import Path
+
+from curiobot.shared.loading import load_run_config
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -41,10 +44,10 @@ results are not reported on (seeds 100–119 unless a page says otherwise); a di
 only beyond the spread (its 95% bootstrap interval excludes 0). What was tried and not kept is
 in the [research log](../research-log.md), with the commit that holds its folders.
 
-A folder's settings are what its command changed from the defaults of its commit. Since
-4327f7f (issue 27) the defaults' scripted tutor is the rich one watching every step: the
-interactive cells of an older folder were the plain tutor's, which
-`--config deploy/overlays/plain-tutor.toml` brings back.
+A folder's settings are what its command changed from the defaults, and where its commit's
+defaults differ from today's in a setting its runs depend on, their value then: that folder's
+command gives other results now (since 4327f7f, issue 27, the defaults' scripted tutor is the
+rich one watching every step; the plain tutor of before: `deploy/overlays/plain-tutor.toml`).
 
 This page is generated from the folders by `python docs/make_results.py`; a test fails when it
 is stale.
@@ -69,6 +72,36 @@ def _option(argv: list[str], name: str) -> list[str]:
     return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == name]
 
 
+def _flat(table: dict, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for key, value in table.items():
+        out.update(_flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+    return out
+
+
+def drift(meta: dict, conditions: set[str]) -> dict[str, object]:
+    """The settings in which a folder's configuration (``experiment.json``, as its commit
+    resolved its command's files) differs from what the same files resolve to today, each with
+    its value then: what its command would run differently now. Swept settings are the cells'
+    own; a tutor setting counts only where the folder ran the interactive condition."""
+    argv = shlex.split(meta["command"])
+    swept = {key.rsplit(".", 1)[-1] for key in meta.get("sweep", {})}
+    then: dict[str, object] = {}
+    for scenario, resolved in meta["configuration"].items():
+        now = _flat(
+            json.loads(json.dumps(dataclasses.asdict(load_run_config(_option(argv, "--config"), scenario=scenario))))
+        )
+        for key, value in _flat(resolved).items():
+            section, _, name = key.partition(".")
+            if section in ("seed", "condition", "scenario") or key.rsplit(".", 1)[-1] in swept:
+                continue
+            if section == "tutor" and "interactive" not in conditions:
+                continue
+            if key in now and now[key] != value:
+                then[key] = value
+    return dict(sorted(then.items()))
+
+
 def _folder_row(folder: Path) -> str:
     meta = json.loads((folder / "experiment.json").read_text())
     argv = shlex.split(meta["command"])
@@ -77,7 +110,13 @@ def _folder_row(folder: Path) -> str:
     settings = [f"`{Path(c).name}`" for c in _option(argv, "--config")]
     settings += [f"`{k}` = {', '.join(json.dumps(v) for v in vs)}" for k, vs in meta.get("sweep", {}).items()]
     with open(folder / "results.csv", newline="") as f:
-        runs = sum(1 for _ in csv.DictReader(f))
+        rows = list(csv.DictReader(f))
+    runs = len(rows)
+    then = drift(meta, {row["condition"] for row in rows})
+    if then:
+        settings.append(
+            "its commit's defaults, where " + ", ".join(f"`{k}` = {json.dumps(v)}" for k, v in then.items())
+        )
     commit = (meta.get("commit") or meta.get("version") or "?")[:7]
     if meta.get("uncommitted_changes"):
         commit += " (with uncommitted changes)"

@@ -101,6 +101,18 @@ def test_the_results_index_is_what_its_generator_writes_from_the_folders():
     )
 
 
+def test_the_index_names_the_defaults_a_folder_ran_with_where_they_have_changed_since():
+    make_results = _script("make_results")
+    meta = json.loads((ROOT / "docs" / "results" / "paper" / "experiment.json").read_text())
+    assert make_results.drift(meta, {"interactive", "intrinsic"}) == {}  # made under today's defaults
+    meta["configuration"]["full"]["rewards"]["phi"] = 0.5
+    meta["configuration"]["gripping"]["tutor"]["attention"] = 0.3
+    assert make_results.drift(meta, {"interactive", "intrinsic"}) == {"rewards.phi": 0.5, "tutor.attention": 0.3}
+    assert make_results.drift(meta, {"intrinsic"}) == {"rewards.phi": 0.5}  # no tutor in its runs
+    meta["sweep"] = {"rewards.phi": [0.5, 0.9]}
+    assert make_results.drift(meta, {"intrinsic"}) == {}  # a swept setting is the cells' own
+
+
 def test_results_are_kept_by_question_each_folder_whole_each_plot_shown():
     results = ROOT / "docs" / "results"
     make_results = _script("make_results")
