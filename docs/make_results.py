@@ -84,15 +84,13 @@ def drift(meta: dict, conditions: set[str]) -> dict[str, object]:
     resolved its command's files) differs from what the same files resolve to today, each with
     its value then: what its command would run differently now. Swept settings are the cells'
     own; a tutor setting counts only where the folder ran the interactive condition."""
-    argv = shlex.split(meta["command"])
+    files = [str(ROOT / c) for c in _option(shlex.split(meta["command"]), "--config")]  # the commands ran at ROOT
     swept = {key.rsplit(".", 1)[-1] for key in meta.get("sweep", {})}
     then: dict[str, object] = {}
     for scenario, resolved in meta["configuration"].items():
-        now = _flat(
-            json.loads(json.dumps(dataclasses.asdict(load_run_config(_option(argv, "--config"), scenario=scenario))))
-        )
+        now = _flat(json.loads(json.dumps(dataclasses.asdict(load_run_config(files, scenario=scenario)))))
         for key, value in _flat(resolved).items():
-            section, _, name = key.partition(".")
+            section = key.partition(".")[0]
             if section in ("seed", "condition", "scenario") or key.rsplit(".", 1)[-1] in swept:
                 continue
             if section == "tutor" and "interactive" not in conditions:
